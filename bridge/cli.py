@@ -1,0 +1,47 @@
+"""The ``neotaxis`` command: one entry point, one module per subcommand.
+
+Each subcommand lives in the module named in :data:`COMMANDS`, which defines
+``configure(parser: argparse.ArgumentParser) -> None`` (adds its flags) and
+``run(args: argparse.Namespace) -> int`` (does the work, returns the exit code).
+Only the module of the command being run is imported, so ``neotaxis --help``
+stays fast and a command never pays for another's dependencies.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+#: subcommand name -> (module that implements it, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "figure1": ("neotorch.figure1", "the paper's Figure 1: habituation curves for two values of alpha"),
+}
+
+
+def build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
+    """The parser, with the flags of the subcommand named by ``argv[0]`` (if any) filled in."""
+    parser = argparse.ArgumentParser(
+        prog="neotaxis",
+        description="Novelty detection for robot neotaxis (Marsland, Nehmzow & Shapiro, 2000).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (module, summary) in COMMANDS.items():
+        command_parser = sub.add_parser(name, help=summary, description=summary)
+        if argv and argv[0] == name:
+            importlib.import_module(module).configure(command_parser)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``neotaxis`` command line; returns the process exit code."""
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser(arguments).parse_args(arguments)
+    module = importlib.import_module(COMMANDS[args.command][0])
+    code: int = module.run(args)
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
