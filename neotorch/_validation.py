@@ -1,0 +1,85 @@
+"""Input checks shared by the neotorch modules: cheap, and with messages that say what was expected and what came."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import Tensor
+
+
+def check_input(name: str, value: object, shape: tuple[int, ...], axes: str, like: Tensor) -> Tensor:
+    """Check that ``value`` is a finite tensor of ``shape`` with the dtype and device of ``like``.
+
+    Args:
+        name: what is being checked, for the message (``"RingSOM input"``).
+        value: the object received.
+        shape: the expected shape.
+        axes: the names of the expected axes, for the message (``"(filters, dim)"``).
+        like: a tensor of the module whose dtype and device the input must have.
+
+    Returns:
+        ``value``, now known to be a tensor.
+
+    Raises:
+        ValueError: saying what was expected and what came.
+
+    >>> check_input("x", torch.zeros(2, 3), (2, 3), "(filters, dim)", torch.zeros(1)).shape
+    torch.Size([2, 3])
+    >>> check_input("x", torch.zeros(3), (2, 3), "(filters, dim)", torch.zeros(1))
+    Traceback (most recent call last):
+    ...
+    ValueError: x: expected shape (2, 3) (filters, dim), got (3,)
+    """
+    if not isinstance(value, Tensor):
+        # ValueError, not TypeError: the modules promise one exception type for every bad input
+        raise ValueError(  # noqa: TRY004
+            f"{name}: expected a torch.Tensor of shape {shape} {axes}, got {type(value).__name__}"
+        )
+    if tuple(value.shape) != shape:
+        raise ValueError(f"{name}: expected shape {shape} {axes}, got {tuple(value.shape)}")
+    if value.dtype != like.dtype:
+        raise ValueError(
+            f"{name}: expected dtype {like.dtype} (the module's dtype; move the module with .to(dtype) "
+            f"or convert the input), got {value.dtype}"
+        )
+    if value.device != like.device:
+        raise ValueError(f"{name}: expected a tensor on {like.device}, got one on {value.device}")
+    if not bool(torch.isfinite(value).all()):
+        raise ValueError(f"{name}: expected finite values, got NaN or infinite values")
+    return value
+
+
+def check_positive(name: str, value: float) -> float:
+    """``value`` as a float, if it is finite and > 0; otherwise ValueError.
+
+    >>> check_positive("tau", 20)
+    20.0
+    """
+    number = float(value)
+    if not (math.isfinite(number) and number > 0):
+        raise ValueError(f"{name}: expected a finite number > 0, got {value!r}")
+    return number
+
+
+def check_non_negative(name: str, value: float) -> float:
+    """``value`` as a float, if it is finite and >= 0; otherwise ValueError.
+
+    >>> check_non_negative("neighbour_stimulus", 0)
+    0.0
+    """
+    number = float(value)
+    if not (math.isfinite(number) and number >= 0):
+        raise ValueError(f"{name}: expected a finite number >= 0, got {value!r}")
+    return number
+
+
+def check_count(name: str, value: int, minimum: int = 1) -> int:
+    """``value``, if it is an int >= ``minimum``; otherwise ValueError.
+
+    >>> check_count("units", 12)
+    12
+    """
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ValueError(f"{name}: expected an int >= {minimum}, got {value!r}")
+    return value

@@ -1,0 +1,305 @@
+"""The clusterer contract shared by every clustering network of the novelty filter, and its shared maths."""
+
+from __future__ import annotations
+
+from typing import ClassVar, NamedTuple
+
+import torch
+from torch import Tensor, nn
+
+from neotorch._validation import check_count, check_input
+
+
+class ClusterStep(NamedTuple):
+    """What one step of a :class:`Clusterer` reports.
+
+    Attributes:
+        winner: ``(filters,)`` long, the winning unit of each filter.
+        new: ``(filters,)`` bool, whether the winner had never fired before this step.
+        neighbours: ``(filters, units)`` bool, the winner's topological neighbours (the winner itself excluded);
+            all False for a clusterer without a topology.
+        reinitialised: ``(filters, units)`` bool, the unit slots this step (re)initialised, whose synapses a
+            novelty filter must reset; all False for a network of fixed size.
+
+    The tensors may be shared constants or views of the clusterer's tables: treat them as read-only.
+    """
+
+    winner: Tensor
+    new: Tensor
+    neighbours: Tensor
+    reinitialised: Tensor
+
+
+def squared_distances(x: Tensor, weight: Tensor) -> tuple[Tensor, Tensor]:
+    """``(diff, d2)``: ``diff = x - w`` ``(filters, units, dim)`` and ``d2 = ||x - w||^2`` ``(filters, units)``.
+
+    The difference is returned so that a learning step can reuse it (``w += rate * diff``).
+
+    >>> diff, d2 = squared_distances(torch.tensor([[1.0, 1.0]]), torch.tensor([[[0.0, 0.0], [1.0, 3.0]]]))
+    >>> d2
+    tensor([[2., 4.]])
+    """
+    diff = x.unsqueeze(1) - weight
+    return diff, torch.linalg.vecdot(diff, diff)
+
+
+def ring_mask(units: int, radius: int, *, device: torch.device | str | None = None) -> Tensor:
+    """``(units, units)`` bool: ``[k, i]`` is True where unit ``i`` lies within ``radius`` of ``k`` on the ring.
+
+    Units ``0`` and ``units - 1`` are neighbours; the diagonal (``k`` itself) is True.
+
+    >>> ring_mask(4, 1).int()
+    tensor([[1, 1, 0, 1],
+            [1, 1, 1, 0],
+            [0, 1, 1, 1],
+            [1, 0, 1, 1]], dtype=torch.int32)
+    """
+    index = torch.arange(units, device=device)
+    apart = (index.unsqueeze(1) - index.unsqueeze(0)).abs()
+    return torch.minimum(apart, units - apart) <= radius
+
+
+def initial_weights(
+    filters: int,
+    units: int,
+    dim: int,
+    *,
+    generator: torch.Generator | None,
+    device: torch.device | str | None,
+    dtype: torch.dtype | None,
+) -> Tensor:
+    """Initial prototypes: independent draws, uniform on ``[0, 1)``, shape ``(filters, units, dim)``.
+
+    Light-sensor readings are normalised to ``[0, 1]``, so every unit starts somewhere a reading can be, and
+    different readings are nearest to different units. Drawn on the CPU from ``generator`` (or the global
+    generator), so a seed gives the same weights on every device.
+
+    >>> initial_weights(1, 2, 3, generator=torch.Generator().manual_seed(0), device=None, dtype=None).shape
+    torch.Size([1, 2, 3])
+    """
+    drawn = torch.rand(filters, units, dim, generator=generator, dtype=dtype or torch.get_default_dtype())
+    return drawn.to(device)
+
+
+class Clusterer(nn.Module):
+    """Base class of the clustering networks: ``filters`` independent networks of ``units`` units, learning online.
+
+    **Contract for users.** One time step takes ``x`` of shape ``(filters, dim)``:
+
+    * :meth:`step` ``(x) -> ClusterStep``: finds each filter's winner and, only when ``self.training``, learns
+      in place (weights, any temporal state, the ``fired`` flags). In eval mode it changes no buffer.
+    * :meth:`forward` ``(x) -> winner`` ``(filters,)`` long: ``step(x).winner``.
+    * :meth:`winner` ``(x)``: the winner that :meth:`step` would choose now, with no side effects.
+    * :meth:`neighbours` ``(winner) -> (filters, units)`` bool: the winner's topological neighbours.
+    * :meth:`reset_state` clears the running state (``fired`` and any temporal state), keeping the weights;
+      :meth:`reset_parameters` draws new weights.
+
+    Nothing builds an autograd graph. Ties (equal distances or activities) go to the lower unit index, unless a
+    clusterer documents another rule. ``validate=False`` skips the input checks (shape, dtype, device, finite).
+
+    Buffers (every persistent buffer has the leading ``filters`` dimension):
+
+    * ``weight`` ``(filters, units, dim)``: the prototypes, drawn by :func:`initial_weights` from ``generator``.
+    * ``fired`` ``(filters, units)`` bool: whether the unit has ever won (in training).
+    * ``active`` ``(filters, units)`` bool: the unit slots in use. All True for a network of fixed size.
+
+    **Contract for authors of a clusterer.** Subclass and implement :meth:`_learn` ``(x) -> (winner,
+    reinitialised)``: find the winner of every filter with :meth:`_best` (which honours ``active``) and, only if
+    ``self.training``, update ``weight`` (and the clusterer's own state) in place; return the winner ``(filters,)``
+    long and the ``(filters, units)`` bool mask of slots it (re)initialised (``self._no_units`` for none).
+    Implement :meth:`_winner` ``(x)``, the same winner without side effects. The base class validates, enters
+    ``torch.no_grad()``, computes ``new``, and keeps ``fired`` (clearing re-initialised slots, then marking
+    winners). A clusterer with a fixed ring topology overrides :meth:`neighbour_table`; a growing network sets
+    the class attribute ``grows = True`` (so that :meth:`_best` skips inactive units and a novelty filter takes
+    ``neighbours`` and ``reinitialised`` from every step instead of tabulating them), keeps ``active`` up to
+    date and overrides :meth:`neighbours`. Register every buffer once in ``__init__`` and change it in place.
+
+    Args:
+        units: units per network (the robot's memory held 12).
+        dim: input dimension (6 for a lag vector of six readings, 1 for the newest reading).
+        filters: the number of independent networks (one per sensor on the robot).
+        generator: the :class:`torch.Generator` that draws the initial weights (``None``: the global one).
+        device, dtype: where and in what precision the buffers live.
+    """
+
+    #: whether units are added and removed as it runs (then ``active`` is honoured and topology is per step)
+    grows: ClassVar[bool] = False
+
+    weight: Tensor
+    fired: Tensor
+    active: Tensor
+    _no_units: Tensor
+
+    def __init__(
+        self,
+        units: int,
+        dim: int,
+        *,
+        filters: int = 1,
+        generator: torch.Generator | None = None,
+        device: torch.device | str | None = None,
+        dtype: torch.dtype | None = None,
+    ) -> None:
+        super().__init__()
+        self.units = check_count("units", units)
+        self.dim = check_count("dim", dim)
+        self.filters = check_count("filters", filters)
+        self.register_buffer(
+            "weight", initial_weights(filters, units, dim, generator=generator, device=device, dtype=dtype)
+        )
+        self.register_buffer("fired", torch.zeros(filters, units, dtype=torch.bool, device=device))
+        self.register_buffer("active", torch.ones(filters, units, dtype=torch.bool, device=device))
+        self.register_buffer(
+            "_no_units", torch.zeros(filters, units, dtype=torch.bool, device=device), persistent=False
+        )
+
+    # ----------------------------------------------------------------------------------------- public API
+
+    def forward(self, x: Tensor, *, validate: bool = True) -> Tensor:
+        """One step (learning only in training mode); returns the winner ``(filters,)`` long."""
+        return self.step(x, validate=validate).winner
+
+    def step(self, x: Tensor, *, validate: bool = True) -> ClusterStep:
+        """One step: the winner, whether it is new, its neighbours and any re-initialised slots."""
+        if validate:
+            self.check_input(x)
+        with torch.no_grad():
+            winner, reinitialised = self._learn(x)
+            index = winner.unsqueeze(1)
+            new = self.fired.gather(1, index).squeeze(1).logical_not_()
+            if self.training:
+                if self.grows:
+                    self.fired.logical_and_(reinitialised.logical_not())
+                self.fired.scatter_(1, index, True)
+            return ClusterStep(winner, new, self.neighbours(winner), reinitialised)
+
+    def winner(self, x: Tensor, *, validate: bool = True) -> Tensor:
+        """The winner ``(filters,)`` long that :meth:`step` would choose for ``x`` now; no side effects."""
+        if validate:
+            self.check_input(x)
+        with torch.no_grad():
+            return self._winner(x)
+
+    def neighbour_table(self) -> Tensor:
+        """``(units, units)`` bool: ``[k, i]`` True where unit ``i`` is a neighbour of unit ``k`` (``k`` excluded).
+
+        No topology here: all False. Ring clusterers override it.
+        """
+        return torch.zeros(self.units, self.units, dtype=torch.bool, device=self.weight.device)
+
+    def neighbours(self, winner: Tensor) -> Tensor:
+        """``(filters, units)`` bool: the neighbours of each filter's ``winner`` (read-only)."""
+        return self._no_units
+
+    def reset_state(self) -> None:
+        """Forget which units have fired (and any temporal state); the weights stay."""
+        with torch.no_grad():
+            self.fired.fill_(False)
+
+    def reset_parameters(self, generator: torch.Generator | None = None) -> None:
+        """Draw new initial weights (see :func:`initial_weights`) and mark every slot active."""
+        with torch.no_grad():
+            drawn = initial_weights(
+                self.filters, self.units, self.dim, generator=generator, device=None, dtype=self.weight.dtype
+            )
+            self.weight.copy_(drawn)
+            self.active.fill_(True)
+
+    def check_input(self, x: Tensor) -> None:
+        """Raise ValueError unless ``x`` is a finite ``(filters, dim)`` tensor of the module's dtype and device."""
+        check_input(f"{type(self).__name__} input", x, (self.filters, self.dim), "(filters, dim)", self.weight)
+
+    def extra_repr(self) -> str:
+        return f"units={self.units}, dim={self.dim}, filters={self.filters}"
+
+    # ------------------------------------------------------------------------------------ for subclasses
+
+    def _learn(self, x: Tensor) -> tuple[Tensor, Tensor]:
+        """Find the winners and, if training, learn in place; return ``(winner, reinitialised)``."""
+        raise NotImplementedError(f"{type(self).__name__} must implement _learn(x)")
+
+    def _winner(self, x: Tensor) -> Tensor:
+        """The winners ``(filters,)`` long for ``x``, without side effects."""
+        raise NotImplementedError(f"{type(self).__name__} must implement _winner(x)")
+
+    def _best(self, score: Tensor, *, largest: bool) -> Tensor:
+        """The index ``(filters,)`` of the best active unit by ``score`` ``(filters, units)``; ties to the lower."""
+        if largest:
+            if self.grows:
+                score = score.masked_fill(self.active.logical_not(), float("-inf"))
+            return score.argmax(1)
+        if self.grows:
+            score = score.masked_fill(self.active.logical_not(), float("inf"))
+        return score.argmin(1)
+
+
+class PrototypeClusterer(Clusterer):
+    r"""Competitive learning with a rate table indexed by the winner (the ring SOM and online K-means).
+
+    Winner ``k`` = the unit nearest to ``x`` (smallest squared Euclidean distance); in training every unit moves by
+
+    .. math:: w_i \leftarrow w_i + R_{k i} (x - w_i),
+
+    with ``R`` a ``(units, units)`` table of learning rates (``lr`` on the winner's neighbourhood, 0 elsewhere),
+    applied as one in-place ``addcmul_`` that reuses the difference computed for the distances.
+
+    Args:
+        units, dim, filters, generator, device, dtype: as for :class:`Clusterer`.
+        neighbourhood: ``(units, units)`` bool, ``[k, i]`` True where unit ``i`` learns when ``k`` wins
+            (the diagonal must be True).
+        lr: the learning rate (``0 < lr <= 1``).
+    """
+
+    _rates: Tensor
+    _neighbours: Tensor
+
+    def __init__(
+        self,
+        units: int,
+        dim: int,
+        *,
+        neighbourhood: Tensor,
+        lr: float,
+        filters: int = 1,
+        generator: torch.Generator | None = None,
+        device: torch.device | str | None = None,
+        dtype: torch.dtype | None = None,
+    ) -> None:
+        super().__init__(units, dim, filters=filters, generator=generator, device=device, dtype=dtype)
+        self.lr = check_rate("lr", lr)
+        learns = neighbourhood.to(device=self.weight.device, dtype=torch.bool)
+        rates = learns.to(self.weight.dtype) * self.lr
+        self.register_buffer("_rates", rates.unsqueeze(2).contiguous(), persistent=False)
+        eye = torch.eye(units, dtype=torch.bool, device=self.weight.device)
+        self.register_buffer("_neighbours", learns & ~eye, persistent=False)
+
+    def neighbour_table(self) -> Tensor:
+        return self._neighbours
+
+    def neighbours(self, winner: Tensor) -> Tensor:
+        return self._neighbours.index_select(0, winner)
+
+    def _learn(self, x: Tensor) -> tuple[Tensor, Tensor]:
+        diff, d2 = squared_distances(x, self.weight)
+        winner = self._best(d2, largest=False)
+        if self.training:
+            self.weight.addcmul_(self._rates.index_select(0, winner), diff)
+        return winner, self._no_units
+
+    def _winner(self, x: Tensor) -> Tensor:
+        return self._best(squared_distances(x, self.weight)[1], largest=False)
+
+    def extra_repr(self) -> str:
+        return f"{super().extra_repr()}, lr={self.lr}"
+
+
+def check_rate(name: str, value: float) -> float:
+    """``value`` as a float, if ``0 < value <= 1``; otherwise ValueError.
+
+    >>> check_rate("lr", 0.25)
+    0.25
+    """
+    number = float(value)
+    if not 0 < number <= 1:
+        raise ValueError(f"{name}: expected a rate in (0, 1], got {value!r}")
+    return number
