@@ -1,0 +1,37 @@
+; 1 ms tick on output compare 4: the millisecond clock, sampling, and the link watchdog.
+        .include "regs.inc"
+        .section .text
+        .globl tick_isr
+
+tick_isr:
+        ldd TOC4
+        addd #TICK_CYCLES
+        std TOC4
+        ldaa #OC4F
+        staa TFLG1
+        ldx ms
+        inx
+        stx ms
+        ldx sample_left
+        dex
+        stx sample_left
+        bne 1f
+        ldx period              ; sampling instant: time and the four A/D results
+        stx sample_left
+        ldd ms
+        std sample_time
+        ldd ADR1
+        std sample_adc
+        ldd ADR1+2
+        std sample_adc+2
+        bset *pending #P_SENSORS
+1:      ldx wdog_left
+        beq 2f
+        dex
+        stx wdog_left
+        bne 2f
+        jsr motors_off          ; no WHEELS or STOP for watchdog_ms
+        bset *flags #F_WATCHDOG
+        ldx #counters+C_TRIPS
+        jsr count
+2:      rti
