@@ -1,0 +1,210 @@
+"""The light world: sampling, time-driven lights, determinism, batch independence, state, errors."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from sims.drive import DifferentialDrive
+from sims.lights import LightBank, LightSpec
+from sims.sensors import LightSensors
+from sims.world import LightWorld
+
+F64 = torch.float64
+INF = math.inf
+
+NOISY = {
+    "drive": DifferentialDrive(wheel_noise=0.05),
+    "sensors": LightSensors(noise_lsb=1.5),
+    "sample_jitter": 0.004,
+}
+
+
+def scene(variant: int) -> list[LightSpec]:
+    """A different mixture of lights for each variant number."""
+    lights = [
+        LightSpec(bearing_deg=90.0 * variant, distance=1.0 + 0.1 * variant, schedule=((0.525, 7.525),)),
+        LightSpec(kind="flashing", bearing_deg=45.0 + 30 * variant, distance=1.5, period=0.4, duty=0.5,
+                  schedule=((2.025 + variant * 0.1, INF),)),
+        LightSpec(kind="pattern", position=(-1.0, 0.5 * variant), pattern=(0.1, 0.1, 0.3, 0.2)),
+    ]
+    return lights[: 1 + variant % 3]
+
+
+def commands(step: int, batch: int) -> torch.Tensor:
+    """A deterministic drive schedule: straight, spins both ways, arcs, stops; differing per world."""
+    rows = []
+    for b in range(batch):
+        phase = (step // 15 + b) % 5
+        rows.append([(0.5, 0.5), (-1.0, 1.0), (1.0, -1.0), (0.3, 0.8), (0.0, 0.0)][phase])
+    return torch.tensor(rows, dtype=F64)
+
+
+def run(world: LightWorld, samples: int = 200) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    readings, stamps, poses = [], [], []
+    for step in range(samples):
+        world.set_wheels(commands(step, world.batch_size)[: world.batch_size])
+        frame = world.sample()
+        readings.append(frame.readings)
+        stamps.append(frame.timestamp)
+        poses.append(world.pose.clone())
+    return torch.stack(readings), torch.stack(stamps), torch.stack(poses)
+
+
+def test_sampling_clock_and_readings_without_noise() -> None:
+    lamp = LightSpec(bearing_deg=180.0, distance=1.0, intensity=0.6, schedule=((0.125, INF),))
+    world = LightWorld([[lamp]], sensors=LightSensors(ambient=0.2))
+    first, second, third = (world.sample() for _ in range(3))
+    assert [float(f.timestamp[0]) for f in (first, second, third)] == pytest.approx([0.05, 0.10, 0.15])
+    assert first.timestamp.dtype == F64 and first.readings.dtype == torch.get_default_dtype()
+    assert (first.readings * 255).round().tolist() == [[51.0] * 4]  # 0.2 * 255
+    # light behind: ambient 0.2 + 0.6 / 2 on sensor 2 (fall-off 1/2 at 1 m)
+    assert (third.readings * 255).round().tolist() == [[51.0, 51.0, 128.0, 51.0]]
+    assert world.samples.tolist() == [3] and world.steps.tolist() == [3]
+
+
+def test_sense_has_no_side_effects() -> None:
+    world = LightWorld([scene(1)], **NOISY)  # type: ignore[arg-type]
+    world.sample()
+    assert torch.equal(world.sense(), world.sense())
+    assert world.samples.tolist() == [1]
+
+
+@pytest.mark.parametrize("jitter", [0.0, 0.01])
+def test_lights_follow_simulated_time_not_steps(jitter: float) -> None:
+    """At every sample, lit() equals the light evaluated at the world's own clock, whatever the steps were."""
+    lights = scene(2)
+    world = LightWorld([lights], sample_jitter=jitter, sample_period=0.03)
+    alone = LightBank([lights])
+    intervals = []
+    for step in range(300):
+        if step % 7 == 0:
+            world.step(0.013)  # extra steps between samples change nothing about the lights
+        world.sample()
+        intervals.append(float(world.time[0]))
+        assert torch.equal(world.lit(), alone.lit(world.time.clone()))
+    gaps = torch.diff(torch.tensor(intervals, dtype=F64))
+    if jitter:
+        assert float(gaps.std()) > 0.005 and float(gaps.min()) > 0
+    # and the light's state is the same at the same time reached by other steps
+    other = LightWorld([lights])
+    other.step(float(world.time[0]))
+    assert torch.equal(other.lit(), world.lit())
+
+
+def test_flash_samples_exactly_four_on_four_off() -> None:
+    slow = LightSpec(kind="flashing", bearing_deg=0.0, distance=1.0, period=0.4, schedule=((3.025, INF),))
+    world = LightWorld([[slow]])
+    lit = []
+    for _ in range(60 * 20):
+        world.sample()
+        lit.append(bool(world.lit()[0, 0]))
+    pattern = "".join("1" if on else "0" for on in lit[60:])  # from t = 3.05 on
+    assert pattern == "11110000" * (len(pattern) // 8) + pattern[: len(pattern) % 8]
+    assert not any(lit[:60])
+
+
+def test_same_seed_same_run_bit_for_bit() -> None:
+    worlds = [[scene(v) for v in range(4)], [scene(v) for v in range(4)]]
+    a = run(LightWorld(worlds[0], seeds=[5, 6, 7, 8], **NOISY))  # type: ignore[arg-type]
+    b = run(LightWorld(worlds[1], seeds=[5, 6, 7, 8], **NOISY))  # type: ignore[arg-type]
+    for x, y in zip(a, b, strict=True):
+        assert torch.equal(x, y)
+    c = run(LightWorld(worlds[0], seeds=[5, 6, 7, 9], **NOISY))  # type: ignore[arg-type]
+    assert torch.equal(a[0][:, :3], c[0][:, :3]) and not torch.equal(a[0][:, 3], c[0][:, 3])
+
+
+def test_a_world_in_a_batch_runs_exactly_as_alone() -> None:
+    batch = 9
+    lights = [scene(v) for v in range(batch)]
+    seeds = [11 * v + 3 for v in range(batch)]
+    poses = torch.tensor([[0.1 * v, -0.05 * v, 0.3 * v] for v in range(batch)], dtype=F64)
+    together = run(LightWorld(lights, seeds=seeds, initial_pose=poses, **NOISY))  # type: ignore[arg-type]
+    for b in range(batch):
+        alone_world = LightWorld([lights[b]], seeds=[seeds[b]], initial_pose=poses[b], **NOISY)  # type: ignore[arg-type]
+        readings, stamps, path = [], [], []
+        for step in range(together[0].shape[0]):
+            alone_world.set_wheels(commands(step, batch)[b : b + 1])
+            frame = alone_world.sample()
+            readings.append(frame.readings)
+            stamps.append(frame.timestamp)
+            path.append(alone_world.pose.clone())
+        assert torch.equal(together[0][:, b], torch.cat(readings)), f"world {b}: readings differ"
+        assert torch.equal(together[1][:, b], torch.cat(stamps)), f"world {b}: timestamps differ"
+        assert torch.equal(together[2][:, b], torch.cat(path)), f"world {b}: poses differ"
+
+
+def test_noise_is_present_and_streams_are_independent() -> None:
+    lamp = [LightSpec(bearing_deg=0.0, distance=1.0)]
+    quiet = run(LightWorld([lamp], seeds=[1]), samples=50)
+    noisy = run(LightWorld([lamp], seeds=[1], sensors=LightSensors(noise_lsb=2.0)), samples=50)
+    assert not torch.equal(quiet[0], noisy[0])
+    assert torch.equal(quiet[2], noisy[2])  # sensor noise leaves the motion alone
+    assert float((quiet[0] - noisy[0]).abs().max()) * 255 <= 10
+    # wheel noise changes the motion but not the sensor noise draws
+    both = LightWorld([lamp], seeds=[1], sensors=LightSensors(noise_lsb=2.0), drive=DifferentialDrive(wheel_noise=0.1))
+    wobbly = run(both, samples=50)
+    assert not torch.equal(wobbly[2], noisy[2])
+    assert torch.equal(wobbly[1], noisy[1])
+
+
+def test_turning_by_the_nominal_rate_faces_the_light() -> None:
+    lamp = LightSpec(bearing_deg=-90.0, distance=1.0)
+    world = LightWorld([[lamp]])
+    assert world.light_angles()[0].tolist() == pytest.approx([-math.pi / 2])
+    world.set_wheels(torch.tensor([[1.0, -1.0]]))
+    world.step(math.pi / 2 / world.drive.nominal_turn_rate)
+    assert world.true_heading.tolist() == pytest.approx([-math.pi / 2])
+    assert world.light_angles()[0].tolist() == pytest.approx([0.0], abs=1e-12)
+    assert int(world.counts().argmax()) == 0
+
+
+def test_reset_replays_and_state_dict_round_trips() -> None:
+    world = LightWorld([scene(0), scene(1)], seeds=[4, 2], **NOISY)  # type: ignore[arg-type]
+    first = run(world, samples=40)
+    saved = {k: v.clone() for k, v in world.state_dict().items()}
+    later = run(world, samples=30)
+    world.reset()
+    assert torch.equal(run(world, samples=40)[0], first[0])
+    twin = LightWorld([scene(0), scene(1)], seeds=[0, 0], **NOISY)  # type: ignore[arg-type]
+    twin.load_state_dict(saved)
+    assert torch.equal(run(twin, samples=30)[0], later[0])
+    assert "worlds=2, lights=2" in repr(world)
+
+
+def test_ragged_worlds_and_seed_defaults() -> None:
+    world = LightWorld([[], scene(2)])
+    assert world.seeds.tolist() == [0, 1] and world.lights.lights == 3
+    assert world.lit().shape == (2, 3) and not bool(world.switched_on()[0].any())
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda w: w.set_wheels(torch.ones(2, 2)), r"shape \(1, 2\)"),
+        (lambda w: w.set_wheels(torch.tensor([[1.5, 0.0]])), r"in \[-1, 1\]"),
+        (lambda w: w.set_wheels(torch.tensor([[math.nan, 0.0]])), "finite"),
+        (lambda w: w.step(-0.1), ">= 0"),
+    ],
+)
+def test_bad_commands_are_refused(call: object, message: str) -> None:
+    world = LightWorld([scene(0)])
+    with pytest.raises(ValueError, match=message):
+        call(world)  # type: ignore[operator]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"seeds": [1, 2]}, "1 integers"),
+        ({"seeds": [1.5]}, "1 integers"),
+        ({"initial_pose": [0.0, 1.0]}, r"shape \(3,\)"),
+        ({"sample_period": 0.0}, "sample_period"),
+        ({"sample_jitter": -1.0}, "sample_jitter"),
+    ],
+)
+def test_bad_worlds_are_refused(kwargs: dict[str, object], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        LightWorld([scene(0)], **kwargs)  # type: ignore[arg-type]
