@@ -1,0 +1,365 @@
+"""The host's side of protocol v1, sans-I/O: handshake, sequence numbers, robot time, liveness, requests.
+
+:class:`HostLink` holds no port and reads no clock. The caller passes the bytes read from the
+robot with the host time they were read (any monotonic clock, in seconds), calls :meth:`HostLink.tick`
+now and then to let time pass, and writes whatever :meth:`HostLink.data_to_send` returns. Out come
+:class:`LinkEvent` objects: sensor samples on the robot's unwrapped clock, the robot's ``HELLO``,
+detected resets, link state changes, request results.
+
+* **Sequence numbers**: every frame sent gets the next 8-bit ``seq``; :meth:`HostLink.connect` starts again
+  from 0 (as after opening the port).
+* **Robot time**: the robot's 16-bit millisecond counter is unwrapped, ``t += (time_ms - last) mod 65536``,
+  so it never goes back; after a robot reset it continues from where it was.
+* **Liveness**: any valid frame counts. *up* while frames arrive, *stale* after ``stale_periods``
+  sample periods without one, *down* after ``down_after_s``; each change is one :class:`LinkChange`
+  event (and one log line). A frame after *stale* or *down* brings the link back *up*.
+* **Resets**: a ``HELLO`` with reason 1, or a ``SENSORS`` frame with the ``RESET`` flag after the
+  handshake (the ``HELLO`` was lost), is a :class:`RobotReset`; the host then asks for a ``HELLO``.
+* **Requests** (``HELLO_REQ``, ``CONFIG``, ``STATUS_REQ``) are stop-and-wait: one at a time, sent again
+  after ``request_timeout_s`` without an answer, given up after ``request_retries`` more tries
+  (:class:`RequestFailed`). ``WHEELS`` and ``STOP`` are never retried: the latest wins.
+
+>>> from bridge.protocol.robot_link import RobotLink
+>>> host = HostLink()
+>>> host.connect(now=0.0)
+>>> robot = RobotLink(sensors=4)
+>>> robot.receive(host.data_to_send(), now_ms=0)
+>>> robot.send_sample((1, 2, 3, 4))
+>>> for event in host.receive(robot.data_to_send(), now=0.06):
+...     print(type(event).__name__)
+LinkChange
+RobotReset
+Handshake
+Sample
+>>> host.handshaken, host.state
+(True, <LinkState.UP: 'up'>)
+>>> [type(e).__name__ for e in host.tick(now=0.3)], host.state
+(['LinkChange'], <LinkState.STALE: 'stale'>)
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+from collections import deque
+from dataclasses import dataclass
+
+from bridge.protocol.codec import DecoderCounters, FrameDecoder, encode_frame
+from bridge.protocol.messages import (
+    DEFAULT_SAMPLE_PERIOD_MS,
+    Config,
+    ConfigAck,
+    Direction,
+    Flags,
+    Hello,
+    HelloReason,
+    HelloRequest,
+    HostMessage,
+    Message,
+    Sensors,
+    Status,
+    StatusRequest,
+    Stop,
+    Wheels,
+)
+
+__all__ = [
+    "ConfigDone",
+    "Handshake",
+    "HostLink",
+    "LinkChange",
+    "LinkEvent",
+    "LinkState",
+    "RequestFailed",
+    "RobotReset",
+    "Sample",
+    "StatusReport",
+    "unwrap_ms",
+]
+
+logger = logging.getLogger(__name__)
+
+Request = HelloRequest | Config | StatusRequest
+
+
+def unwrap_ms(last: int, time_ms: int) -> int:
+    """The unwrapped time of a 16-bit stamp ``time_ms`` that follows the unwrapped time ``last``.
+
+    >>> unwrap_ms(65500, 20)
+    65556
+    """
+    return last + (time_ms - last) % 65536
+
+
+class LinkState(enum.Enum):
+    """How the host sees the link."""
+
+    DOWN = "down"  #: no valid frame for ``down_after_s`` (or none yet)
+    UP = "up"  #: valid frames arriving
+    STALE = "stale"  #: no valid frame for ``stale_periods`` sample periods
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One ``SENSORS`` frame, its stamp unwrapped to robot milliseconds."""
+
+    seq: int
+    robot_ms: int
+    cmd_seq: int
+    flags: Flags
+    readings: tuple[int, ...]
+
+    @property
+    def robot_s(self) -> float:
+        """The robot time of the sample, in seconds."""
+        return self.robot_ms / 1000
+
+
+@dataclass(frozen=True)
+class Handshake:
+    """The robot answered a ``HELLO_REQ``: its version, firmware, sensor count and timing."""
+
+    hello: Hello
+
+
+@dataclass(frozen=True)
+class RobotReset:
+    """The robot reset under the host: ``hello`` is its ``HELLO`` with reason 1, or ``None`` if only its
+    ``RESET`` flag showed it."""
+
+    hello: Hello | None
+
+
+@dataclass(frozen=True)
+class LinkChange:
+    """The link went from ``previous`` to ``state`` at host time ``at``."""
+
+    state: LinkState
+    previous: LinkState
+    at: float
+
+
+@dataclass(frozen=True)
+class ConfigDone:
+    """The robot answered a ``CONFIG``: ``ack.result`` says whether it was applied."""
+
+    ack: ConfigAck
+
+
+@dataclass(frozen=True)
+class StatusReport:
+    """The robot's own counters, the answer to a ``STATUS_REQ``."""
+
+    status: Status
+
+
+@dataclass(frozen=True)
+class RequestFailed:
+    """``request`` got no answer after ``attempts`` sends."""
+
+    request: Request
+    attempts: int
+
+
+LinkEvent = Sample | Handshake | RobotReset | LinkChange | ConfigDone | StatusReport | RequestFailed
+
+
+@dataclass
+class _Pending:
+    request: Request
+    attempts: int
+    deadline: float
+
+
+def _answers(request: Request, message: Message) -> bool:
+    if isinstance(request, HelloRequest):
+        return isinstance(message, Hello) and message.reason == HelloReason.REQUESTED
+    if isinstance(request, Config):
+        return isinstance(message, ConfigAck) and message.key == request.key
+    return isinstance(message, Status)
+
+
+class HostLink:
+    """The protocol state of the host's end of one link.
+
+    Args:
+        baudrate: the line's baud rate, for the frame timeout.
+        stale_periods: sample periods without a frame before the link is *stale* (default 3).
+        down_after_s: seconds without a frame before the link is *down* (default 1 s; keep it
+            above ``stale_periods`` sample periods).
+        request_timeout_s: how long to wait for the answer to a request before sending it again
+            (default 0.25 s: a few frame times and a sample period, the robot answers at once).
+        request_retries: sends after the first before a request is given up (default 3).
+
+    Attributes:
+        state: the :class:`LinkState`.
+        hello: the last ``HELLO`` received (``None`` before any).
+        handshaken: a ``HELLO`` answered our ``HELLO_REQ`` since the last connect or reset.
+        flags: the robot's flags in the last ``SENSORS`` frame.
+        counters: what the receiver dropped (shared with its :class:`FrameDecoder`).
+    """
+
+    def __init__(
+        self,
+        *,
+        baudrate: int = 9600,
+        stale_periods: float = 3.0,
+        down_after_s: float = 1.0,
+        request_timeout_s: float = 0.25,
+        request_retries: int = 3,
+    ) -> None:
+        for name, value in (
+            ("stale_periods", stale_periods),
+            ("down_after_s", down_after_s),
+            ("request_timeout_s", request_timeout_s),
+        ):
+            if not value > 0:
+                raise ValueError(f"HostLink: expected {name} > 0, got {value!r}")
+        if not isinstance(request_retries, int) or request_retries < 0:
+            raise ValueError(
+                f"HostLink: expected request_retries as an integer >= 0, got {request_retries!r}"
+            )
+        self.decoder = FrameDecoder(Direction.ROBOT_TO_HOST, baudrate)
+        self.stale_periods = stale_periods
+        self.down_after_s = down_after_s
+        self.request_timeout_s = request_timeout_s
+        self.request_retries = request_retries
+        self.state = LinkState.DOWN
+        self.hello: Hello | None = None
+        self.handshaken = False
+        self.flags = Flags(0)
+        self._seq = 0
+        self._outbox = bytearray()
+        self._requests: deque[Request] = deque()
+        self._pending: _Pending | None = None
+        self._last_frame_at: float | None = None
+        self._epoch_ms = 0  # robot time at the robot's last reset
+        self._counter_ms: int | None = None  # the robot's counter since then, unwrapped
+
+    def __repr__(self) -> str:
+        return f"HostLink(state={self.state.value}, handshaken={self.handshaken}, counters={self.counters})"
+
+    @property
+    def counters(self) -> DecoderCounters:
+        return self.decoder.counters
+
+    @property
+    def stale_after_s(self) -> float:
+        """Seconds without a frame before *stale*: ``stale_periods`` of the robot's sample period."""
+        period_ms = self.hello.sample_period_ms if self.hello else DEFAULT_SAMPLE_PERIOD_MS
+        return self.stale_periods * period_ms / 1000
+
+    def connect(self, now: float) -> None:
+        """Start over on a freshly opened port: ``STOP`` first, then a ``HELLO_REQ``."""
+        self.decoder.reset()
+        self._seq = 0
+        self._outbox.clear()
+        self._requests.clear()
+        self._pending = None
+        self.handshaken = False
+        self.send(Stop())
+        self.request(HelloRequest(), now)
+
+    def send(self, message: Wheels | Stop) -> None:
+        """Queue a latest-wins command (never retried)."""
+        self._send(message)
+
+    def request(self, message: Request, now: float) -> None:
+        """Queue a request; it is sent when the ones before it are answered or given up."""
+        self._requests.append(message)
+        self._next_request(now)
+
+    def data_to_send(self) -> bytes:
+        """The bytes to write to the robot, in order; each call returns what was queued since the last."""
+        data = bytes(self._outbox)
+        self._outbox.clear()
+        return data
+
+    def receive(self, data: bytes, now: float) -> list[LinkEvent]:
+        """The events brought by ``data``, read from the robot at host time ``now``."""
+        frames = self.decoder.feed(data, now)
+        events: list[LinkEvent] = []
+        if frames:
+            self._last_frame_at = now
+            self._change(LinkState.UP, now, events)
+        for frame in frames:
+            self._handle(frame.seq, frame.message, now, events)
+        events += self.tick(now)
+        return events
+
+    def tick(self, now: float) -> list[LinkEvent]:
+        """The events of time passing until host time ``now``: liveness changes, request retries."""
+        events: list[LinkEvent] = []
+        self.decoder.feed(b"", now)
+        if self._last_frame_at is not None:
+            silent = now - self._last_frame_at
+            if silent >= self.down_after_s:
+                self._change(LinkState.DOWN, now, events)
+            elif silent >= self.stale_after_s:
+                self._change(LinkState.STALE, now, events)
+        pending = self._pending
+        if pending is not None and now >= pending.deadline:
+            if pending.attempts > self.request_retries:
+                self._pending = None
+                events.append(RequestFailed(pending.request, pending.attempts))
+                logger.warning("no answer to %s after %d tries", pending.request, pending.attempts)
+                self._next_request(now)
+            else:
+                self._send_request(pending, now)
+        return events
+
+    def _send(self, message: HostMessage) -> None:
+        self._outbox += encode_frame(message, self._seq)
+        self._seq = (self._seq + 1) % 256
+
+    def _next_request(self, now: float) -> None:
+        if self._pending is None and self._requests:
+            self._pending = _Pending(self._requests.popleft(), attempts=0, deadline=now)
+            self._send_request(self._pending, now)
+
+    def _send_request(self, pending: _Pending, now: float) -> None:
+        self._send(pending.request)
+        pending.attempts += 1
+        pending.deadline = now + self.request_timeout_s
+
+    def _change(self, state: LinkState, now: float, events: list[LinkEvent]) -> None:
+        if state is not self.state:
+            events.append(LinkChange(state, self.state, now))
+            logger.info("link %s -> %s", self.state.value, state.value)
+            self.state = state
+
+    def _handle(self, seq: int, message: Message, now: float, events: list[LinkEvent]) -> None:
+        pending = self._pending
+        if pending is not None and _answers(pending.request, message):
+            self._pending = None
+            self._next_request(now)
+        if isinstance(message, Sensors):
+            if message.flags & Flags.RESET and self.handshaken:
+                self._reset(None, now, events)
+            last = self._counter_ms
+            self._counter_ms = message.time_ms if last is None else unwrap_ms(last, message.time_ms)
+            self.flags = Flags(message.flags)
+            robot_ms = self._epoch_ms + self._counter_ms
+            events.append(Sample(seq, robot_ms, message.cmd_seq, self.flags, message.readings))
+        elif isinstance(message, Hello):
+            self.hello = message
+            if message.reason == HelloReason.RESET:
+                self._reset(message, now, events)
+            else:
+                self.handshaken = True
+                events.append(Handshake(message))
+        elif isinstance(message, ConfigAck):
+            events.append(ConfigDone(message))
+        elif isinstance(message, Status):
+            events.append(StatusReport(message))
+
+    def _reset(self, hello: Hello | None, now: float, events: list[LinkEvent]) -> None:
+        events.append(RobotReset(hello))
+        logger.warning("the robot reset")
+        self.handshaken = False
+        if self._counter_ms is not None:
+            # The robot's counter restarted from 0: robot time goes on from the last sample.
+            self._epoch_ms += self._counter_ms
+            self._counter_ms = None
+        if not (self._pending and isinstance(self._pending.request, HelloRequest)):
+            self.request(HelloRequest(), now)
