@@ -68,12 +68,30 @@ def build(out_dir: Path, source_dir: Path = FIRMWARE_DIR) -> Path:
     for source in SOURCES:
         obj = out_dir / Path(source).with_suffix(".o").name
         lst = obj.with_suffix(".lst")
-        _tool("m68hc11-as", "-m68hc11", f"-a={lst}", "-I", str(source_dir), "-o", str(obj),
-              str(source_dir / source), cwd=source_dir)
+        _tool(
+            "m68hc11-as",
+            "-m68hc11",
+            f"-a={lst}",
+            "-I",
+            str(source_dir),
+            "-o",
+            str(obj),
+            str(source_dir / source),
+            cwd=source_dir,
+        )
         objects.append(str(obj))
     elf = out_dir / "neotaxis.elf"
-    _tool("m68hc11-ld", "-T", str(source_dir / LINKER_SCRIPT), "-Map", str(out_dir / MAP_NAME),
-          "-o", str(elf), *objects, cwd=out_dir)
+    _tool(
+        "m68hc11-ld",
+        "-T",
+        str(source_dir / LINKER_SCRIPT),
+        "-Map",
+        str(out_dir / MAP_NAME),
+        "-o",
+        str(elf),
+        *objects,
+        cwd=out_dir,
+    )
     image = out_dir / IMAGE_NAME
     _tool("m68hc11-objcopy", "-O", "srec", elf.name, image.name, cwd=out_dir)
     return image

@@ -67,6 +67,7 @@ rx_timeout:
 frame_in:
         jsr cobs_decode
         bcs framing
+        ldab rx_len
         decb                    ; body: type | seq | payload | crc_lo | crc_hi at rxbuf+1
         cmpb #4
         blo framing

@@ -45,6 +45,19 @@ class Image:
         return (self.data[address] << 8) | self.data[address + 1]
 
 
+def image_of(chunks: dict[int, bytes], start: int | None = None) -> Image:
+    """An image from ``{address: bytes}`` chunks (small test programs).
+
+    >>> image_of({0xFFFE: bytes([0xD0, 0x00])}).word(0xFFFE) == 0xD000
+    True
+    """
+    data = {}
+    for address, chunk in chunks.items():
+        for offset, byte in enumerate(chunk):
+            data[(address + offset) & 0xFFFF] = byte
+    return Image(data=data, start=start)
+
+
 def parse_srecords(text: str) -> Image:
     """The image described by S-record ``text`` (S0/S1/S5/S9 records).
 
@@ -59,13 +72,17 @@ def parse_srecords(text: str) -> Image:
         if not line:
             continue
         if len(line) < 10 or line[0] != "S":
-            raise SRecordError(f"line {number}: expected an S-record 'S<type><count><address>...', got {line!r}")
+            raise SRecordError(
+                f"line {number}: expected an S-record 'S<type><count><address>...', got {line!r}"
+            )
         try:
             raw = bytes.fromhex(line[2:])
         except ValueError as error:
             raise SRecordError(f"line {number}: expected hexadecimal digits after {line[:2]!r}") from error
         if raw[0] != len(raw) - 1:
-            raise SRecordError(f"line {number}: count byte says {raw[0]} bytes, the record has {len(raw) - 1}")
+            raise SRecordError(
+                f"line {number}: count byte says {raw[0]} bytes, the record has {len(raw) - 1}"
+            )
         if (sum(raw) & 0xFF) != 0xFF:
             raise SRecordError(f"line {number}: checksum mismatch")
         kind = line[1]

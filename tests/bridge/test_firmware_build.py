@@ -17,7 +17,7 @@ needs_toolchain = pytest.mark.skipif(
 
 EPROM = range(0xD000, 0xFFC0)
 VECTORS = range(0xFFC0, 0x10000)
-RAM = range(0x0000, 0x0100)
+RAM = range(0x0100)
 SCI_VECTOR, OC4_VECTOR, RESET_VECTOR = 0xFFD6, 0xFFE2, 0xFFFE
 
 
@@ -31,7 +31,9 @@ def built(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def map_sections(map_text: str) -> dict[str, range]:
     """Output sections of a GNU ld map: name -> address range."""
     sections = {}
-    for name, address, size in re.findall(r"^(\.\w+)\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)", map_text, re.M):
+    for name, address, size in re.findall(
+        r"^(\.\w+)\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)", map_text, re.MULTILINE
+    ):
         sections[name] = range(int(address, 16), int(address, 16) + int(size, 16))
     return sections
 
@@ -69,7 +71,9 @@ def test_committed_image_lies_in_eprom_with_its_vectors() -> None:
     assert image.word(SCI_VECTOR) != image.start and image.word(OC4_VECTOR) != image.start
 
 
-def test_build_without_toolchain_says_what_to_install(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+def test_build_without_toolchain_says_what_to_install(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
     monkeypatch.setenv("PATH", str(tmp_path))
     with pytest.raises(ToolchainMissing, match="binutils-m68hc1x"):
         build(tmp_path)

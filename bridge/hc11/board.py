@@ -1,0 +1,236 @@
+"""The emulated board: the ``m68hc11`` CPU core, our peripherals on its memory hooks, our interrupts.
+
+A 68HC711E9 in single-chip mode: RAM at ``$0000``, registers at ``$1000-$103F`` (:mod:`.registers`),
+EPROM at ``$D000-$FFFF`` with the vectors at the top. The package is a CPU core only; everything else is
+this layer, through the core's public interface (registers, ``mem``, ``step()``, ``cycles``, hooks):
+
+* Peripherals (:mod:`.timer`, :mod:`.sci`, :mod:`.adc`, :mod:`.motors`, :mod:`.cop`, :mod:`.option`)
+  compute their state lazily from the cycle counter: at every access to one of their registers, and
+  when the cycle of their next event is reached.
+* Interrupts are delivered here: the pending source of highest priority (the timer's, then the SCI) is
+  taken between instructions when the I bit is clear. The context (PC, Y, X, A, B, CCR) is pushed by
+  writing memory at SP, I is set, PC is loaded from the vector, and the entry costs
+  :data:`INTERRUPT_CYCLES`.
+
+Workarounds for the defects of ``m68hc11`` 0.2.0, each tested in ``tests/bridge/test_hc11_board.py``:
+
+* The idle mechanism is **WAI with our own wake-up**: WAI stacks the context and sets ``waiting``; the
+  board then skips the cycle counter ahead to the next peripheral event and, when an interrupt is
+  taken, only loads the vector (the context is on the stack already). The package's own timer, which
+  stacks the context a second time after WAI, is never enabled, and ``run()`` (which clears
+  ``waiting``) and ``call()`` (no timer, no cycles for interrupts) are never used.
+* Reset fetches PC from the vector at ``$FFFE`` (``$FFFA`` after a COP timeout) and sets CCR to ``$D0``.
+* Writes to the EPROM are ignored (counted in :attr:`Board.rom_writes`), as on the chip.
+* An illegal opcode traps through ``$FFF8`` with the context stacked, instead of raising.
+* Our hooks are installed first, so they win over any later one.
+
+>>> from bridge.hc11.srecord import image_of
+>>> program = bytes.fromhex("8E00FF 0E 3E 20FD")         # lds #$FF; cli; loop: wai; bra loop
+>>> board = Board(image_of({0xD000: program, 0xFFFE: bytes([0xD0, 0x00])}), cop_enabled=False)
+>>> board.run_until(1000)
+>>> board.instructions, board.cpu.waiting, hex(board.cpu.sp), board.idle_cycles > 900
+(3, True, '0xf6', True)
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+from m68hc11 import HC11, IllegalOpcode
+
+from bridge.hc11.adc import Adc
+from bridge.hc11.cop import Cop
+from bridge.hc11.motors import MotorOutputs
+from bridge.hc11.option import OptionRegister
+from bridge.hc11.registers import (
+    E_CLOCK_HZ,
+    REGISTER_BASE,
+    REGISTER_END,
+    VECTOR_COP,
+    VECTOR_ILLEGAL,
+    VECTOR_RESET,
+    Peripheral,
+    Reader,
+    Writer,
+)
+from bridge.hc11.sci import Sci
+from bridge.hc11.srecord import Image
+from bridge.hc11.timer import Timer
+
+EPROM_START = 0xD000
+#: E cycles to stack the context and fetch the vector
+INTERRUPT_CYCLES = 12
+CCR_AT_RESET = 0xD0  # S, X and I set
+_I_BIT = 0x10
+
+
+class Board:
+    """A 68HC711E9 board running ``image``.
+
+    Args:
+        image: the firmware (data bytes and addresses); loaded into memory as is.
+        cop_enabled: the COP watchdog runs (CONFIG's NOCOP programmed to 0), as the firmware expects.
+        ram_fill: the byte every RAM location holds at power-on (real RAM holds garbage; tests paint it).
+
+    Attributes:
+        cpu: the ``m68hc11.HC11`` core.
+        timer, sci, adc, motors, cop, option: the peripherals.
+        instructions: instructions executed; ``cpu.cycles`` counts E cycles.
+        idle_cycles: cycles skipped while the CPU waited in WAI.
+        interrupts: taken interrupts by vector; resets: resets by vector (power-on included).
+        rom_writes: ignored writes to the EPROM; illegal_opcodes: traps through ``$FFF8``.
+    """
+
+    def __init__(self, image: Image, *, cop_enabled: bool = True, ram_fill: int = 0x00) -> None:
+        self.cpu = HC11(ram_fill=ram_fill)
+        for address, data in image.segments():
+            self.cpu.load(data, address)
+        self.option = OptionRegister()
+        self.cop = Cop(self.option, enabled=cop_enabled)
+        self.timer = Timer()
+        self.sci = Sci()
+        self.adc = Adc(self.option)
+        self.motors = MotorOutputs(self.timer)
+        # interrupt priority order: the timer's sources, then the SCI
+        self._peripherals: list[Peripheral] = [
+            self.timer,
+            self.sci,
+            self.adc,
+            self.motors,
+            self.option,
+            self.cop,
+        ]
+        self._registers: dict[int, tuple[Peripheral, Reader | None, Writer | None]] = {}
+        for peripheral in self._peripherals:
+            for offset, (read, write) in peripheral.registers().items():
+                self._registers[offset] = (peripheral, read, write)
+        self.cpu.on_read(REGISTER_BASE, REGISTER_END, self._read_register)
+        self.cpu.on_write(REGISTER_BASE, REGISTER_END, self._write_register)
+        self.cpu.on_write(EPROM_START, 0xFFFF, self._write_eprom)
+        self.instructions = 0
+        self.idle_cycles = 0
+        self.interrupts: Counter[int] = Counter()
+        self.resets: Counter[int] = Counter()
+        self.rom_writes = 0
+        self.illegal_opcodes = 0
+        self._vector: int | None = None
+        self._next_event = 0
+        self.reset()
+
+    # -- execution -----------------------------------------------------------------------------------------
+    def reset(self, vector: int = VECTOR_RESET) -> None:
+        """Reset the chip: peripherals to their reset state, CCR to $D0, PC from ``vector``."""
+        cpu = self.cpu
+        for peripheral in self._peripherals:
+            peripheral.reset(cpu.cycles)
+        cpu.ccr = CCR_AT_RESET
+        cpu.waiting = cpu.stopped = False
+        cpu.pc = self._word(vector)
+        self.resets[vector] += 1
+        self._next_event = 0
+
+    def run_until(self, cycle: int) -> None:
+        """Run until the E-clock cycle counter reaches ``cycle``; waits in WAI are skipped, not stepped."""
+        cpu = self.cpu
+        step = cpu.step
+        while cpu.cycles < cycle:
+            if cpu.cycles >= self._next_event:
+                self._update()
+            if self._vector is not None and not cpu.ccr & _I_BIT:
+                self._interrupt(self._vector)
+            elif cpu.waiting or cpu.stopped:
+                wake = min(self._next_event, cycle)
+                self.idle_cycles += wake - cpu.cycles
+                cpu.cycles = wake
+            else:
+                try:
+                    step()
+                except IllegalOpcode:
+                    self._trap(VECTOR_ILLEGAL)
+                    self.illegal_opcodes += 1
+                self.instructions += 1
+
+    def run_for(self, seconds: float) -> None:
+        """Run ``seconds`` of emulated time."""
+        self.run_until(self.cpu.cycles + round(seconds * E_CLOCK_HZ))
+
+    @property
+    def seconds(self) -> float:
+        """Emulated time: E-clock cycles since power-on in seconds."""
+        return float(self.cpu.cycles / E_CLOCK_HZ)
+
+    def _update(self) -> None:
+        now = self.cpu.cycles
+        for peripheral in self._peripherals:
+            peripheral.sync(now)
+        if self.cop.expired(now):
+            self.cop.timeouts += 1
+            self.reset(VECTOR_COP)
+            now = self.cpu.cycles
+        self._vector = None
+        for peripheral in self._peripherals:
+            vector = peripheral.pending()
+            if vector is not None:
+                self._vector = vector
+                break
+        self._next_event = min(peripheral.next_event() for peripheral in self._peripherals)
+
+    def _interrupt(self, vector: int) -> None:
+        cpu = self.cpu
+        if cpu.waiting:
+            cpu.waiting = False  # WAI has stacked the context already
+            cpu.ccr |= _I_BIT
+            cpu.pc = self._word(vector)
+        else:
+            self._trap(vector)
+        self.interrupts[vector] += 1
+        self._next_event = 0
+
+    def _trap(self, vector: int) -> None:
+        """Stack the context as the chip does (PC low byte first, CCR last), mask, and vector."""
+        cpu = self.cpu
+        for byte in (
+            cpu.pc & 0xFF,
+            cpu.pc >> 8,
+            cpu.y & 0xFF,
+            cpu.y >> 8,
+            cpu.x & 0xFF,
+            cpu.x >> 8,
+            cpu.a,
+            cpu.b,
+            cpu.ccr,
+        ):
+            cpu.write8(cpu.sp, byte)
+            cpu.sp = (cpu.sp - 1) & 0xFFFF
+        cpu.ccr |= _I_BIT
+        cpu.pc = self._word(vector)
+        cpu.cycles += INTERRUPT_CYCLES
+
+    def _word(self, address: int) -> int:
+        memory: bytearray = self.cpu.mem
+        return (memory[address] << 8) | memory[address + 1]
+
+    # -- memory hooks ---------------------------------------------------------------------------------------
+    def _read_register(self, address: int) -> int:
+        entry = self._registers.get(address - REGISTER_BASE)
+        if entry is None or entry[1] is None:
+            return int(self.cpu.mem[address])
+        peripheral, read = entry[0], entry[1]
+        now = self.cpu.cycles
+        peripheral.sync(now)
+        self._next_event = 0
+        return int(read(now))
+
+    def _write_register(self, address: int, value: int) -> None:
+        entry = self._registers.get(address - REGISTER_BASE)
+        if entry is None or entry[2] is None:
+            self.cpu.mem[address] = value
+            return
+        peripheral, write = entry[0], entry[2]
+        now = self.cpu.cycles
+        peripheral.sync(now)
+        write(now, value)
+        self._next_event = 0
+
+    def _write_eprom(self, address: int, value: int) -> None:
+        self.rom_writes += 1
