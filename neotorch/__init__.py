@@ -2,17 +2,26 @@
 
 from neotorch.clusterer import Clusterer, ClusterStep, PrototypeClusterer
 from neotorch.habituation import Habituation
+from neotorch.lag_vector import LagVector
+from neotorch.neural_gas import NeuralGas
+from neotorch.novelty_filter import NoveltyFilter, NoveltyResult
 from neotorch.online_kmeans import OnlineKMeans
 from neotorch.ring_som import RingSOM
 from neotorch.robot import Robot, SensorFrame
+from neotorch.temporal_kohonen_map import TemporalKohonenMap
 
 __all__ = [
     "ClusterStep",
     "Clusterer",
     "Habituation",
+    "LagVector",
+    "NeuralGas",
+    "NoveltyFilter",
+    "NoveltyResult",
     "OnlineKMeans",
     "PrototypeClusterer",
     "RingSOM",
     "Robot",
     "SensorFrame",
+    "TemporalKohonenMap",
 ]

@@ -234,14 +234,17 @@ class Clusterer(nn.Module):
 
 
 class PrototypeClusterer(Clusterer):
-    r"""Competitive learning with a rate table indexed by the winner (the ring SOM and online K-means).
+    r"""Competitive learning with a rate table indexed by the winner (ring SOM, online K-means, TKM).
 
-    Winner ``k`` = the unit nearest to ``x`` (smallest squared Euclidean distance); in training every unit moves by
+    By default the winner ``k`` is the unit nearest to ``x`` (smallest squared Euclidean distance) and in training
+    every unit moves by
 
     .. math:: w_i \leftarrow w_i + R_{k i} (x - w_i),
 
     with ``R`` a ``(units, units)`` table of learning rates (``lr`` on the winner's neighbourhood, 0 elsewhere),
-    applied as one in-place ``addcmul_`` that reuses the difference computed for the distances.
+    applied as one in-place ``addcmul_`` that reuses the difference computed for the distances. A subclass may
+    choose the winner and the direction of the move differently (the Temporal Kohonen Map does) and keep the
+    table, which also gives :meth:`neighbour_table` and :meth:`neighbours`.
 
     Args:
         units, dim, filters, generator, device, dtype: as for :class:`Clusterer`.
@@ -268,6 +271,11 @@ class PrototypeClusterer(Clusterer):
         super().__init__(units, dim, filters=filters, generator=generator, device=device, dtype=dtype)
         self.lr = check_rate("lr", lr)
         learns = neighbourhood.to(device=self.weight.device, dtype=torch.bool)
+        if tuple(learns.shape) != (units, units) or not bool(learns.diagonal().all()):
+            raise ValueError(
+                f"neighbourhood: expected a ({units}, {units}) bool table with a True diagonal (the winner "
+                f"learns), got shape {tuple(learns.shape)}"
+            )
         rates = learns.to(self.weight.dtype) * self.lr
         self.register_buffer("_rates", rates.unsqueeze(2).contiguous(), persistent=False)
         eye = torch.eye(units, dtype=torch.bool, device=self.weight.device)

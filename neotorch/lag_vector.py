@@ -1,0 +1,83 @@
+"""The delay line (lag vector) that turns a stream of readings into the novelty filter's input (section 3)."""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from neotorch._validation import check_count, check_input
+
+
+class LagVector(nn.Module):
+    """A delay line per filter: the current reading followed by the ``length - 1`` before it.
+
+    Each call of :meth:`forward` with one reading per filter returns
+
+        ``[r(t), r(t-1), ..., r(t-length+1)]``
+
+    newest first (on the robot: the current light reading and the previous five). Before ``length`` readings
+    have arrived, the slots not yet filled hold the first reading, as if the input had been steady before: a
+    window padded with zeros would look like a light switching on, a false novel transient.
+
+    A delay line holds no learned state, so it shifts in eval mode too.
+
+    Args:
+        length: readings per window (6 on the robot).
+        filters: independent delay lines (one per sensor).
+        device, dtype: where and in what precision the window is kept.
+
+    Shape:
+        - reading: ``(filters,)``.
+        - output: ``(filters, length)``, a new tensor (not a view of the buffer).
+
+    Buffers:
+        - ``window`` ``(filters, length)``: the latest output.
+        - ``primed`` ``(filters,)`` bool: whether a reading has arrived since construction or :meth:`reset_state`.
+
+    Example::
+
+        >>> lag = LagVector(length=3)
+        >>> lag(torch.tensor([0.5]))
+        tensor([[0.5000, 0.5000, 0.5000]])
+        >>> lag(torch.tensor([0.9]))
+        tensor([[0.9000, 0.5000, 0.5000]])
+        >>> lag(torch.tensor([0.1]))
+        tensor([[0.1000, 0.9000, 0.5000]])
+    """
+
+    window: Tensor
+    primed: Tensor
+
+    def __init__(
+        self,
+        length: int = 6,
+        filters: int = 1,
+        device: torch.device | str | None = None,
+        dtype: torch.dtype | None = None,
+    ) -> None:
+        super().__init__()
+        self.length = check_count("length", length)
+        self.filters = check_count("filters", filters)
+        self.register_buffer("window", torch.zeros(filters, length, device=device, dtype=dtype))
+        self.register_buffer("primed", torch.zeros(filters, dtype=torch.bool, device=device))
+
+    def forward(self, reading: Tensor, *, validate: bool = True) -> Tensor:
+        """Push ``reading`` ``(filters,)`` in and return the window ``(filters, length)``, newest first."""
+        if validate:
+            check_input("LagVector reading", reading, (self.filters,), "(filters,)", self.window)
+        with torch.no_grad():
+            column = reading.unsqueeze(1)
+            shifted = torch.cat((column, self.window[:, :-1]), dim=1)
+            window = torch.where(self.primed.unsqueeze(1), shifted, column)
+            self.window.copy_(window)
+            self.primed.fill_(True)
+            return window
+
+    def reset_state(self) -> None:
+        """Empty the delay line: the next reading fills every slot."""
+        with torch.no_grad():
+            self.window.zero_()
+            self.primed.fill_(False)
+
+    def extra_repr(self) -> str:
+        return f"length={self.length}, filters={self.filters}"

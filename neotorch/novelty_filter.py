@@ -1,0 +1,192 @@
+"""The novelty filter: a clustering network whose winner signals through a habituable synapse (section 2.2)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple, Self
+
+import torch
+from torch import Tensor, nn
+
+from neotorch._validation import check_input, check_non_negative
+from neotorch.clusterer import Clusterer
+from neotorch.habituation import Habituation
+
+
+class NoveltyResult(NamedTuple):
+    """What a :class:`NoveltyFilter` reports for one input (or, from ``forward_sequence``, stacked over time).
+
+    Attributes:
+        novelty: ``(filters,)``, the winner's synaptic efficacy before this step's habituation: ``y0`` for a unit
+            that has never been stimulated, falling towards ``y0 - 1/alpha`` as it keeps winning. High = novel.
+        winner: ``(filters,)`` long, the winning unit.
+        new: ``(filters,)`` bool, whether the winner had never fired before (the paper's bypass).
+    """
+
+    novelty: Tensor
+    winner: Tensor
+    new: Tensor
+
+
+class NoveltyFilter(nn.Module):
+    r"""A novelty filter: ``clusterer`` classifies the input, the winner's habituable synapse gives the output.
+
+    For each filter, one step of :meth:`forward`:
+
+    1. the clusterer takes ``x`` and picks the winner ``k`` (learning, in training);
+    2. the output is ``novelty = y_k``, the efficacy of the winner's synapse *before* this step, and ``new``
+       whether ``k`` had never fired;
+    3. the synapses habituate for one step with stimulus ``S_k = 1`` for the winner,
+       ``S_j = neighbour_stimulus`` for its topological neighbours and ``S = 0`` for the rest (which, with
+       ``forgetting``, recover towards ``y0``; without it, stay as they are). See :class:`~neotorch.Habituation`.
+
+    So an input that keeps winning the same unit produces less and less output, while an input that wins a
+    rarely used unit stands out. In eval mode nothing changes (``forward`` is :meth:`score`).
+
+    For a clusterer of fixed topology the per-winner habituation coefficients are tabulated once, so the
+    habituation step is two table look-ups and an in-place multiply-add. A growing clusterer (``grows``) gives
+    its neighbours with every step; the slots it re-initialises get their synapses reset to ``y0``.
+
+    Args:
+        clusterer: any :class:`~neotorch.Clusterer`; its ``units`` and ``filters`` must match ``habituation``'s.
+        habituation: the synapses, :class:`~neotorch.Habituation` with one synapse per unit.
+        neighbour_stimulus: the stimulus (>= 0) given to the synapses of the winner's ring neighbours
+            (a reading of the paper's beta as a neighbour rate); 0, the default, stimulates the winner only.
+            Refused for a fixed clusterer without neighbours, where it would do nothing.
+
+    Shape:
+        - ``x``: ``(filters, dim)``; ``forward_sequence`` takes ``(T, filters, dim)``.
+        - output: :class:`NoveltyResult` of ``(filters,)`` tensors (``(T, filters)`` from ``forward_sequence``).
+
+    Example::
+
+        >>> from neotorch import RingSOM
+        >>> nf = NoveltyFilter(RingSOM(units=4, dim=2, generator=torch.Generator().manual_seed(0)),
+        ...                    Habituation(4, tau=3.33, alpha=1.05))
+        >>> x = torch.tensor([[0.2, 0.9]])
+        >>> [round(float(nf(x).novelty), 3) for _ in range(4)]
+        [1.0, 0.742, 0.555, 0.417]
+        >>> nf.score(torch.tensor([[0.9, 0.1]]))
+        NoveltyResult(novelty=tensor([1.]), winner=tensor([0]), new=tensor([True]))
+    """
+
+    _decay_table: Tensor
+    _offset_table: Tensor
+
+    def __init__(self, clusterer: Clusterer, habituation: Habituation, *, neighbour_stimulus: float = 0.0) -> None:
+        super().__init__()
+        if (clusterer.filters, clusterer.units) != (habituation.filters, habituation.units):
+            raise ValueError(
+                "NoveltyFilter: expected a habituation of the clusterer's (filters, units) = "
+                f"{(clusterer.filters, clusterer.units)}, got {(habituation.filters, habituation.units)}"
+            )
+        if (clusterer.weight.dtype, clusterer.weight.device) != (
+            habituation.efficacy.dtype,
+            habituation.efficacy.device,
+        ):
+            raise ValueError(
+                f"NoveltyFilter: expected clusterer and habituation with one dtype and device, got "
+                f"{clusterer.weight.dtype} on {clusterer.weight.device} and "
+                f"{habituation.efficacy.dtype} on {habituation.efficacy.device}"
+            )
+        self.neighbour_stimulus = check_non_negative("neighbour_stimulus", neighbour_stimulus)
+        if self.neighbour_stimulus > 0 and not clusterer.grows and not bool(clusterer.neighbour_table().any()):
+            raise ValueError(
+                f"neighbour_stimulus: {type(clusterer).__name__} has no neighbours to stimulate; "
+                "expected 0 or a clusterer with a ring (RingSOM, TemporalKohonenMap)"
+            )
+        self.clusterer = clusterer
+        self.habituation = habituation
+        self._clamp = not habituation.stays_in_range(max(1.0, self.neighbour_stimulus))
+        decay, offset = self._tabulate()
+        self.register_buffer("_decay_table", decay, persistent=False)
+        self.register_buffer("_offset_table", offset, persistent=False)
+
+    def _tabulate(self) -> tuple[Tensor, Tensor]:
+        """``(units, units)`` tables: row ``k`` holds the habituation coefficients for a step that ``k`` wins."""
+        table = self.clusterer.neighbour_table()
+        stimulus = table.to(self.habituation.efficacy.dtype) * self.neighbour_stimulus
+        stimulus.fill_diagonal_(1.0)
+        return self.habituation.coefficients(stimulus)
+
+    def _apply(self, fn: Callable[[Tensor], Tensor], recurse: bool = True) -> Self:
+        # the tables are derived: recompute them in the new dtype rather than round the old ones
+        super()._apply(fn, recurse)  # type: ignore[no-untyped-call]  # torch leaves _apply unannotated
+        self._decay_table, self._offset_table = self._tabulate()
+        return self
+
+    def forward(self, x: Tensor, *, validate: bool = True) -> NoveltyResult:
+        """One step: the novelty of ``x`` ``(filters, dim)``, then learning and habituation (training only)."""
+        if validate:
+            self.clusterer.check_input(x)
+        with torch.no_grad():
+            return self._step(x)
+
+    def score(self, x: Tensor, *, validate: bool = True) -> NoveltyResult:
+        """What :meth:`forward` would report for ``x`` now, with no side effects."""
+        if validate:
+            self.clusterer.check_input(x)
+        with torch.no_grad():
+            return self._score(x)
+
+    def forward_sequence(self, xs: Tensor, *, validate: bool = True) -> NoveltyResult:
+        """:meth:`forward` over a recorded stream ``xs`` ``(T, filters, dim)``; results stacked to ``(T, filters)``.
+
+        Exactly the same results and final state as ``T`` calls of :meth:`forward`; the input is checked once.
+        """
+        clusterer = self.clusterer
+        if validate:
+            steps = xs.shape[0] if isinstance(xs, Tensor) and xs.dim() == 3 else 0
+            check_input(
+                "NoveltyFilter sequence",
+                xs,
+                (steps, clusterer.filters, clusterer.dim),
+                "(T, filters, dim)",
+                clusterer.weight,
+            )
+        with torch.no_grad():
+            results = [self._step(x) for x in xs]
+        if not results:
+            filters = clusterer.filters
+            efficacy = self.habituation.efficacy
+            return NoveltyResult(
+                efficacy.new_empty(0, filters),
+                torch.empty(0, filters, dtype=torch.long, device=efficacy.device),
+                torch.empty(0, filters, dtype=torch.bool, device=efficacy.device),
+            )
+        return NoveltyResult(*(torch.stack(column) for column in zip(*results, strict=True)))
+
+    def reset_state(self) -> None:
+        """Restore every synapse to ``y0`` and the clusterer's running state (``fired`` and the like)."""
+        self.clusterer.reset_state()
+        self.habituation.reset_state()
+
+    def _step(self, x: Tensor) -> NoveltyResult:
+        if not self.training:
+            return self._score(x)
+        step = self.clusterer.step(x, validate=False)
+        habituation = self.habituation
+        efficacy = habituation.efficacy
+        novelty = efficacy.gather(1, step.winner.unsqueeze(1)).squeeze(1)
+        if self.clusterer.grows:
+            stimulus = step.neighbours.to(efficacy.dtype).mul_(self.neighbour_stimulus)
+            stimulus.scatter_(1, step.winner.unsqueeze(1), 1.0)
+            habituation.advance(*habituation.coefficients(stimulus), clamp=self._clamp)
+            efficacy.masked_fill_(step.reinitialised, habituation.y0)
+        else:
+            habituation.advance(
+                self._decay_table.index_select(0, step.winner),
+                self._offset_table.index_select(0, step.winner),
+                clamp=self._clamp,
+            )
+        return NoveltyResult(novelty, step.winner, step.new)
+
+    def _score(self, x: Tensor) -> NoveltyResult:
+        winner = self.clusterer.winner(x, validate=False)
+        index = winner.unsqueeze(1)
+        novelty = self.habituation.efficacy.gather(1, index).squeeze(1)
+        new = self.clusterer.fired.gather(1, index).squeeze(1).logical_not_()
+        return NoveltyResult(novelty, winner, new)
+
+    def extra_repr(self) -> str:
+        return f"neighbour_stimulus={self.neighbour_stimulus}"

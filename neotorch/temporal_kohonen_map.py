@@ -1,0 +1,123 @@
+"""The Temporal Kohonen Map of Chappell & Taylor (1993), as used by the paper (section 2.3.2)."""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from neotorch._validation import check_count, check_positive
+from neotorch.clusterer import PrototypeClusterer, ring_mask, squared_distances
+
+
+class TemporalKohonenMap(PrototypeClusterer):
+    r"""A ring of leaky-integrator units: recent inputs bias which unit wins now.
+
+    Every unit keeps a leaky activity and the winner is the unit with the largest one (ties: lower index):
+
+    .. math:: a_i(t) = \gamma\, a_i(t-1) + \exp\left(-\frac{\|x(t) - w_i(t)\|^2}{2\, \mathrm{width}^2}\right).
+
+    The paper's update (its equation 5) sums the discounted differences over the whole history,
+    ``w_i += lr * sum_k gamma^k (x(t-k) - w_i(t-k))``. A leaky trace kept for every unit computes the sum exactly,
+
+    .. math:: e_i(t) = (x(t) - w_i(t)) + \gamma\, e_i(t-1), \qquad w_i \leftarrow w_i + \eta\, e_i(t),
+
+    with ``x(t)`` and ``w_i(t)`` of the current step (before the update); the move is applied to the winner and
+    its ring neighbours within ``radius`` (unit 0 and unit ``units - 1`` are neighbours). Activity and trace are
+    updated only in training, like the weights: in eval mode the map is a frozen snapshot.
+
+    The TKM takes the newest reading only (``dim = 1`` on the robot): its activity is the memory of the past
+    that the other networks get from a lag vector.
+
+    Args:
+        units: units on the ring (12 on the robot).
+        dim: input dimension (1: the newest reading).
+        lr: the learning rate ``eta`` (``0 < lr <= 1``). The trace sums up to ``1 / (1 - gamma)`` steps of
+            difference, so the effective rate on a steady input is ``lr / (1 - gamma)``.
+        gamma: the leak (``0 <= gamma < 1``); 0.4 lets only the last two or three inputs matter.
+        radius: how many ring neighbours on each side learn with the winner (0: the winner only).
+        width: the kernel width (> 0). With ``width = 1`` (the paper's kernel) inputs in ``[0, 1]`` only span
+            ``exp(-0.5)`` to 1; a smaller width (0.1 to 0.3) separates light levels more sharply.
+        filters, generator, device, dtype: as for :class:`~neotorch.Clusterer`.
+
+    Shape:
+        - input: ``(filters, dim)``.
+        - output: ``(filters,)`` long, the winners.
+
+    Buffers:
+        ``weight`` ``(filters, units, dim)`` (uniform on ``[0, 1)`` from ``generator``), ``activity``
+        ``(filters, units)`` and ``trace`` ``(filters, units, dim)`` (start at 0; :meth:`reset_state` zeroes
+        them), ``fired`` and ``active`` ``(filters, units)`` bool.
+
+    Example::
+
+        >>> tkm = TemporalKohonenMap(units=4, width=0.2, generator=torch.Generator().manual_seed(0))
+        >>> tkm.weight.flatten()
+        tensor([0.4963, 0.7682, 0.0885, 0.1320])
+        >>> [int(tkm(torch.tensor([[r]]))) for r in (0.9, 0.9, 0.1, 0.1, 0.1)]
+        [1, 1, 3, 3, 3]
+        >>> tkm.activity
+        tensor([[0.2831, 0.0789, 0.3811, 1.2671]])
+    """
+
+    activity: Tensor
+    trace: Tensor
+
+    def __init__(
+        self,
+        units: int = 12,
+        dim: int = 1,
+        lr: float = 0.25,
+        gamma: float = 0.4,
+        radius: int = 1,
+        width: float = 1.0,
+        *,
+        filters: int = 1,
+        generator: torch.Generator | None = None,
+        device: torch.device | str | None = None,
+        dtype: torch.dtype | None = None,
+    ) -> None:
+        self.radius = check_count("radius", radius, minimum=0)
+        super().__init__(
+            units,
+            dim,
+            neighbourhood=ring_mask(check_count("units", units), self.radius),
+            lr=lr,
+            filters=filters,
+            generator=generator,
+            device=device,
+            dtype=dtype,
+        )
+        self.gamma = float(gamma)
+        if not 0 <= self.gamma < 1:
+            raise ValueError(f"gamma: expected a leak in [0, 1), got {gamma!r}")
+        self.width = check_positive("width", width)
+        self._kernel_scale = -0.5 / self.width**2
+        self.register_buffer("activity", torch.zeros_like(self.weight[..., 0]))
+        self.register_buffer("trace", torch.zeros_like(self.weight))
+
+    def reset_state(self) -> None:
+        """Forget which units have fired and zero the activity and the trace; the weights stay."""
+        super().reset_state()
+        with torch.no_grad():
+            self.activity.zero_()
+            self.trace.zero_()
+
+    def _kernel(self, x: Tensor) -> tuple[Tensor, Tensor]:
+        """``(diff, k)``: ``x - w`` and the Gaussian kernel ``exp(-||x - w||^2 / (2 width^2))``."""
+        diff, d2 = squared_distances(x, self.weight)
+        return diff, d2.mul_(self._kernel_scale).exp_()
+
+    def _learn(self, x: Tensor) -> tuple[Tensor, Tensor]:
+        if not self.training:
+            return self._winner(x), self._no_units
+        diff, kernel = self._kernel(x)
+        winner = self._best(self.activity.mul_(self.gamma).add_(kernel), largest=True)
+        self.trace.mul_(self.gamma).add_(diff)
+        self.weight.addcmul_(self._rates.index_select(0, winner), self.trace)
+        return winner, self._no_units
+
+    def _winner(self, x: Tensor) -> Tensor:
+        return self._best(self.activity.mul(self.gamma).add_(self._kernel(x)[1]), largest=True)
+
+    def extra_repr(self) -> str:
+        return f"{super().extra_repr()}, gamma={self.gamma}, radius={self.radius}, width={self.width}"
