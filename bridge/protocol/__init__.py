@@ -1,7 +1,8 @@
 """Protocol v1 between the host and the robot (``docs/protocol.md``), sans-I/O.
 
 Messages are frozen dataclasses (:mod:`.messages`); :func:`encode_frame` and :class:`FrameDecoder`
-turn them into bytes and back (:mod:`.codec`, on :mod:`.cobs` and :mod:`.crc`).
+turn them into bytes and back (:mod:`.codec`, on :mod:`.cobs` and :mod:`.crc`); :class:`HostLink`
+and :class:`RobotLink` are the two ends of a link (:mod:`.host_link`, :mod:`.robot_link`).
 Nothing here does I/O or reads a clock: bytes and times go in, messages and bytes come out.
 
 >>> from bridge.protocol import Direction, FrameDecoder, Stop, encode_frame
@@ -20,6 +21,7 @@ from bridge.protocol.codec import (
     frame_timeout,
     wire_time,
 )
+from bridge.protocol.host_link import HostLink, LinkEvent, LinkState
 from bridge.protocol.messages import (
     DEFAULT_SAMPLE_PERIOD_MS,
     DEFAULT_WATCHDOG_MS,
@@ -47,6 +49,7 @@ from bridge.protocol.messages import (
     Wheels,
     config_in_range,
 )
+from bridge.protocol.robot_link import RobotLink
 
 __all__ = [
     "DEFAULT_SAMPLE_PERIOD_MS",
@@ -71,8 +74,12 @@ __all__ = [
     "Hello",
     "HelloReason",
     "HelloRequest",
+    "HostLink",
     "HostMessage",
+    "LinkEvent",
+    "LinkState",
     "Message",
+    "RobotLink",
     "RobotMessage",
     "Sensors",
     "Status",

@@ -14,7 +14,7 @@ detected resets, link state changes, request results.
   sample periods without one, *down* after ``down_after_s``; each change is one :class:`LinkChange`
   event (and one log line). A frame after *stale* or *down* brings the link back *up*.
 * **Resets**: a ``HELLO`` with reason 1, or a ``SENSORS`` frame with the ``RESET`` flag after the
-  handshake (the ``HELLO`` was lost), is a :class:`RobotReset`; the host then asks for a ``HELLO``.
+  handshake (the ``HELLO`` was lost), is a :class:`RobotReset`; the host then sends ``STOP`` and asks for a ``HELLO``.
 * **Requests** (``HELLO_REQ``, ``CONFIG``, ``STATUS_REQ``) are stop-and-wait: one at a time, sent again
   after ``request_timeout_s`` without an answer, given up after ``request_retries`` more tries
   (:class:`RequestFailed`). ``WHEELS`` and ``STOP`` are never retried: the latest wins.
@@ -361,5 +361,6 @@ class HostLink:
             # The robot's counter restarted from 0: robot time goes on from the last sample.
             self._epoch_ms += self._counter_ms
             self._counter_ms = None
+        self.send(Stop())
         if not (self._pending and isinstance(self._pending.request, HelloRequest)):
             self.request(HelloRequest(), now)

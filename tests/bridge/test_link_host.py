@@ -157,7 +157,7 @@ def test_hello_with_reason_reset_is_a_reset_and_time_goes_on() -> None:
     assert of_type(events, RobotReset) == [RobotReset(HELLO_RESET)]
     assert [e.robot_ms for e in of_type(events, Sample)] == [30_100]
     assert not host.handshaken
-    assert reboot.read(host) == [HelloRequest()]
+    assert reboot.read(host) == [Stop(), HelloRequest()]
     assert host.counters.seq_gaps == 0  # a HELLO restarts the comparison
 
 
@@ -167,7 +167,7 @@ def test_reset_flag_after_the_handshake_is_a_reset_when_the_hello_was_lost() -> 
     events = host.receive(Robot().sensors(50, flags=Flags.RESET | Flags.WATCHDOG), now=2.0)
     assert of_type(events, RobotReset) == [RobotReset(None)]
     assert host.flags == Flags.RESET | Flags.WATCHDOG
-    assert robot.read(host) == [HelloRequest()]
+    assert robot.read(host) == [Stop(), HelloRequest()]
     # Until the robot answers, its RESET flag is expected, not another reset.
     assert of_type(host.receive(Robot().sensors(100, flags=Flags.RESET), now=2.05), RobotReset) == []
 

@@ -1,0 +1,306 @@
+"""A robot on a serial line, as the neotaxis agent sees it: :class:`neotorch.robot.Robot` with ``B = 1``.
+
+:class:`SerialRobot` speaks protocol v1 (``docs/protocol.md``) through :class:`~bridge.serial_port.SerialPort`
+and :class:`~bridge.protocol.host_link.HostLink`. Opening it opens the port and waits for the
+handshake. :meth:`SerialRobot.read` returns the robot's next ``SENSORS`` frame (readings as counts / 255,
+the timestamp on the robot's unwrapped clock, in seconds); :meth:`SerialRobot.drive` sends ``WHEELS``
+(``round(fraction * 127)``, clamped), :meth:`SerialRobot.stop` sends ``STOP``.
+
+When the port goes away (a USB adapter unplugged, an emulator that closed its end) or the link goes
+*down*, it closes the port and reopens it with a backoff, and sends ``STOP`` before anything else
+after every reconnect (then ``HELLO_REQ``). A robot that reset is handshaken again, ``STOP`` first (by the host link).
+Link events (:mod:`bridge.protocol.host_link`) and :class:`Reconnect` events queue up for telemetry
+in :meth:`SerialRobot.pop_events`; :meth:`SerialRobot.counters` has the drops and reconnects.
+
+>>> SerialRobot("loop://", handshake_timeout_s=0.0)  # doctest: +ELLIPSIS
+Traceback (most recent call last):
+...
+bridge.serial_port.Disconnected: loop://: no HELLO from the robot within 0.0 s (...)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Self
+
+import torch
+from torch import Tensor
+
+from bridge.protocol.host_link import (
+    Handshake,
+    HostLink,
+    LinkChange,
+    LinkEvent,
+    LinkState,
+    RequestFailed,
+    RobotReset,
+    Sample,
+)
+from bridge.protocol.messages import Flags, HelloRequest, Stop, Wheels
+from bridge.serial_port import Backoff, Disconnected, open_with_backoff
+from neotorch.robot import SensorFrame
+
+__all__ = ["Reconnect", "SerialRobot", "wheel_command"]
+
+FULL_SCALE = 255  #: an 8-bit A/D count at full scale
+WHEEL_SCALE = 127  #: a WHEELS value at full speed
+
+
+def wheel_command(fraction: float) -> int:
+    """The ``WHEELS`` value for a wheel speed ``fraction`` of full speed: ``round(127 f)``, clamped to ±127.
+
+    >>> [wheel_command(f) for f in (1.0, -1.0, 0.5, 2.0, -0.003)]
+    [127, -127, 64, 127, 0]
+    """
+    if not math.isfinite(fraction):
+        raise ValueError(f"wheel_command: expected a finite wheel speed in [-1, 1], got {fraction}")
+    return max(-WHEEL_SCALE, min(WHEEL_SCALE, round(fraction * WHEEL_SCALE)))
+
+
+@dataclass(frozen=True)
+class Reconnect:
+    """The port was closed and reopened at host time ``at``, because of ``reason``."""
+
+    at: float
+    reason: str
+
+
+RobotEvent = LinkEvent | Reconnect
+
+
+class SerialRobot:
+    """One robot (``B = 1``) on a serial line, speaking protocol v1.
+
+    Args:
+        url: the port: a device path (``/dev/ttyUSB0``, a pty or its ``--link``), ``socket://``,
+            ``rfc2217://``, ``loop://``.
+        baudrate: line speed; 9600 for the paper's robot.
+        sensor_bearings: each sensor's direction, radians counter-clockwise from the heading
+            (default: the robot's sensors evenly spaced, sensor 0 forwards).
+        handshake_timeout_s: how long opening waits for the robot's ``HELLO`` (default 3 s).
+        open_timeout_s: how long opening keeps trying a port that will not open (default 10 s).
+        reconnect_timeout_s: how long a reconnect keeps trying (``None``: until it works).
+        read_timeout_s: how long the port waits for bytes in one read (default 20 ms).
+        stale_periods, down_after_s: host-side liveness (see :class:`~bridge.protocol.host_link.HostLink`).
+        backoff: delays between tries to open the port.
+        clock: the host clock (monotonic seconds).
+        dtype: floating dtype of the readings.
+
+    Raises:
+        Disconnected: the port would not open, or the robot did not answer the handshake.
+    """
+
+    def __init__(
+        self,
+        url: str,
+        baudrate: int = 9600,
+        *,
+        sensor_bearings: Sequence[float] | None = None,
+        handshake_timeout_s: float = 3.0,
+        open_timeout_s: float = 10.0,
+        reconnect_timeout_s: float | None = None,
+        read_timeout_s: float = 0.02,
+        stale_periods: float = 3.0,
+        down_after_s: float = 1.0,
+        backoff: Backoff | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        dtype: torch.dtype | None = None,
+    ) -> None:
+        self.url = url
+        self.baudrate = baudrate
+        self.read_timeout_s = read_timeout_s
+        self.reconnect_timeout_s = reconnect_timeout_s
+        self.dtype = dtype or torch.get_default_dtype()
+        self._clock = clock
+        self._backoff = backoff or Backoff()
+        self.link = HostLink(baudrate=baudrate, stale_periods=stale_periods, down_after_s=down_after_s)
+        self._samples: deque[Sample] = deque()
+        self._events: deque[RobotEvent] = deque()
+        self._counts = {"reconnects": 0, "robot_resets": 0, "wrong_sensor_count": 0, "watchdog_trips": 0}
+        self._flag_counts = {Flags.RX_ERROR: 0, Flags.OVERRUN: 0}
+        self._previous_flags = Flags(0)
+        self._sensors = 0  # known from the first HELLO
+        self._port = open_with_backoff(
+            url,
+            baudrate,
+            timeout=read_timeout_s,
+            give_up_after_s=open_timeout_s,
+            backoff=self._backoff,
+            clock=clock,
+        )
+        self._start_link()
+        deadline = clock() + handshake_timeout_s
+        while not self._sensors:
+            if clock() >= deadline:
+                self._port.close()
+                raise Disconnected(
+                    f"{url}: no HELLO from the robot within {handshake_timeout_s} s "
+                    f"(is it a protocol-v1 robot at {baudrate} baud? receiver counters: {self.link.counters})"
+                )
+            self._pump()
+        if sensor_bearings is None:
+            sensor_bearings = [2 * math.pi * k / self._sensors for k in range(self._sensors)]
+        if len(sensor_bearings) != self._sensors:
+            raise ValueError(
+                f"SerialRobot: the robot has {self._sensors} sensors, got {len(sensor_bearings)} sensor_bearings"
+            )
+        self._bearings = torch.tensor(list(sensor_bearings), dtype=torch.float64)
+
+    def __repr__(self) -> str:
+        return f"SerialRobot({self.url!r}, baudrate={self.baudrate}, sensors={self._sensors}, link={self.link.state.value})"
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def batch_size(self) -> int:
+        """1: one robot on one line."""
+        return 1
+
+    @property
+    def sensors(self) -> int:
+        """The robot's sensor count, from its ``HELLO``."""
+        return self._sensors
+
+    @property
+    def sensor_bearings(self) -> Tensor:
+        """``(sensors,)`` float64, radians counter-clockwise from the heading."""
+        return self._bearings
+
+    def read(self, timeout_s: float | None = None) -> SensorFrame:
+        """The robot's next sensor frame: readings ``(1, sensors)`` as counts / 255, timestamp ``(1,)`` in s.
+
+        Waits as long as it takes (reconnecting on the way), or ``timeout_s`` if given.
+
+        Raises:
+            TimeoutError: no frame within ``timeout_s``.
+        """
+        deadline = None if timeout_s is None else self._clock() + timeout_s
+        while not self._samples:
+            if deadline is not None and self._clock() >= deadline:
+                raise TimeoutError(
+                    f"{self.url}: no sensor frame within {timeout_s} s (link {self.link.state.value})"
+                )
+            self._pump()
+        sample = self._samples.popleft()
+        readings = torch.tensor([sample.readings], dtype=self.dtype) / FULL_SCALE
+        return SensorFrame(readings=readings, timestamp=torch.tensor([sample.robot_s], dtype=torch.float64))
+
+    def drive(self, wheels: Tensor) -> None:
+        """Send ``WHEELS`` for wheel speeds ``(1, 2)`` ``(left, right)`` in ``[-1, 1]``.
+
+        Raises:
+            ValueError: ``wheels`` is not of shape ``(1, 2)`` or holds a value that is not finite.
+        """
+        if tuple(wheels.shape) != (1, 2):
+            raise ValueError(f"SerialRobot.drive: expected wheels of shape (1, 2), got {tuple(wheels.shape)}")
+        left, right = (wheel_command(float(value)) for value in wheels[0])
+        self._command(Wheels(left=left, right=right))
+
+    def stop(self) -> None:
+        """Send ``STOP``."""
+        self._command(Stop())
+
+    def close(self) -> None:
+        """Send ``STOP`` (if the port is still there) and close the port."""
+        try:
+            self._command(Stop(), reconnect=False)
+        finally:
+            self._port.close()
+
+    def pop_events(self) -> list[RobotEvent]:
+        """Link events and reconnects since the last call, oldest first."""
+        events = list(self._events)
+        self._events.clear()
+        return events
+
+    def counters(self) -> dict[str, int]:
+        """Integer counters: the receiver's drops, reconnects, robot resets and the robot's flags.
+
+        ``robot_flags`` is the flags byte of the last ``SENSORS`` frame; ``watchdog_trips``,
+        ``robot_rx_errors`` and ``robot_overruns`` count frames that raised ``WATCHDOG`` (rising
+        edges), ``RX_ERROR`` and ``OVERRUN``.
+        """
+        return {
+            **self.link.counters.as_dict(),
+            **self._counts,
+            "robot_rx_errors": self._flag_counts[Flags.RX_ERROR],
+            "robot_overruns": self._flag_counts[Flags.OVERRUN],
+            "robot_flags": int(self.link.flags),
+        }
+
+    def _command(self, message: Wheels | Stop, *, reconnect: bool = True) -> None:
+        self.link.send(message)
+        try:
+            self._port.write(self.link.data_to_send())
+        except Disconnected as error:
+            if reconnect:
+                self._reconnect(str(error))
+
+    def _start_link(self) -> None:
+        self.link.connect(self._clock())
+        self._port.write(self.link.data_to_send())
+
+    def _pump(self) -> None:
+        """Read what has arrived (or wait a read timeout), and handle the link's events."""
+        try:
+            data = self._port.read()
+            now = self._clock()
+            events = self.link.receive(data, now) if data else self.link.tick(now)
+            outgoing = self.link.data_to_send()
+            if outgoing:
+                self._port.write(outgoing)
+        except Disconnected as error:
+            self._reconnect(str(error))
+            return
+        for event in events:
+            self._handle(event)
+
+    def _handle(self, event: LinkEvent) -> None:
+        if isinstance(event, Sample):
+            self._sample(event)
+            return
+        self._events.append(event)
+        if isinstance(event, Handshake) and not self._sensors:
+            self._sensors = event.hello.sensors
+        elif isinstance(event, RobotReset):
+            self._counts["robot_resets"] += 1
+        elif isinstance(event, RequestFailed) and isinstance(event.request, HelloRequest):
+            self.link.request(HelloRequest(), self._clock())  # keep asking until the robot answers
+        elif isinstance(event, LinkChange) and event.state is LinkState.DOWN:
+            self._reconnect(f"link down: no valid frame for {self.link.down_after_s} s")
+
+    def _sample(self, sample: Sample) -> None:
+        if not self._sensors:
+            return  # sampled before the first handshake: stale, and of a robot not yet known
+        if len(sample.readings) != self._sensors:
+            self._counts["wrong_sensor_count"] += 1
+            return
+        if sample.flags & Flags.WATCHDOG and not self._previous_flags & Flags.WATCHDOG:
+            self._counts["watchdog_trips"] += 1
+        for flag in self._flag_counts:
+            if sample.flags & flag:
+                self._flag_counts[flag] += 1
+        self._previous_flags = sample.flags
+        self._samples.append(sample)
+
+    def _reconnect(self, reason: str) -> None:
+        self._port.close()
+        self._counts["reconnects"] += 1
+        self._events.append(Reconnect(self._clock(), reason))
+        self._port = open_with_backoff(
+            self.url,
+            self.baudrate,
+            timeout=self.read_timeout_s,
+            give_up_after_s=self.reconnect_timeout_s,
+            backoff=self._backoff,
+            clock=self._clock,
+        )
+        self._start_link()
