@@ -18,8 +18,10 @@ full avalanche::
     z =  z ^ (z >>> 31)
 
 done in wrapping int64 tensor arithmetic (``>>>`` is the logical shift, built from the arithmetic one
-and a mask). A key is folded in one part at a time, ``h = mix(h + part * golden)`` with the golden
-ratio increment ``0x9E3779B97F4A7C15``, so keys that differ in any part give unrelated outputs.
+and a mask). Each world's stream gets a key ``k = mix(mix(seed * golden) + stream * golden)`` (the
+golden-ratio increment ``golden = 0x9E3779B97F4A7C15``), computed once; draw ``(counter, index)`` of
+the stream is then ``mix(k + n * golden)`` with ``n = counter * 2**16 + index``: number ``n`` of
+splitmix64's own sequence started at ``k``, one hash per number.
 
 From a 64-bit hash the module makes uniform numbers (the top 53 bits) and standard normal numbers
 (Box-Muller on the two 32-bit halves).
@@ -68,6 +70,8 @@ def _signed(value: int) -> int:
 
 
 _GOLDEN = _signed(0x9E3779B97F4A7C15)
+#: ``golden * 2**16`` wrapped: the step between draws, which leave room for ``2**16`` indices each
+_GOLDEN_PER_DRAW = _signed(0x9E3779B97F4A7C15 << 16)
 _MUL1 = _signed(0xBF58476D1CE4E5B9)
 _MUL2 = _signed(0x94D049BB133111EB)
 _LOW32 = (1 << 32) - 1
@@ -107,18 +111,18 @@ def stream_key(seed: Tensor, stream: int) -> Tensor:
 
 
 def hash_draw(key: Tensor, counter: Tensor, index: Tensor) -> Tensor:
-    """64 random bits for each (world, index): ``mix(mix(key + counter * golden) + index * golden)``.
+    """64 random bits for each (world, index): ``mix(key + (counter * 2**16 + index) * golden)``.
 
     Args:
         key: ``(B,)`` int64 stream keys from :func:`stream_key`.
-        counter: ``(B,)`` int64, which draw of the stream (a sample or step number) for each world.
-        index: ``(N,)`` int64, the positions inside the draw (e.g. the sensors).
+        counter: ``(B,)`` int64 in ``[0, 2**47)``, which draw of the stream (a sample or step number).
+        index: ``(N,)`` int64 in ``[0, 2**16)``, the positions inside the draw (e.g. the sensors).
 
     Returns:
         ``(B, N)`` int64.
     """
-    per_draw = splitmix64(key + counter * _GOLDEN)
-    return splitmix64(per_draw.unsqueeze(-1) + index * _GOLDEN)
+    start = key + counter * _GOLDEN_PER_DRAW
+    return splitmix64(start.unsqueeze(-1) + index * _GOLDEN)
 
 
 def uniform(key: Tensor, counter: Tensor, index: Tensor) -> Tensor:

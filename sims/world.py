@@ -195,6 +195,10 @@ class LightWorld(nn.Module):
         interval = torch.as_tensor(dt, dtype=torch.float64, device=self.time.device).expand(self.batch_size)
         if not bool((interval >= 0).all()) or not bool(torch.isfinite(interval).all()):
             raise ValueError(f"dt must be finite and >= 0 seconds, got {interval.tolist()}")
+        self._advance(interval)
+
+    def _advance(self, interval: Tensor) -> None:
+        """:meth:`step` by ``(B,)`` float64 seconds known to be valid."""
         speeds = self.wheels * self.drive.max_speed
         if self.drive.wheel_noise > 0:
             z = random.normal(self.keys[:, 1], self.steps, self._wheel_index)
@@ -227,7 +231,7 @@ class LightWorld(nn.Module):
     @torch.no_grad()
     def sample(self) -> SensorFrame:
         """Advance to each world's next sample time, read the sensors, and count the sample."""
-        self.step(self.next_interval())
+        self._advance(self.next_interval())
         frame = SensorFrame(readings=self.sense(), timestamp=self.time.clone())
         self.samples += 1
         return frame

@@ -25,6 +25,15 @@ def test_splitmix64_matches_reference_on_all_bit_patterns() -> None:
     assert all(reference_mix(int(a) & MASK) == int(b) & MASK for a, b in zip(x, got, strict=True))
 
 
+def test_a_draw_is_a_number_of_splitmix64s_sequence() -> None:
+    golden = 0x9E3779B97F4A7C15
+    key = random.stream_key(torch.tensor([12345]), random.WHEEL_NOISE)
+    got = random.hash_draw(key, torch.tensor([7]), torch.tensor([0, 1, 5]))[0]
+    start = int(key[0]) & MASK
+    expected = [reference_mix((start + (7 * 2**16 + i) * golden) & MASK) for i in (0, 1, 5)]
+    assert [int(v) & MASK for v in got] == expected
+
+
 def test_draws_are_pure_functions_of_their_keys() -> None:
     keys = random.stream_key(torch.tensor([1, 2, 1]), random.SENSOR_NOISE)
     counter = torch.tensor([10, 10, 10])
