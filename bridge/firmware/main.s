@@ -47,8 +47,6 @@ _start:
         staa TMSK1
         ldx period
         stx sample_left
-        ldx wdog_ms
-        stx wdog_left
         ldaa #F_RESET
         staa flags
         ldaa #P_HELLO_RESET     ; the unasked HELLO after every reset

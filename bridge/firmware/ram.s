@@ -7,7 +7,7 @@ period:         .word 50                ; sample_period_ms in force
 wdog_ms:        .word 500               ; watchdog_ms in force (0: off)
 
         .section .bss
-        .globl ms, sample_left, sample_time, sample_adc, wdog_left
+        .globl ms, sample_left, sample_time, sample_adc, last_cmd_ms
         .globl flags, pending, cmd_seq, tx_seq, counters
         .globl rx_ring, rx_head, rx_tail, rxbuf, rx_len, rx_drop, rx_last_ms
         .globl txbuf, tx_ptr, tx_left, tx_n, crc_calc, crc_left, dec_end, body_len
@@ -16,7 +16,7 @@ ms:             .skip 2                 ; free-running millisecond counter
 sample_left:    .skip 2                 ; ms until the next sample
 sample_time:    .skip 2                 ; time_ms of the latest sample
 sample_adc:     .skip SENSOR_COUNT      ; its A/D readings, AN0 first
-wdog_left:      .skip 2                 ; ms until the link watchdog trips (0: tripped or off)
+last_cmd_ms:    .skip 2                 ; ms at the last WHEELS or STOP (power-on: 0)
 flags:          .skip 1                 ; SENSORS flags (F_*)
 pending:        .skip 1                 ; replies waiting for the transmitter (P_*)
 cmd_seq:        .skip 1                 ; seq of the last WHEELS or STOP applied

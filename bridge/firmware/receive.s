@@ -141,15 +141,15 @@ on_stop:
         clrb
 1:      sei
         jsr motors_set
-        ldx wdog_ms
-        stx wdog_left           ; feed the link watchdog
+        ldx ms
+        stx last_cmd_ms         ; feed the link watchdog
         ldaa rxbuf+2
         staa cmd_seq
         bclr *flags #F_WATCHDOG
         cli
         rts
 
-; on_config: key 1 sample_period_ms 10..1000, key 2 watchdog_ms 0 or 50..10000
+; on_config: key 1 sample_period_ms 10..1000, key 2 watchdog_ms 0 or 50..10000 (ConfigAck pending)
 on_config:
         ldaa rxbuf+3
         staa ack_key
@@ -167,8 +167,15 @@ on_config:
         blo 8f
         cpd #1000
         bhi 8f
+        sei                     ; the next instant: one new period after the last one, not in the past
+        subd period
+        addd sample_left
+        bgt 2f
+        ldd #1
+2:      std sample_left
+        ldd rxbuf+4
         std period
-        std sample_left
+        cli
         bra 7f
 3:      ldd rxbuf+4
         beq 4f
@@ -176,11 +183,7 @@ on_config:
         blo 8f
         cpd #10000
         bhi 8f
-4:      std wdog_ms
-        sei
-        brset *flags #F_WATCHDOG 5f ; tripped: stays stopped until the next WHEELS or STOP
-        std wdog_left
-5:      cli
+4:      std wdog_ms             ; counted from the last WHEELS or STOP
         bra 7f
 8:      ldab #2                 ; out of range: the old value stays
         stab ack_res

@@ -25,11 +25,13 @@ tick_isr:
         ldd ADR1+2
         std sample_adc+2
         bset *pending #P_SENSORS
-1:      ldx wdog_left
+1:      ldd wdog_ms             ; the link watchdog: off (0), tripped already, or not yet due
         beq 2f
-        dex
-        stx wdog_left
-        bne 2f
+        brset *flags #F_WATCHDOG 2f
+        ldd ms
+        subd last_cmd_ms
+        cpd wdog_ms
+        blo 2f
         jsr motors_off          ; no WHEELS or STOP for watchdog_ms
         bset *flags #F_WATCHDOG
         ldx #counters+C_TRIPS
