@@ -228,22 +228,24 @@ class LightBank(nn.Module):
     phase: Tensor
     schedule: Tensor
 
-    def __init__(self, specs: Sequence[Sequence[LightSpec]], device: torch.device | str | None = None) -> None:
+    def __init__(
+        self, specs: Sequence[Sequence[LightSpec]], device: torch.device | str | None = None
+    ) -> None:
         super().__init__()
         if len(specs) == 0:
             raise ValueError("need at least one world (a list of lights per world), got none")
-        self.specs = tuple(tuple(world) for world in specs)
-        lights = max(1, max(len(world) for world in self.specs))
-        segments = max([2] + [len(spec.cycle()) for world in self.specs for spec in world])
-        intervals = max([1] + [len(spec.schedule) for world in self.specs for spec in world])
+        lights = max(1, max(len(world) for world in specs))
+        segments = max([2] + [len(spec.cycle()) for world in specs for spec in world])
+        intervals = max([1] + [len(spec.schedule) for world in specs for spec in world])
         dark = LightSpec(position=(0.0, 0.0), intensity=0.0, schedule=())
-        padded = [list(world) + [dark] * (lights - len(world)) for world in self.specs]
+        padded = [list(world) + [dark] * (lights - len(world)) for world in specs]
 
         def table(rows: Sequence[Sequence[Any]]) -> Tensor:
             return torch.tensor(rows, dtype=torch.float64, device=device)
 
         cycles = [
-            [list(spec.cycle()) + [0.0] * (segments - len(spec.cycle())) for spec in world] for world in padded
+            [list(spec.cycle()) + [0.0] * (segments - len(spec.cycle())) for spec in world]
+            for world in padded
         ]
         ends = table(cycles).cumsum(-1)
         self.register_buffer("position", table([[spec.xy() for spec in world] for world in padded]))

@@ -91,7 +91,9 @@ class LightSensors:
         if not (self.lobe_exponent > 0 and math.isfinite(self.lobe_exponent)):
             raise ValueError(f"lobe_exponent must be finite and > 0, got {self.lobe_exponent}")
         if not self.falloff_distance > 0:
-            raise ValueError(f"falloff_distance must be > 0 metres (inf for none), got {self.falloff_distance}")
+            raise ValueError(
+                f"falloff_distance must be > 0 metres (inf for none), got {self.falloff_distance}"
+            )
         if not (0 <= self.ambient <= 1):
             raise ValueError(f"ambient must be a fraction of full scale in [0, 1], got {self.ambient}")
         if not (0 <= self.noise_lsb and math.isfinite(self.noise_lsb)):

@@ -53,7 +53,8 @@ class LightWorld(nn.Module):
     cause the paper gives for the SOM's spurious readings; the lights keep following simulated time.
 
     **Sensor model** (see :mod:`sims.sensors`): a reading is
-    ``clamp(round(255 (ambient + sum_l I_l(t) max(0, cos phi)**k / (1 + (d/d0)**2)) + sigma z), 0, 255) / 255``
+    ``clamp(round(255 (ambient + sum_l I_l(t) max(0, cos phi)**k / (1 + (d/d0)**2)) + sigma z), 0, 255)``
+    divided by 255
     with ``I_l(t)`` the brightness of light ``l`` at the world's time (see :mod:`sims.lights`).
 
     **Seeding.** Every random number is a pure function of (world seed, stream, counter, index)
@@ -135,7 +136,9 @@ class LightWorld(nn.Module):
         if initial_pose is not None:
             given = torch.as_tensor(initial_pose, dtype=torch.float64, device=device)
             if given.shape not in ((3,), (batch, 3)):
-                raise ValueError(f"initial_pose must have shape (3,) or ({batch}, 3), got {tuple(given.shape)}")
+                raise ValueError(
+                    f"initial_pose must have shape (3,) or ({batch}, 3), got {tuple(given.shape)}"
+                )
             pose += given
         pose[:, 2] = wrap_angle(pose[:, 2])
         self.register_buffer("seeds", seed_tensor)
@@ -149,7 +152,9 @@ class LightWorld(nn.Module):
         self.register_buffer("_bearings", sensors.bearings(device), persistent=False)
         self.register_buffer("_sensor_index", torch.arange(sensors.sensors, device=device), persistent=False)
         self.register_buffer("_wheel_index", torch.arange(2, device=device), persistent=False)
-        self.register_buffer("_jitter_index", torch.zeros(1, dtype=torch.int64, device=device), persistent=False)
+        self.register_buffer(
+            "_jitter_index", torch.zeros(1, dtype=torch.int64, device=device), persistent=False
+        )
 
     @property
     def batch_size(self) -> int:
@@ -243,6 +248,27 @@ class LightWorld(nn.Module):
     def switched_on(self) -> Tensor:
         """``(B, L)`` bool: which lights are switched on now by their schedules (flashing or not)."""
         return self.lights.switched_on(self.time)
+
+    @torch.no_grad()
+    def place_light(
+        self, light: int, bearing: float | Tensor, distance: float | Tensor, where: Tensor | None = None
+    ) -> None:
+        """Move light ``light`` to ``bearing`` radians from each robot's present true heading (counter-
+        clockwise), ``distance`` metres from it; only in the worlds where ``where`` ``(B,)`` is true.
+
+        For scenarios that place a stimulus relative to where the robot faces when it appears (say, on a
+        given sensor, or at least 90 degrees away). ``bearing`` and ``distance`` are floats or ``(B,)``.
+        """
+        if not 0 <= light < self.lights.lights:
+            raise ValueError(f"light must be in [0, {self.lights.lights}), got {light}")
+        angle = torch.as_tensor(bearing, dtype=torch.float64, device=self.pose.device) + self.pose[:, 2]
+        reach = torch.as_tensor(distance, dtype=torch.float64, device=self.pose.device)
+        target = self.pose[:, :2] + reach.unsqueeze(-1) * torch.stack(
+            (torch.cos(angle), torch.sin(angle)), -1
+        )
+        if where is not None:
+            target = torch.where(where.unsqueeze(-1), target, self.lights.position[:, light])
+        self.lights.position[:, light] = target
 
     def light_angles(self) -> Tensor:
         """``(B, L)`` float64 radians in ``[-pi, pi)``: each light's direction from the robot, relative to

@@ -16,7 +16,10 @@ F64 = torch.float64
 
 def one(pose: tuple[float, float, float], left: float, right: float, base: float, dt: float) -> list[float]:
     out = arc_step(
-        torch.tensor([pose], dtype=F64), torch.tensor([[left, right]], dtype=F64), base, torch.tensor([dt], dtype=F64)
+        torch.tensor([pose], dtype=F64),
+        torch.tensor([[left, right]], dtype=F64),
+        base,
+        torch.tensor([dt], dtype=F64),
     )
     return [float(v) for v in out[0]]
 
@@ -29,7 +32,11 @@ def closed_form_arc(
     v, omega = (left + right) / 2, (right - left) / base
     radius = v / omega
     end = theta + omega * dt
-    return (x + radius * (math.sin(end) - math.sin(theta)), y - radius * (math.cos(end) - math.cos(theta)), end)
+    return (
+        x + radius * (math.sin(end) - math.sin(theta)),
+        y - radius * (math.cos(end) - math.cos(theta)),
+        end,
+    )
 
 
 def angle_diff(a: float, b: float) -> float:
@@ -45,7 +52,9 @@ def angle_diff(a: float, b: float) -> float:
         ((0.0, 0.0, 3.1), 0.2, 0.19, 10.0),
     ],
 )
-def test_arc_matches_closed_form(pose: tuple[float, float, float], left: float, right: float, dt: float) -> None:
+def test_arc_matches_closed_form(
+    pose: tuple[float, float, float], left: float, right: float, dt: float
+) -> None:
     x, y, theta = one(pose, left, right, 0.12, dt)
     ex, ey, etheta = closed_form_arc(pose, left, right, 0.12, dt)
     assert x == pytest.approx(ex, abs=1e-12)
@@ -54,14 +63,17 @@ def test_arc_matches_closed_form(pose: tuple[float, float, float], left: float, 
 
 
 def test_quarter_circle_by_hand() -> None:
-    # wheels 0.1 and 0.3 m/s, base 0.2 m: v = 0.2, omega = 1 rad/s, radius 0.2 m; after pi/2 s a quarter circle
+    # wheels 0.1 and 0.3 m/s, base 0.2 m: v = 0.2, omega = 1 rad/s, radius 0.2 m;
+    # after pi/2 s a quarter circle
     x, y, theta = one((0.0, 0.0, 0.0), 0.1, 0.3, 0.2, math.pi / 2)
     assert (x, y, theta) == pytest.approx((0.2, 0.2, math.pi / 2), abs=1e-12)
 
 
 def test_straight_line_when_wheels_equal() -> None:
     x, y, theta = one((1.0, 2.0, math.radians(30)), 0.2, 0.2, 0.12, 3.0)
-    assert (x, y) == pytest.approx((1.0 + 0.6 * math.cos(math.radians(30)), 2.0 + 0.6 * math.sin(math.radians(30))))
+    assert (x, y) == pytest.approx(
+        (1.0 + 0.6 * math.cos(math.radians(30)), 2.0 + 0.6 * math.sin(math.radians(30)))
+    )
     assert theta == pytest.approx(math.radians(30), abs=1e-15)
 
 

@@ -22,7 +22,15 @@ def lit_at(spec: LightSpec, times: list[float]) -> list[bool]:
 def test_constant_light_follows_its_schedule() -> None:
     lamp = LightSpec(position=(1.0, 0.0), schedule=((1.0, 2.0), (3.0, INF)))
     assert lit_at(lamp, [0.0, 0.99, 1.0, 1.5, 1.999, 2.0, 2.5, 3.0, 1e6]) == [
-        False, False, True, True, True, False, False, True, True,
+        False,
+        False,
+        True,
+        True,
+        True,
+        False,
+        False,
+        True,
+        True,
     ]
 
 
@@ -39,7 +47,9 @@ def test_phase_starts_the_cycle_part_way() -> None:
 
 
 def test_cycle_restarts_at_every_switch_on() -> None:
-    flash = LightSpec(kind="flashing", position=(0.0, 1.0), period=1.0, duty=0.5, schedule=((0.0, 0.7), (0.9, INF)))
+    flash = LightSpec(
+        kind="flashing", position=(0.0, 1.0), period=1.0, duty=0.5, schedule=((0.0, 0.7), (0.9, INF))
+    )
     # without the restart t = 1.0 would be in the off half of the second period; with it, 0.1 s into a flash
     assert lit_at(flash, [0.6, 0.8, 1.0, 1.35, 1.45]) == [False, False, True, True, False]
 
@@ -72,7 +82,14 @@ def test_light_placement() -> None:
 
 def test_from_dict_and_its_errors() -> None:
     spec = LightSpec.from_dict(
-        {"kind": "pattern", "bearing_deg": 180, "distance": 1, "pattern": [1, 2], "schedule": [[0, INF]], "name": "p"}
+        {
+            "kind": "pattern",
+            "bearing_deg": 180,
+            "distance": 1,
+            "pattern": [1, 2],
+            "schedule": [[0, INF]],
+            "name": "p",
+        }
     )
     assert spec == LightSpec(
         kind="pattern", bearing_deg=180, distance=1, pattern=(1.0, 2.0), schedule=((0.0, INF),), name="p"

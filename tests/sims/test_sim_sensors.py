@@ -12,7 +12,9 @@ from sims.sensors import LightSensors, lobe_exponent_for_half_width, quantise
 F64 = torch.float64
 
 
-def values(model: LightSensors, pose: tuple[float, float, float], lights: list[tuple[float, float, float]]) -> list[float]:
+def values(
+    model: LightSensors, pose: tuple[float, float, float], lights: list[tuple[float, float, float]]
+) -> list[float]:
     """Noise-free values for one robot; lights as (x, y, brightness)."""
     xy = torch.tensor([[[x, y] for x, y, _ in lights]], dtype=F64)
     brightness = torch.tensor([[b for _, _, b in lights]], dtype=F64)
@@ -20,7 +22,8 @@ def values(model: LightSensors, pose: tuple[float, float, float], lights: list[t
 
 
 def test_light_at_45_degrees_by_hand() -> None:
-    # light at 45 degrees between sensors 0 and 1, sqrt(2) m away: gain cos(45)^4 = 1/4, fall-off 1/(1+2) = 1/3
+    # light at 45 degrees between sensors 0 and 1, sqrt(2) m away:
+    # gain cos(45)^4 = 1/4, fall-off 1/(1+2) = 1/3
     model = LightSensors(ambient=0.1, lobe_exponent=4.0, falloff_distance=1.0)
     got = values(model, (0.0, 0.0, 0.0), [(1.0, 1.0, 0.6)])
     assert got == pytest.approx([0.1 + 0.6 / 12, 0.1 + 0.6 / 12, 0.1, 0.1], abs=1e-12)
@@ -45,7 +48,9 @@ def test_lights_add_and_distance_falls_off() -> None:
 
 def test_quantise_rounds_and_clamps() -> None:
     value = torch.tensor([[0.0, 0.5, 1.0, 1.7, 100.4 / 255, 100.6 / 255]], dtype=F64)
-    assert quantise(value, torch.zeros_like(value), 0.0).tolist() == [[0.0, 128.0, 255.0, 255.0, 100.0, 101.0]]
+    assert quantise(value, torch.zeros_like(value), 0.0).tolist() == [
+        [0.0, 128.0, 255.0, 255.0, 100.0, 101.0]
+    ]
     noise = torch.tensor([[-3.0, 1.0, 1.0, 0.0, 0.5, -0.5]], dtype=F64)
     assert quantise(value, noise, 2.0).tolist() == [[0.0, 130.0, 255.0, 255.0, 101.0, 100.0]]
 

@@ -15,19 +15,33 @@ from sims.world import LightWorld
 F64 = torch.float64
 INF = math.inf
 
-NOISY = {
-    "drive": DifferentialDrive(wheel_noise=0.05),
-    "sensors": LightSensors(noise_lsb=1.5),
-    "sample_jitter": 0.004,
-}
+
+def noisy(
+    lights: list[list[LightSpec]], seeds: list[int] | None = None, initial_pose: torch.Tensor | None = None
+) -> LightWorld:
+    """A world with every kind of noise on: wheels, sensors and sampling jitter."""
+    return LightWorld(
+        lights,
+        seeds=seeds,
+        drive=DifferentialDrive(wheel_noise=0.05),
+        sensors=LightSensors(noise_lsb=1.5),
+        sample_jitter=0.004,
+        initial_pose=initial_pose,
+    )
 
 
 def scene(variant: int) -> list[LightSpec]:
     """A different mixture of lights for each variant number."""
     lights = [
         LightSpec(bearing_deg=90.0 * variant, distance=1.0 + 0.1 * variant, schedule=((0.525, 7.525),)),
-        LightSpec(kind="flashing", bearing_deg=45.0 + 30 * variant, distance=1.5, period=0.4, duty=0.5,
-                  schedule=((2.025 + variant * 0.1, INF),)),
+        LightSpec(
+            kind="flashing",
+            bearing_deg=45.0 + 30 * variant,
+            distance=1.5,
+            period=0.4,
+            duty=0.5,
+            schedule=((2.025 + variant * 0.1, INF),),
+        ),
         LightSpec(kind="pattern", position=(-1.0, 0.5 * variant), pattern=(0.1, 0.1, 0.3, 0.2)),
     ]
     return lights[: 1 + variant % 3]
@@ -66,7 +80,7 @@ def test_sampling_clock_and_readings_without_noise() -> None:
 
 
 def test_sense_has_no_side_effects() -> None:
-    world = LightWorld([scene(1)], **NOISY)  # type: ignore[arg-type]
+    world = noisy([scene(1)])
     world.sample()
     assert torch.equal(world.sense(), world.sense())
     assert world.samples.tolist() == [1]
@@ -108,11 +122,11 @@ def test_flash_samples_exactly_four_on_four_off() -> None:
 
 def test_same_seed_same_run_bit_for_bit() -> None:
     worlds = [[scene(v) for v in range(4)], [scene(v) for v in range(4)]]
-    a = run(LightWorld(worlds[0], seeds=[5, 6, 7, 8], **NOISY))  # type: ignore[arg-type]
-    b = run(LightWorld(worlds[1], seeds=[5, 6, 7, 8], **NOISY))  # type: ignore[arg-type]
+    a = run(noisy(worlds[0], [5, 6, 7, 8]))
+    b = run(noisy(worlds[1], [5, 6, 7, 8]))
     for x, y in zip(a, b, strict=True):
         assert torch.equal(x, y)
-    c = run(LightWorld(worlds[0], seeds=[5, 6, 7, 9], **NOISY))  # type: ignore[arg-type]
+    c = run(noisy(worlds[0], [5, 6, 7, 9]))
     assert torch.equal(a[0][:, :3], c[0][:, :3]) and not torch.equal(a[0][:, 3], c[0][:, 3])
 
 
@@ -121,9 +135,9 @@ def test_a_world_in_a_batch_runs_exactly_as_alone() -> None:
     lights = [scene(v) for v in range(batch)]
     seeds = [11 * v + 3 for v in range(batch)]
     poses = torch.tensor([[0.1 * v, -0.05 * v, 0.3 * v] for v in range(batch)], dtype=F64)
-    together = run(LightWorld(lights, seeds=seeds, initial_pose=poses, **NOISY))  # type: ignore[arg-type]
+    together = run(noisy(lights, seeds, poses))
     for b in range(batch):
-        alone_world = LightWorld([lights[b]], seeds=[seeds[b]], initial_pose=poses[b], **NOISY)  # type: ignore[arg-type]
+        alone_world = noisy([lights[b]], [seeds[b]], poses[b])
         readings, stamps, path = [], [], []
         for step in range(together[0].shape[0]):
             alone_world.set_wheels(commands(step, batch)[b : b + 1])
@@ -144,7 +158,9 @@ def test_noise_is_present_and_streams_are_independent() -> None:
     assert torch.equal(quiet[2], noisy[2])  # sensor noise leaves the motion alone
     assert float((quiet[0] - noisy[0]).abs().max()) * 255 <= 10
     # wheel noise changes the motion but not the sensor noise draws
-    both = LightWorld([lamp], seeds=[1], sensors=LightSensors(noise_lsb=2.0), drive=DifferentialDrive(wheel_noise=0.1))
+    both = LightWorld(
+        [lamp], seeds=[1], sensors=LightSensors(noise_lsb=2.0), drive=DifferentialDrive(wheel_noise=0.1)
+    )
     wobbly = run(both, samples=50)
     assert not torch.equal(wobbly[2], noisy[2])
     assert torch.equal(wobbly[1], noisy[1])
@@ -161,14 +177,31 @@ def test_turning_by_the_nominal_rate_faces_the_light() -> None:
     assert int(world.counts().argmax()) == 0
 
 
+def test_place_light_relative_to_the_heading() -> None:
+    lights = [LightSpec(position=(5.0, 5.0)), LightSpec(position=(-5.0, 0.0))]
+    world = LightWorld(
+        [lights, lights], initial_pose=torch.tensor([[1.0, 0.0, 0.5], [0.0, 2.0, -3.0]], dtype=F64)
+    )
+    world.place_light(0, torch.tensor([math.pi / 2, math.pi], dtype=F64), 2.0)
+    assert world.light_angles()[:, 0].tolist() == pytest.approx([math.pi / 2, -math.pi])
+    assert world.lights.position[0, 0].tolist() == pytest.approx(
+        [1.0 + 2 * math.cos(0.5 + math.pi / 2), 2 * math.sin(0.5 + math.pi / 2)]
+    )
+    world.place_light(1, 0.0, 1.0, where=torch.tensor([False, True]))
+    assert world.lights.position[0, 1].tolist() == [-5.0, 0.0]
+    assert int(world.counts()[1].argmax()) == 0
+    with pytest.raises(ValueError, match=r"\[0, 2\)"):
+        world.place_light(2, 0.0, 1.0)
+
+
 def test_reset_replays_and_state_dict_round_trips() -> None:
-    world = LightWorld([scene(0), scene(1)], seeds=[4, 2], **NOISY)  # type: ignore[arg-type]
+    world = noisy([scene(0), scene(1)], [4, 2])
     first = run(world, samples=40)
     saved = {k: v.clone() for k, v in world.state_dict().items()}
     later = run(world, samples=30)
     world.reset()
     assert torch.equal(run(world, samples=40)[0], first[0])
-    twin = LightWorld([scene(0), scene(1)], seeds=[0, 0], **NOISY)  # type: ignore[arg-type]
+    twin = noisy([scene(0), scene(1)], [0, 0])
     twin.load_state_dict(saved)
     assert torch.equal(run(twin, samples=30)[0], later[0])
     assert "worlds=2, lights=2" in repr(world)
