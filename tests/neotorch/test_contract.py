@@ -1,0 +1,331 @@
+"""The module contract, checked for every neotorch module listed in ``CASES``.
+
+To put a new module under the contract, add one line to ``CASES``: ``clusterer(MyNet, units=..., dim=...)`` for a
+:class:`~neotorch.Clusterer`, ``novelty(MyNet, ...)`` for it inside a :class:`~neotorch.NoveltyFilter`, or a
+:class:`Case` for anything else.
+
+The contract: a ``state_dict`` round trip gives the same next 100 outputs; so does pickling; ``.to(float64)``
+moves every buffer; the same seed gives the same buffers; ``eval()`` changes no buffer (and forward in eval
+mode changes none, unless the module is a delay line that must keep shifting); nothing requires grad or builds a
+graph; ``filters=4`` equals four separate single filters bit for bit in float64; the side-effect-free method
+agrees with ``forward``; repr names the settings; bad input raises ValueError saying expected and got.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import pickle
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import pytest
+import torch
+from torch import Tensor, nn
+
+from neotorch import (
+    Clusterer,
+    Habituation,
+    LagVector,
+    NeuralGas,
+    NoveltyFilter,
+    OnlineKMeans,
+    RingSOM,
+    TemporalKohonenMap,
+)
+
+F64 = torch.float64
+
+#: make(filters, dtype, generator) -> module
+Make = Callable[[int, torch.dtype, torch.Generator], nn.Module]
+#: inputs(module, steps, generator) -> (steps, *one step's input shape), in the module's dtype
+Inputs = Callable[[nn.Module, int, torch.Generator], Tensor]
+
+
+@dataclass(frozen=True)
+class Case:
+    """One module under the contract."""
+
+    name: str
+    make: Make
+    inputs: Inputs
+    #: the side-effect-free counterpart of forward (winner, score), if the module has one
+    peek: Callable[[nn.Module, Tensor], Any] | None = None
+    #: False for a delay line, which keeps shifting in eval mode (it has nothing to learn)
+    frozen_in_eval: bool = True
+
+
+def module_dtype(module: nn.Module) -> torch.dtype:
+    return next(b for b in module.buffers() if b.is_floating_point()).dtype
+
+
+def readings(shape: Callable[[nn.Module], tuple[int, ...]]) -> Inputs:
+    """Inputs uniform on [0, 1) of ``shape(module)`` per step."""
+
+    def draw(module: nn.Module, steps: int, generator: torch.Generator) -> Tensor:
+        drawn = torch.rand(steps, *shape(module), generator=generator, dtype=F64)
+        return drawn.to(module_dtype(module))
+
+    return draw
+
+
+def clusterer_inputs(module: nn.Module) -> tuple[int, ...]:
+    inner = module.clusterer if isinstance(module, NoveltyFilter) else module
+    assert isinstance(inner, Clusterer)
+    return (inner.filters, inner.dim)
+
+
+def clusterer(cls: Callable[..., Clusterer], **settings: Any) -> Case:
+    """A clusterer under the contract, built as ``cls(**settings, filters=, generator=, dtype=)``."""
+
+    def make(filters: int, dtype: torch.dtype, generator: torch.Generator) -> nn.Module:
+        return cls(**settings, filters=filters, generator=generator, dtype=dtype)
+
+    def peek(module: nn.Module, x: Tensor) -> Any:
+        assert isinstance(module, Clusterer)
+        return module.winner(x)
+
+    return Case(f"{cls.__name__}{settings}", make, readings(clusterer_inputs), peek)
+
+
+def novelty(cls: Callable[..., Clusterer], neighbour_stimulus: float = 0.0, *, habituation: dict[str, Any],
+            **settings: Any) -> Case:
+    """``cls(**settings)`` inside a NoveltyFilter with ``Habituation(units, **habituation)``."""
+
+    def make(filters: int, dtype: torch.dtype, generator: torch.Generator) -> nn.Module:
+        inner = cls(**settings, filters=filters, generator=generator, dtype=dtype)
+        synapses = Habituation(inner.units, **habituation, filters=filters, dtype=dtype)
+        return NoveltyFilter(inner, synapses, neighbour_stimulus=neighbour_stimulus)
+
+    def peek(module: nn.Module, x: Tensor) -> Any:
+        assert isinstance(module, NoveltyFilter)
+        return module.score(x)
+
+    name = f"NoveltyFilter({cls.__name__}{settings}, {habituation}, {neighbour_stimulus})"
+    return Case(name, make, readings(clusterer_inputs), peek)
+
+
+def habituation_stimuli(module: nn.Module, steps: int, generator: torch.Generator) -> Tensor:
+    assert isinstance(module, Habituation)
+    shape = (steps, module.filters, module.units)
+    levels = torch.tensor([0.0, 0.5, 1.0, 2.5], dtype=F64)
+    return levels[torch.randint(0, 4, shape, generator=generator)].to(module_dtype(module))
+
+
+def habituation(**settings: Any) -> Case:
+    def make(filters: int, dtype: torch.dtype, generator: torch.Generator) -> nn.Module:
+        return Habituation(5, **settings, filters=filters, dtype=dtype)
+
+    return Case(f"Habituation{settings}", make, habituation_stimuli)
+
+
+def lag_vector(length: int) -> Case:
+    def make(filters: int, dtype: torch.dtype, generator: torch.Generator) -> nn.Module:
+        return LagVector(length, filters, dtype=dtype)
+
+    def shape(module: nn.Module) -> tuple[int, ...]:
+        assert isinstance(module, LagVector)
+        return (module.filters,)
+
+    return Case(f"LagVector({length})", make, readings(shape), frozen_in_eval=False)
+
+
+HABITUATION = {"tau": 3.33, "alpha": 1.05, "recovery_tau": 40.0}
+
+CASES: list[Case] = [
+    clusterer(RingSOM, units=5, dim=3),
+    clusterer(RingSOM, units=7, dim=2, lr=0.5, radius=2),
+    clusterer(TemporalKohonenMap, units=5, dim=1, width=0.3),
+    clusterer(TemporalKohonenMap, units=6, dim=2, gamma=0.0, radius=0),
+    clusterer(OnlineKMeans, units=5, dim=3),
+    clusterer(NeuralGas, units=5, dim=3, decay=1.0),
+    novelty(RingSOM, 0.3, habituation=HABITUATION, units=5, dim=3),
+    novelty(TemporalKohonenMap, habituation={"tau": 20.0, "alpha": 1.2, "forgetting": False}, units=5, width=0.3),
+    novelty(OnlineKMeans, habituation={"tau": 2.0, "alpha": 0.5, "integrator": "euler"}, units=5, dim=3),
+    novelty(NeuralGas, habituation=HABITUATION, units=5, dim=3),
+    habituation(tau=3.0, alpha=1.05),
+    habituation(tau=2.0, alpha=0.5, forgetting=False, integrator="euler"),
+    habituation(tau=3.0, alpha=1.2, recovery_tau=50.0, dt=0.5),
+    lag_vector(6),
+]
+
+
+def seeded(seed: int) -> torch.Generator:
+    return torch.Generator().manual_seed(seed)
+
+
+def build(case: Case, *, filters: int = 2, dtype: torch.dtype = F64, seed: int = 0) -> nn.Module:
+    return case.make(filters, dtype, seeded(seed))
+
+
+def tensors(output: Any) -> tuple[Tensor, ...]:
+    """A module's output as a tuple of tensors (a tensor, or a NamedTuple of them)."""
+    return (output,) if isinstance(output, Tensor) else tuple(output)
+
+
+def run(module: nn.Module, xs: Tensor) -> list[tuple[Tensor, ...]]:
+    return [tensors(module(x)) for x in xs]
+
+
+def assert_same_outputs(a: list[tuple[Tensor, ...]], b: list[tuple[Tensor, ...]]) -> None:
+    assert len(a) == len(b)
+    for step, (left, right) in enumerate(zip(a, b, strict=True)):
+        for u, v in zip(left, right, strict=True):
+            assert u.dtype == v.dtype and torch.equal(u, v), f"step {step}"
+
+
+def buffers(module: nn.Module) -> dict[str, Tensor]:
+    return {name: b.clone() for name, b in module.named_buffers()}
+
+
+def assert_same_buffers(a: dict[str, Tensor], b: dict[str, Tensor]) -> None:
+    assert a.keys() == b.keys()
+    for name, value in a.items():
+        assert torch.equal(value, b[name]), name
+
+
+def warmed(case: Case, **kwargs: Any) -> tuple[nn.Module, Tensor]:
+    """A module after 10 training steps, and 100 more inputs for it."""
+    module = build(case, **kwargs)
+    xs = case.inputs(module, 110, seeded(99))
+    run(module, xs[:10])
+    return module, xs[10:]
+
+
+@pytest.fixture(params=CASES, ids=lambda case: case.name)
+def case(request: pytest.FixtureRequest) -> Case:
+    result: Case = request.param
+    return result
+
+
+def test_state_dict_round_trip(case: Case) -> None:
+    original, xs = warmed(case)
+    restored = build(case, seed=1)
+    restored.load_state_dict(original.state_dict())
+    assert_same_buffers(buffers(original), buffers(restored))
+    assert_same_outputs(run(original, xs), run(restored, xs))
+
+
+def test_pickle_round_trip(case: Case) -> None:
+    original, xs = warmed(case)
+    restored = pickle.loads(pickle.dumps(original))
+    assert_same_outputs(run(original, xs), run(restored, xs))
+    deep = copy.deepcopy(original)
+    assert_same_outputs(run(restored, xs), run(deep, xs))
+
+
+def test_to_float64_moves_every_buffer(case: Case) -> None:
+    module = build(case, dtype=torch.float32)
+    xs = case.inputs(module, 3, seeded(5))
+    run(module, xs)
+    module.to(F64)
+    floating = [b for b in module.buffers() if b.is_floating_point()]
+    assert floating and all(b.dtype == F64 for b in floating)
+    outputs = run(module, xs.to(F64))
+    assert all(t.dtype == F64 for out in outputs for t in out if t.is_floating_point())
+    if case.peek is not None or isinstance(module, (Habituation, LagVector)):
+        with pytest.raises(ValueError, match="expected dtype torch.float64"):
+            module(xs[0])
+
+
+def test_same_seed_same_buffers(case: Case) -> None:
+    assert_same_buffers(buffers(build(case, seed=3)), buffers(build(case, seed=3)))
+    a, b = build(case, seed=3), build(case, seed=3)
+    xs = case.inputs(a, 20, seeded(6))
+    assert_same_outputs(run(a, xs), run(b, xs))
+
+
+def test_eval_changes_no_buffer(case: Case) -> None:
+    module, xs = warmed(case)
+    before = buffers(module)
+    module.eval()
+    assert_same_buffers(before, buffers(module))
+    frozen = run(module, xs[:20])
+    if case.frozen_in_eval:
+        assert_same_buffers(before, buffers(module))
+    else:  # a delay line behaves the same in both modes
+        twin = copy.deepcopy(module).train()
+        twin.load_state_dict({name: before[name] for name in module.state_dict()})
+        assert_same_outputs(frozen, run(twin, xs[:20]))
+
+
+def test_no_grad_and_no_parameters(case: Case) -> None:
+    module = build(case)
+    assert list(module.parameters()) == []
+    xs = case.inputs(module, 5, seeded(7)).requires_grad_(True)
+    for x in xs:
+        for out in tensors(module(x)):
+            assert not out.requires_grad and out.grad_fn is None
+        if case.peek is not None:
+            for out in tensors(case.peek(module, x)):
+                assert not out.requires_grad and out.grad_fn is None
+    assert not any(b.requires_grad for b in module.buffers())
+
+
+def test_four_filters_equal_four_single_filters(case: Case) -> None:
+    batched = build(case, filters=4, seed=8)
+    state = batched.state_dict()
+    for name, value in state.items():
+        assert value.shape[0] == 4, f"persistent buffer {name} lacks the leading filters dimension"
+    singles = []
+    for i in range(4):
+        single = build(case, filters=1, seed=100 + i)
+        single.load_state_dict({name: value[i : i + 1].clone() for name, value in state.items()})
+        singles.append(single)
+    xs = case.inputs(batched, 40, seeded(10))
+    together = run(batched, xs)
+    for i, single in enumerate(singles):
+        alone = run(single, xs[:, i : i + 1])
+        assert_same_outputs([tuple(t[i : i + 1] for t in out) for out in together], alone)
+
+
+def test_peek_has_no_side_effects_and_agrees_with_forward(case: Case) -> None:
+    if case.peek is None:
+        pytest.skip("the module has no side-effect-free method")
+    module, xs = warmed(case)
+    for x in xs[:20]:
+        before = buffers(module)
+        peeked = tensors(case.peek(module, x))
+        assert_same_buffers(before, buffers(module))
+        assert_same_outputs([peeked], [tensors(module(x))])
+
+
+def test_repr_names_the_settings(case: Case) -> None:
+    module = build(case)
+    text = repr(module)
+    assert text.startswith(type(module).__name__ + "(")
+    assert module.extra_repr() and "filters=2" in text
+
+
+def bad_inputs(module: nn.Module, good: Tensor) -> list[tuple[object, str]]:
+    """(input, the message it must raise) for a module whose valid input looks like ``good``."""
+    nan = good.clone()
+    nan.view(-1)[0] = math.nan
+    inf = good.clone()
+    inf.view(-1)[-1] = math.inf
+    return [
+        (good[..., :-1] if good.shape[-1] > 1 else good.unsqueeze(0), f"expected shape {tuple(good.shape)}"),
+        (good.unsqueeze(0), f"expected shape {tuple(good.shape)}"),
+        (good.to(torch.float32), f"expected dtype {good.dtype}"),
+        ((good * 100).long(), f"expected dtype {good.dtype}"),
+        (nan, "expected finite values, got NaN or infinite"),
+        (inf, "expected finite values, got NaN or infinite"),
+        (good.tolist(), "expected a torch.Tensor"),
+    ]
+
+
+def test_bad_input_raises_value_error_saying_expected_and_got(case: Case) -> None:
+    module, xs = warmed(case)
+    before = buffers(module)
+    calls: list[Callable[[Any], Any]] = [module]
+    if case.peek is not None:
+        peek = case.peek
+        calls.append(lambda x: peek(module, x))
+    for call in calls:
+        for bad, message in bad_inputs(module, xs[0]):
+            with pytest.raises(ValueError, match=re.escape(message)) as raised:
+                call(bad)
+            assert "got" in str(raised.value)
+    assert_same_buffers(before, buffers(module))
