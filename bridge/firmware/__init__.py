@@ -13,5 +13,7 @@ from pathlib import Path
 FIRMWARE_DIR = Path(__file__).resolve().parent
 #: the committed S-record image of the firmware
 IMAGE = FIRMWARE_DIR / "neotaxis.s19"
+#: RAM addresses of the ``.stack`` section (``neotaxis.ld``; checked against the link map by the tests)
+STACK = range(0x00D0, 0x0100)
 
-__all__ = ["FIRMWARE_DIR", "IMAGE"]
+__all__ = ["FIRMWARE_DIR", "IMAGE", "STACK"]

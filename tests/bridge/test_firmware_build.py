@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from bridge.firmware import IMAGE
+from bridge.firmware import IMAGE, STACK
 from bridge.firmware.build import MAP_NAME, ToolchainMissing, build, missing_tools
 from bridge.hc11.srecord import load_srecords
 
@@ -46,8 +46,7 @@ def test_ram_budget_holds_in_the_map(built: Path) -> None:
         assert section.start in RAM and section.stop - 1 in RAM
     # no overlap, in this order, and the stack runs up to the last RAM byte
     assert ram[0].stop <= ram[1].start and ram[1].stop <= ram[2].start
-    assert ram[2].stop == RAM.stop
-    assert len(ram[2]) >= 32
+    assert ram[2] == STACK and STACK.stop == RAM.stop
     assert sections[".text"].start == EPROM.start and sections[".text"].stop <= EPROM.stop
     assert sections[".vectors"] == VECTORS
 
