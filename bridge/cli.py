@@ -17,6 +17,7 @@ from collections.abc import Sequence
 #: subcommand name -> (module that implements it, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "figure1": ("neotorch.figure1", "the paper's Figure 1: habituation curves for two values of alpha"),
+    "emulate": ("bridge.emulator.command", "the emulated serial robot on a pseudo-terminal or loopback TCP port"),
 }
 
 

@@ -1,0 +1,103 @@
+"""``neotaxis emulate``: the emulated serial robot, as a process of its own.
+
+    neotaxis emulate [--pty [--link PATH] | --tcp 127.0.0.1:PORT] [--scenario FILE] [--baud 9600]
+                     [--speed N] [--faults SPEC] [--record FILE.jsonl] [--seed N]
+
+Plays the robot's side of protocol v1 over a real pseudo-terminal (the default) or a loopback TCP
+port, backed by the simulated light world of ``--scenario`` (default: Experiment 1 of
+``sims/scenarios/table1.toml``; ``--seed`` seeds the world's noise and the faults). The first line
+of stdout, flushed as soon as the port is ready, is what the host opens: the ``--link`` path, the
+pty's path, or ``socket://127.0.0.1:PORT``. Runs until SIGINT or SIGTERM, then exits 0 and prints
+the injected fault counts on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+from pathlib import Path
+from types import FrameType
+
+__all__ = ["configure", "run"]
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the ``emulate`` flags."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--pty", action="store_true", help="serve on a new pseudo-terminal (the default)")
+    where.add_argument(
+        "--tcp", metavar="127.0.0.1:PORT", help="serve on a loopback TCP port (0: any free port)"
+    )
+    parser.add_argument(
+        "--link", type=Path, metavar="PATH", help="with --pty: a symbolic link kept pointing at the pty"
+    )
+    parser.add_argument(
+        "--scenario", type=Path, metavar="FILE", help="scenario TOML (default: Experiment 1 of table1)"
+    )
+    parser.add_argument(
+        "--baud", type=int, default=9600, help="baud rate the robot's bytes are paced at (9600)"
+    )
+    parser.add_argument("--speed", type=float, default=1.0, help="robot seconds per wall-clock second (1)")
+    parser.add_argument(
+        "--faults", default="", metavar="SPEC", help="e.g. drop=0.02,flip=0.01,garbage=0.01,disconnect=30"
+    )
+    parser.add_argument(
+        "--record", type=Path, metavar="FILE.jsonl", help="write the ground truth, one line per frame"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the world's noise and of the faults (0)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the emulated robot until SIGINT or SIGTERM."""
+    from bridge.emulator.emulator import Emulator
+    from bridge.emulator.faults import FaultSpec
+    from bridge.emulator.recorder import Recorder
+    from bridge.emulator.simulated import SimulatedRobot, experiment_world
+    from bridge.emulator.transport import End, PtyEnd, TcpEnd, parse_tcp_address
+
+    try:
+        if args.link is not None and args.tcp is not None:
+            raise ValueError("--link goes with --pty, not with --tcp")
+        if args.baud <= 0:
+            raise ValueError(f"--baud: expected a positive integer, got {args.baud}")
+        faults = FaultSpec.parse(args.faults)
+        world = experiment_world(args.scenario, seed=args.seed)
+        address = parse_tcp_address(args.tcp) if args.tcp is not None else None
+    except ValueError as error:
+        print(f"neotaxis emulate: {error}", file=sys.stderr)
+        return 2
+    stopping = False
+
+    def stop(signum: int, frame: FrameType | None) -> None:
+        nonlocal stopping
+        stopping = True
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    end: End = TcpEnd(*address) if address is not None else PtyEnd(args.link)
+    record = args.record.open("w", encoding="utf-8") if args.record is not None else None
+    try:
+        emulator = Emulator(
+            SimulatedRobot(world),
+            end,
+            baudrate=args.baud,
+            speed=args.speed,
+            faults=faults,
+            seed=args.seed,
+            recorder=Recorder(record, args.baud) if record is not None else None,
+        )
+        print(end.url, flush=True)
+        emulator.run(lambda: stopping)
+    finally:
+        end.close()
+        if record is not None:
+            record.close()
+    summary = {
+        "to_robot": emulator.to_robot.counts,
+        "to_host": emulator.to_host.counts,
+        "disconnects": emulator.disconnects,
+    }
+    print(f"neotaxis emulate: faults injected {json.dumps(summary)}", file=sys.stderr)
+    return 0

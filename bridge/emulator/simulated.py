@@ -1,0 +1,124 @@
+"""The Python robot behind the emulated port: the reference :class:`~bridge.protocol.RobotLink` in a light world.
+
+:class:`SimulatedRobot` is a :class:`~bridge.emulator.backend.RobotBackend`. Wheel commands move the
+simulated robot of a one-world :class:`sims.world.LightWorld` from the robot time they arrive; at
+each of the link's sampling instants the world is moved to that instant and its sensors' 8-bit
+counts go into the ``SENSORS`` frame. The world's own sampling jitter is not used: this robot samples
+on its timer, which is the point of protocol v1. A watchdog trip stops the simulated wheels at the
+next sampling instant or command, whichever the link sees first.
+
+:func:`experiment_world` builds the world of a scenario file (``sims/scenarios/*.toml``, the format
+of :mod:`sims.experiments.scenario`); without one, Experiment 1 of ``table1.toml``.
+
+>>> robot = SimulatedRobot(experiment_world(seed=0))
+>>> from bridge.protocol import Direction, FrameDecoder
+>>> frames = FrameDecoder(Direction.ROBOT_TO_HOST).feed(robot.advance(0.1), now=0.0)
+>>> [type(f.message).__name__ for f in frames]
+['Hello', 'Sensors', 'Sensors']
+>>> robot.truths()[-1]
+Truth(robot_ms=100, heading_deg=0.0, lights=(False, False, False), wheels=(0.0, 0.0))
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import torch
+
+from bridge.emulator.backend import Truth
+from bridge.protocol.robot_link import RobotLink
+from sims.world import LightWorld
+
+__all__ = ["SimulatedRobot", "experiment_world"]
+
+WHEEL_SCALE = 127
+
+
+def experiment_world(scenario: str | Path | None = None, *, seed: int = 0, experiment: int = 1) -> LightWorld:
+    """The one-world light world of ``experiment`` in a scenario file (default: ``table1.toml``).
+
+    Raises:
+        ValueError: the file is missing or invalid, or has no such experiment (the valid ones are listed).
+    """
+    from sims.experiments.scenario import load_scenario
+
+    loaded = load_scenario(scenario)
+    variants = loaded.variants()
+    chosen = [v for v in variants if v.experiment == experiment]
+    if not chosen:
+        numbers = sorted({v.experiment for v in variants})
+        raise ValueError(f"scenario {loaded.source}: no experiment {experiment}; experiments: {numbers}")
+    return loaded.make_world([chosen[0].lights], [seed])
+
+
+class SimulatedRobot:
+    """A :class:`~bridge.protocol.RobotLink` whose sensors and wheels are those of a simulated robot.
+
+    Args:
+        world: a :class:`~sims.world.LightWorld` of one world (``B = 1``), at time 0.
+        link: the robot's protocol state (default: a fresh :class:`RobotLink` with the world's sensor
+            count, 50 ms sampling and a 500 ms watchdog).
+
+    Raises:
+        ValueError: the world holds more than one robot.
+    """
+
+    def __init__(self, world: LightWorld, link: RobotLink | None = None) -> None:
+        if world.batch_size != 1:
+            raise ValueError(
+                f"SimulatedRobot: expected a world of one robot (B = 1), got B = {world.batch_size}"
+            )
+        self.world = world
+        self.link = link or RobotLink(sensors=world.sensors)
+        self._truths: list[Truth] = []
+        self._held: tuple[int, int] = (0, 0)
+
+    def __repr__(self) -> str:
+        return f"SimulatedRobot(link={self.link!r}, t={float(self.world.time[0]):.3f} s)"
+
+    def receive(self, data: bytes, t: float) -> None:
+        self._run_until(t)
+        self.link.receive(data, _ms(t))
+        self._hold_wheels()
+
+    def advance(self, t: float) -> bytes:
+        self._run_until(t)
+        return self.link.data_to_send()
+
+    def truths(self) -> list[Truth]:
+        truths, self._truths = self._truths, []
+        return truths
+
+    def _run_until(self, t: float) -> None:
+        while (at := self.link.sample_due(_ms(t))) is not None:
+            self._move_to(at / 1000)
+            counts = self.world.counts()[0]
+            self.link.send_sample([int(c) for c in counts.tolist()])
+            with torch.no_grad():
+                self.world.samples += 1  # the sensor noise of the next sample is a new draw
+            self._truths.append(
+                Truth(
+                    robot_ms=at,
+                    heading_deg=math.degrees(float(self.world.true_heading[0])),
+                    lights=tuple(bool(lit) for lit in self.world.lit()[0].tolist()),
+                    wheels=(self._held[0] / WHEEL_SCALE, self._held[1] / WHEEL_SCALE),
+                )
+            )
+            self._hold_wheels()  # the watchdog may have stopped the motors at this instant
+        self._move_to(t)
+
+    def _move_to(self, t: float) -> None:
+        dt = t - float(self.world.time[0])
+        if dt > 0:
+            self.world.step(dt)
+
+    def _hold_wheels(self) -> None:
+        if self.link.wheels != self._held:
+            self._held = self.link.wheels
+            self.world.set_wheels(torch.tensor([self._held], dtype=torch.float64) / WHEEL_SCALE)
+
+
+def _ms(t: float) -> int:
+    """Robot seconds as the robot's millisecond counter (floor, with a guard against 0.3 * 1000 = 299.99...)."""
+    return math.floor(t * 1000 + 1e-6)

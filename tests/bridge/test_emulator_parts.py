@@ -1,0 +1,167 @@
+"""The emulator's parts, in process: the simulated robot, pacing, faults, the recorder, the two ends."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import socket
+from pathlib import Path
+
+import pytest
+
+from bridge.emulator import FaultInjector, FaultSpec, Pacer, PtyEnd, Recorder, RobotBackend, TcpEnd
+from bridge.emulator.simulated import SimulatedRobot, experiment_world
+from bridge.emulator.transport import parse_tcp_address
+from bridge.protocol import Direction, FrameDecoder, HelloRequest, Sensors, Wheels, encode_frame
+from bridge.serial_port import SerialPort
+from sims.experiments.scenario import SCENARIOS
+
+
+def sensors_frames(data: bytes) -> list[Sensors]:
+    frames = FrameDecoder(Direction.ROBOT_TO_HOST).feed(data, now=0.0)
+    return [f.message for f in frames if isinstance(f.message, Sensors)]
+
+
+def test_simulated_robot_is_a_backend_and_samples_on_its_timer() -> None:
+    robot = SimulatedRobot(experiment_world(seed=0))
+    assert isinstance(robot, RobotBackend)
+    frames = sensors_frames(robot.advance(1.0) + robot.advance(1.001) + robot.advance(1.2))
+    assert [m.time_ms for m in frames] == list(range(50, 1201, 50))
+    assert [t.robot_ms for t in robot.truths()] == list(range(50, 1201, 50))
+
+
+def test_simulated_robot_turns_with_wheels_and_the_watchdog_stops_it() -> None:
+    robot = SimulatedRobot(experiment_world(seed=0))
+    robot.advance(1.0)
+    robot.receive(encode_frame(Wheels(left=-127, right=127), seq=0), t=1.0)
+    robot.advance(1.3)
+    truths = robot.truths()
+    turn_rate = robot.world.drive.nominal_turn_rate
+    # 0.3 s at full turn rate, within the 2 % wheel noise
+    assert truths[-1].heading_deg == pytest.approx(57.2958 * 0.3 * turn_rate, rel=0.05)
+    assert truths[-1].wheels == (-1.0, 1.0)
+    robot.advance(2.0)  # the watchdog trips at 1.5 s
+    after = robot.truths()
+    stopped = [t for t in after if t.wheels == (0.0, 0.0)]
+    assert stopped[0].robot_ms == 1550  # the first instant after the trip: wheels were held until 1.5 s
+    assert stopped[-1].heading_deg == stopped[0].heading_deg
+
+
+def test_scenario_world_and_unknown_experiment() -> None:
+    world = experiment_world(SCENARIOS / "table1.toml", seed=3, experiment=2)
+    assert world.batch_size == 1
+    with pytest.raises(ValueError, match=r"no experiment 9; experiments: \[1, 2, 3\]"):
+        experiment_world(experiment=9)
+    with pytest.raises(ValueError, match="not found"):
+        experiment_world("/nonexistent.toml")
+
+
+def test_pacer_spaces_bytes_at_the_baud_rate() -> None:
+    pacer = Pacer(9600)
+    pacer.push(bytes(96), t=0.0)
+    assert len(pacer.pop_due(0.0501)) == 48
+    pacer.push(b"x", t=0.06)  # queued behind the rest
+    assert pacer.pop_due(0.11) == bytes(48) + b"x"  # 97 bytes: 0.101 s
+    assert pacer.next_due() is None
+    pacer.push(b"late", t=5.0)
+    assert pacer.pop_due(5.0 + 2.5 * 10 / 9600) == b"la"  # an idle line starts when the bytes come
+    pacer.clear()
+    assert len(pacer) == 0
+    with pytest.raises(ValueError, match="positive integer baud rate, got 0"):
+        Pacer(0)
+
+
+@pytest.mark.parametrize(
+    ("spec", "match"),
+    [
+        ("drop=2", r"drop is a probability in \[0, 1\], got 2.0"),
+        ("flip", "expected flip=NUMBER, got 'flip'"),
+        ("garbage=lots", "expected garbage=NUMBER"),
+        ("disconnect=0", "disconnect is a positive number of seconds"),
+        ("noise=0.1", "unknown fault 'noise'; valid faults: drop, flip, garbage, disconnect"),
+    ],
+)
+def test_fault_spec_errors(spec: str, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        FaultSpec.parse(spec)
+
+
+def test_fault_injection_is_seeded_and_near_its_rates() -> None:
+    spec = FaultSpec.parse("drop=0.02,flip=0.01,garbage=0.01")
+    data = bytes(range(256)) * 100
+    first, second = FaultInjector(spec, seed=5), FaultInjector(spec, seed=5)
+    assert first.corrupt(data) == second.corrupt(data)
+    assert FaultInjector(spec, seed=6).corrupt(data) != FaultInjector(spec, seed=5).corrupt(data)
+    assert 0.015 < first.counts["drop"] / len(data) < 0.025
+    assert 0.007 < first.counts["flip"] / len(data) < 0.013
+    assert 0.007 < first.counts["garbage"] / len(data) < 0.013
+    assert FaultInjector(FaultSpec(), seed=0).corrupt(data) == data
+
+
+def test_recorder_pairs_frames_with_their_truth() -> None:
+    robot = SimulatedRobot(experiment_world(seed=0))
+    out = io.StringIO()
+    recorder = Recorder(out)
+    robot.receive(encode_frame(HelloRequest(), 0) + encode_frame(Wheels(left=64, right=64), 1), t=0.0)
+    for step in range(1, 9):
+        t = step * 0.05
+        recorder.tap(robot.advance(t), robot.truths(), t)
+    lines = [json.loads(line) for line in out.getvalue().splitlines()]
+    assert [line["t"] for line in lines] == pytest.approx([0.05 * k for k in range(1, 9)])
+    assert set(lines[0]) == {"t", "frame_seq", "heading_deg", "lights", "cmd_seq", "wheels", "watchdog"}
+    assert [line["frame_seq"] for line in lines] == list(range(2, 10))  # after the two HELLOs
+    assert lines[-1]["cmd_seq"] == 1
+    assert lines[-1]["wheels"] == [pytest.approx(64 / 127)] * 2
+    assert lines[-1]["lights"] == [False, False, False]
+    assert not any(line["watchdog"] for line in lines)
+
+
+def test_pty_end_reopens_under_a_new_name_and_keeps_the_link(tmp_path: Path) -> None:
+    link = tmp_path / "robot"
+    end = PtyEnd(link)
+    try:
+        assert end.url == str(link)
+        assert os.readlink(link) == end.path
+        port = SerialPort(str(link), timeout=0.05)
+        end.write(b"\x00hi\x00")
+        assert port.read() == b"\x00hi\x00"
+        port.write(b"ok")
+        assert end.read() == b"ok"
+        old = end.path
+        end.reopen()
+        assert os.readlink(link) == end.path
+        assert end.path != old or os.path.exists(end.path)
+        port.close()
+    finally:
+        end.close()
+    assert not link.exists()
+
+
+def test_tcp_end_serves_one_host_at_a_time() -> None:
+    end = TcpEnd("127.0.0.1", 0)
+    try:
+        assert end.url.startswith("socket://127.0.0.1:")
+        end.write(b"nobody")  # no host: lost
+        with socket.create_connection(("127.0.0.1", end.port)) as host:
+            host.sendall(b"abc")
+            data = b""
+            for _ in range(200):
+                data += end.read()
+                if data:
+                    break
+            assert data == b"abc"
+            end.write(b"xyz")
+            assert host.recv(10) == b"xyz"
+            end.reopen()
+            assert host.recv(10) == b""
+    finally:
+        end.close()
+
+
+def test_tcp_address_is_loopback_only() -> None:
+    assert parse_tcp_address("localhost:5555") == ("localhost", 5555)
+    with pytest.raises(ValueError, match="loopback only"):
+        parse_tcp_address("0.0.0.0:5555")
+    with pytest.raises(ValueError, match="expected HOST:PORT"):
+        parse_tcp_address("127.0.0.1")
