@@ -6,6 +6,8 @@ import math
 
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sims.lights import LightBank, LightSpec, pattern_durations
 
@@ -125,3 +127,62 @@ def test_flash_code_errors() -> None:
 def test_bank_rejects_wrong_time_shape() -> None:
     with pytest.raises(ValueError, match=r"shape \(1,\)"):
         LightBank([[LightSpec(position=(0.0, 0.0))]]).lit(torch.zeros(2, dtype=F64))
+
+
+def reference_lit(spec: LightSpec, t: float) -> tuple[bool, float]:
+    """The light's state at ``t`` by plain Python, and the distance of ``t`` from the nearest edge."""
+    for on, off in spec.schedule:
+        if on <= t < off:
+            cycle = spec.cycle()
+            clock = (t - on + spec.phase) % sum(cycle)
+            ends = [sum(cycle[: i + 1]) for i in range(len(cycle))]
+            segment = sum(1 for end in ends if end <= clock)
+            edges = [abs(t - on), abs(t - off)] + [abs(clock - e) for e in [0.0, *ends]]
+            return segment % 2 == 0, min(edges)
+    edges = [abs(t - x) for interval in spec.schedule for x in interval]
+    return False, min(edges, default=math.inf)
+
+
+durations = st.floats(0.01, 2.0)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    kind=st.sampled_from(["constant", "flashing", "pattern"]),
+    period=durations,
+    duty=st.floats(0.05, 1.0),
+    pattern=st.lists(durations, min_size=1, max_size=4).map(
+        lambda ons: tuple(d for on in ons for d in (on, on / 2))
+    ),
+    phase=st.floats(0.0, 3.0),
+    starts=st.lists(st.floats(0.0, 5.0), min_size=1, max_size=3),
+    times=st.lists(st.floats(0.0, 40.0), min_size=1, max_size=20),
+)
+def test_lit_matches_a_plain_python_reference(
+    kind: str,
+    period: float,
+    duty: float,
+    pattern: tuple[float, ...],
+    phase: float,
+    starts: list[float],
+    times: list[float],
+) -> None:
+    schedule, clock = [], 0.0
+    for gap in starts:
+        schedule.append((clock + gap, clock + gap + 3.0))
+        clock += gap + 3.5
+    spec = LightSpec(
+        kind=kind,
+        position=(0.0, 1.0),
+        period=period,
+        duty=duty,
+        pattern=pattern,
+        phase=phase,
+        schedule=tuple(schedule),
+    )
+    bank = LightBank([[spec]] * len(times))
+    got = bank.lit(torch.tensor(times, dtype=F64))[:, 0].tolist()
+    for t, lit in zip(times, got, strict=True):
+        expected, margin = reference_lit(spec, t)
+        if margin > 1e-9:  # exactly at an edge, float rounding may fall either way
+            assert lit == expected, (t, spec)

@@ -6,8 +6,12 @@ import math
 
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from sims.lights import LightSpec
 from sims.sensors import LightSensors, lobe_exponent_for_half_width, quantise
+from sims.world import LightWorld
 
 F64 = torch.float64
 
@@ -75,3 +79,25 @@ def test_lobe_exponent_for_half_width() -> None:
 def test_invalid_models_are_refused(kwargs: dict[str, object], message: str) -> None:
     with pytest.raises(ValueError, match=message):
         LightSensors(**kwargs)  # type: ignore[arg-type]
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    pose=st.tuples(st.floats(-2, 2), st.floats(-2, 2), st.floats(-4, 4)),
+    lights=st.lists(st.tuples(st.floats(-3, 3), st.floats(-3, 3), st.floats(0, 2)), min_size=1, max_size=4),
+    noise=st.floats(0, 5),
+    seed=st.integers(0, 2**40),
+)
+def test_readings_are_8_bit_counts_in_range(
+    pose: tuple[float, float, float], lights: list[tuple[float, float, float]], noise: float, seed: int
+) -> None:
+    specs = [LightSpec(position=(x, y), intensity=b) for x, y, b in lights]
+    world = LightWorld([specs], seeds=[seed], sensors=LightSensors(noise_lsb=noise), initial_pose=pose)
+    world.step(0.05)
+    counts = world.counts()
+    readings = world.sense().double()
+    assert float(counts.min()) >= 0 and float(counts.max()) <= 255
+    assert torch.equal(counts, counts.round())
+    assert torch.allclose(readings * 255, counts, atol=1e-4)
+    clean = LightSensors().value(world.pose, world.lights.position, world.lights.brightness(world.time)) * 255
+    assert float((counts - clean.clamp(0, 255)).abs().max()) <= 0.5 + 6.7 * noise + 1e-9  # |z| <= 6.7
