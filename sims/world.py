@@ -52,10 +52,14 @@ class LightWorld(nn.Module):
     (``z = 0`` without jitter), and then reads the sensors. Jitter varies the time between readings, the
     cause the paper gives for the SOM's spurious readings; the lights keep following simulated time.
 
-    **Sensor model** (see :mod:`sims.sensors`): a reading is
+    **Sensor model** (see :mod:`sims.sensors`): a reading, in ``[0, 1]`` in steps of 1/255, is
     ``clamp(round(255 (ambient + sum_l I_l(t) max(0, cos phi)**k / (1 + (d/d0)**2)) + sigma z), 0, 255)``
-    divided by 255
-    with ``I_l(t)`` the brightness of light ``l`` at the world's time (see :mod:`sims.lights`).
+    divided by 255, with ``I_l(t)`` the brightness of light ``l`` at the world's time (see
+    :mod:`sims.lights`), ``phi`` the angle between the sensor's axis and the light, ``d`` its distance.
+
+    **Ground truth** for scoring and telemetry (the agent sees none of it): :attr:`true_heading`,
+    :meth:`light_angles`, :meth:`lit`, :meth:`switched_on`; :meth:`place_light` moves a light relative
+    to where a robot faces.
 
     **Seeding.** Every random number is a pure function of (world seed, stream, counter, index)
     (:mod:`sims.random`): sensor noise is keyed by the sample count and the sensor, wheel noise by the step
@@ -78,7 +82,7 @@ class LightWorld(nn.Module):
 
     Example:
         >>> import torch
-        >>> lamp = LightSpec(bearing_deg=90.0, distance=1.0, schedule=((0.1, float("inf")),))
+        >>> lamp = LightSpec(bearing_deg=90.0, distance=1.0, schedule=((0.075, float("inf")),))
         >>> world = LightWorld([[lamp]], seeds=[3])
         >>> world.sample().readings                          # t = 0.05 s: still dark
         tensor([[0.1020, 0.1020, 0.1020, 0.1020]])
