@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
+from collections.abc import Sequence
 
 import torch
 
@@ -56,13 +58,14 @@ def time_samples(sim: SimRobot, samples: int) -> float:
     return (time.perf_counter() - start) / samples
 
 
-def main() -> None:
+def main(argv: Sequence[str] = ()) -> None:
+    """Print the table; ``argv`` are the flags (none: the defaults)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--batch", type=int, nargs="+", default=[1, 120, 600, 2400])
     parser.add_argument("--samples", type=int, default=300)
     parser.add_argument("--repeats", type=int, default=5)
-    args = parser.parse_args()
+    args = parser.parse_args(list(argv))
     cases = [(t, b, n) for t in args.threads for b in args.batch for n in (False, True)]
     sims = {(b, n): robot(b, n) for _, b, n in cases}
     best = {case: math.inf for case in cases}
@@ -83,4 +86,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])
