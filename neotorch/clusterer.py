@@ -164,14 +164,18 @@ class Clusterer(nn.Module):
         if validate:
             self.check_input(x)
         with torch.no_grad():
-            winner, reinitialised = self._learn(x)
-            index = winner.unsqueeze(1)
-            new = self.fired.gather(1, index).squeeze(1).logical_not_()
-            if self.training:
-                if self.grows:
-                    self.fired.logical_and_(reinitialised.logical_not())
-                self.fired.scatter_(1, index, True)
-            return ClusterStep(winner, new, self.neighbours(winner), reinitialised)
+            return self._step(x)
+
+    def _step(self, x: Tensor) -> ClusterStep:
+        """:meth:`step` without the input checks and the no-grad context (for callers that provide both)."""
+        winner, reinitialised = self._learn(x)
+        index = winner.unsqueeze(1)
+        new = self.fired.gather(1, index).squeeze(1).logical_not_()
+        if self.training:
+            if self.grows:
+                self.fired.logical_and_(reinitialised.logical_not())
+            self.fired.scatter_(1, index, True)
+        return ClusterStep(winner, new, self.neighbours(winner), reinitialised)
 
     def winner(self, x: Tensor, *, validate: bool = True) -> Tensor:
         """The winner ``(filters,)`` long that :meth:`step` would choose for ``x`` now; no side effects."""

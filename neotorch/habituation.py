@@ -204,7 +204,7 @@ class Habituation(nn.Module):
         :meth:`coefficients` (``clamp=False`` is safe when :meth:`stays_in_range` holds). Returns ``efficacy``
         itself.
         """
-        self.efficacy.mul_(decay).add_(offset)
+        torch.addcmul(offset, self.efficacy, decay, out=self.efficacy)
         if clamp:
             self.efficacy.clamp_(0.0, self.y0)
         return self.efficacy

@@ -32,7 +32,10 @@ class LagVector(nn.Module):
 
     Buffers:
         - ``window`` ``(filters, length)``: the latest output.
-        - ``primed`` ``(filters,)`` bool: whether a reading has arrived since construction or :meth:`reset_state`.
+
+    State besides the buffer: ``primed`` (bool), whether a reading has arrived since construction or
+    :meth:`reset_state`; it travels in the ``state_dict`` as the module's extra state. (All filters take their
+    readings together, so one flag serves them all, and the step needs no tensor op to consult it.)
 
     Example::
 
@@ -46,7 +49,6 @@ class LagVector(nn.Module):
     """
 
     window: Tensor
-    primed: Tensor
 
     def __init__(
         self,
@@ -59,25 +61,34 @@ class LagVector(nn.Module):
         self.length = check_count("length", length)
         self.filters = check_count("filters", filters)
         self.register_buffer("window", torch.zeros(filters, length, device=device, dtype=dtype))
-        self.register_buffer("primed", torch.zeros(filters, dtype=torch.bool, device=device))
+        self.primed = False
 
     def forward(self, reading: Tensor, *, validate: bool = True) -> Tensor:
         """Push ``reading`` ``(filters,)`` in and return the window ``(filters, length)``, newest first."""
         if validate:
             check_input("LagVector reading", reading, (self.filters,), "(filters,)", self.window)
         with torch.no_grad():
-            column = reading.unsqueeze(1)
-            shifted = torch.cat((column, self.window[:, :-1]), dim=1)
-            window = torch.where(self.primed.unsqueeze(1), shifted, column)
+            if self.primed:
+                window = torch.cat((reading.unsqueeze(1), self.window[:, :-1]), dim=1)
+            else:
+                window = reading.unsqueeze(1).repeat(1, self.length)
+                self.primed = True
             self.window.copy_(window)
-            self.primed.fill_(True)
             return window
 
     def reset_state(self) -> None:
         """Empty the delay line: the next reading fills every slot."""
         with torch.no_grad():
             self.window.zero_()
-            self.primed.fill_(False)
+        self.primed = False
+
+    def get_extra_state(self) -> dict[str, bool]:
+        """The non-tensor state saved in the ``state_dict``: ``{"primed": ...}``."""
+        return {"primed": self.primed}
+
+    def set_extra_state(self, state: dict[str, bool]) -> None:
+        """Restore what :meth:`get_extra_state` saved."""
+        self.primed = bool(state["primed"])
 
     def extra_repr(self) -> str:
         return f"length={self.length}, filters={self.filters}"

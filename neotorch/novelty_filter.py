@@ -164,7 +164,7 @@ class NoveltyFilter(nn.Module):
     def _step(self, x: Tensor) -> NoveltyResult:
         if not self.training:
             return self._score(x)
-        step = self.clusterer.step(x, validate=False)
+        step = self.clusterer._step(x)
         habituation = self.habituation
         efficacy = habituation.efficacy
         novelty = efficacy.gather(1, step.winner.unsqueeze(1)).squeeze(1)
@@ -182,7 +182,7 @@ class NoveltyFilter(nn.Module):
         return NoveltyResult(novelty, step.winner, step.new)
 
     def _score(self, x: Tensor) -> NoveltyResult:
-        winner = self.clusterer.winner(x, validate=False)
+        winner = self.clusterer._winner(x)
         index = winner.unsqueeze(1)
         novelty = self.habituation.efficacy.gather(1, index).squeeze(1)
         new = self.clusterer.fired.gather(1, index).squeeze(1).logical_not_()

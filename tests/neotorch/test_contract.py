@@ -240,14 +240,13 @@ def test_same_seed_same_buffers(case: Case) -> None:
 def test_eval_changes_no_buffer(case: Case) -> None:
     module, xs = warmed(case)
     before = buffers(module)
+    twin = copy.deepcopy(module)
     module.eval()
     assert_same_buffers(before, buffers(module))
     frozen = run(module, xs[:20])
     if case.frozen_in_eval:
         assert_same_buffers(before, buffers(module))
     else:  # a delay line behaves the same in both modes
-        twin = copy.deepcopy(module).train()
-        twin.load_state_dict({name: before[name] for name in module.state_dict()})
         assert_same_outputs(frozen, run(twin, xs[:20]))
 
 
@@ -267,12 +266,14 @@ def test_no_grad_and_no_parameters(case: Case) -> None:
 def test_four_filters_equal_four_single_filters(case: Case) -> None:
     batched = build(case, filters=4, seed=8)
     state = batched.state_dict()
-    for name, value in state.items():
+    tensors_ = {name: value for name, value in state.items() if isinstance(value, Tensor)}
+    for name, value in tensors_.items():
         assert value.shape[0] == 4, f"persistent buffer {name} lacks the leading filters dimension"
     singles = []
     for i in range(4):
         single = build(case, filters=1, seed=100 + i)
-        single.load_state_dict({name: value[i : i + 1].clone() for name, value in state.items()})
+        sliced = {name: value[i : i + 1].clone() for name, value in tensors_.items()}
+        single.load_state_dict({**state, **sliced})  # extra (non-tensor) state is shared by all filters
         singles.append(single)
     xs = case.inputs(batched, 40, seeded(10))
     together = run(batched, xs)

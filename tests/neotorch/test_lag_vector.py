@@ -42,3 +42,11 @@ def test_length_one_is_the_reading() -> None:
     lag = LagVector(length=1, dtype=torch.float64)
     lag(torch.tensor([0.5], dtype=torch.float64))
     assert lag(torch.tensor([0.25], dtype=torch.float64)).tolist() == [[0.25]]
+
+
+def test_primed_travels_in_the_state_dict() -> None:
+    lag = LagVector(length=3)
+    lag(torch.tensor([0.5]))
+    fresh = LagVector(length=3)
+    fresh.load_state_dict(lag.state_dict())
+    assert fresh.primed and fresh(torch.tensor([0.25])).tolist() == [[0.25, 0.5, 0.5]]

@@ -1,0 +1,27 @@
+"""Run the benchmarks named on the command line (default: all of them), printing each one's table."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+
+#: benchmark module name (in this package) -> what it measures
+BENCHMARKS: dict[str, str] = {
+    "robot_step": "the four-filter robot step (LagVector + NoveltyFilter(RingSOM, Habituation)) against NumPy",
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__)
+    parser.add_argument("names", nargs="*", metavar="NAME",
+                        help=f"benchmarks to run (default: all): {', '.join(BENCHMARKS)}")
+    args = parser.parse_args()
+    unknown = [name for name in args.names if name not in BENCHMARKS]
+    if unknown:
+        parser.error(f"unknown benchmark {', '.join(unknown)}; expected one of {', '.join(BENCHMARKS)}")
+    for name in args.names or list(BENCHMARKS):
+        importlib.import_module(f"benchmarks.{name}").main()
+
+
+if __name__ == "__main__":
+    main()
