@@ -8,6 +8,7 @@ import importlib
 #: benchmark module name (in this package) -> what it measures
 BENCHMARKS: dict[str, str] = {
     "robot_step": "the four-filter robot step (LagVector + NoveltyFilter(RingSOM, Habituation)) against NumPy",
+    "sims_world": "one sensor sample of B simulated light worlds",
 }
 
 
@@ -20,7 +21,7 @@ def main() -> None:
     if unknown:
         parser.error(f"unknown benchmark {', '.join(unknown)}; expected one of {', '.join(BENCHMARKS)}")
     for name in args.names or list(BENCHMARKS):
-        importlib.import_module(f"benchmarks.{name}").main()
+        importlib.import_module(f"benchmarks.{name}").main(())
 
 
 if __name__ == "__main__":

@@ -9,8 +9,10 @@ table and habituation coefficients, not neotorch's) and is first checked, in flo
 
 from __future__ import annotations
 
+import argparse
 import itertools
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -134,7 +136,9 @@ def check_same_filter(steps: int = 3000) -> int:
     return ties
 
 
-def main() -> None:
+def main(argv: Sequence[str] = ()) -> None:
+    """Check against the reference, then print the timing table (no flags of its own)."""
+    argparse.ArgumentParser(prog="python -m benchmarks robot_step", description=__doc__).parse_args(list(argv))
     torch.set_num_threads(1)
     ties = check_same_filter()
     readings = light_readings(4096, seed=2).astype(np.float32)
