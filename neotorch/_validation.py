@@ -8,7 +8,9 @@ import torch
 from torch import Tensor
 
 
-def check_input(name: str, value: object, shape: tuple[int, ...], axes: str, like: Tensor) -> Tensor:
+def check_input(
+    name: str, value: object, shape: tuple[int, ...], axes: str, like: Tensor, *, minimum: float | None = None
+) -> Tensor:
     """Check that ``value`` is a finite tensor of ``shape`` with the dtype and device of ``like``.
 
     Args:
@@ -17,6 +19,7 @@ def check_input(name: str, value: object, shape: tuple[int, ...], axes: str, lik
         shape: the expected shape.
         axes: the names of the expected axes, for the message (``"(filters, dim)"``).
         like: a tensor of the module whose dtype and device the input must have.
+        minimum: if given, the smallest value allowed.
 
     Returns:
         ``value``, now known to be a tensor.
@@ -45,8 +48,13 @@ def check_input(name: str, value: object, shape: tuple[int, ...], axes: str, lik
         )
     if value.device != like.device:
         raise ValueError(f"{name}: expected a tensor on {like.device}, got one on {value.device}")
-    if not bool(torch.isfinite(value).all()):
-        raise ValueError(f"{name}: expected finite values, got NaN or infinite values")
+    # one reduction: a NaN or an infinity makes the sum non-finite (so do values whose sum overflows, which
+    # would overflow the squared distances too)
+    plain = value.detach() if value.requires_grad else value
+    if not math.isfinite(float(torch.sum(plain))):
+        raise ValueError(f"{name}: expected finite values, got NaN or infinite values (or a sum that overflows)")
+    if minimum is not None and float(torch.min(plain)) < minimum:
+        raise ValueError(f"{name}: expected values >= {minimum}, got {float(torch.min(plain))}")
     return value
 
 

@@ -187,10 +187,13 @@ class Habituation(nn.Module):
         """
         if validate:
             check_input(
-                "Habituation stimulus", stimulus, (self.filters, self.units), "(filters, units)", self.efficacy
+                "Habituation stimulus",
+                stimulus,
+                (self.filters, self.units),
+                "(filters, units)",
+                self.efficacy,
+                minimum=0.0,
             )
-            if bool((stimulus < 0).any()):
-                raise ValueError("Habituation stimulus: expected values >= 0, got negative values")
         with torch.no_grad():
             if not self.training:
                 return self.efficacy.clone()

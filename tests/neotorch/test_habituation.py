@@ -159,5 +159,5 @@ def test_bad_settings(kwargs: dict[str, object], message: str) -> None:
 
 
 def test_negative_stimulus_is_refused() -> None:
-    with pytest.raises(ValueError, match="expected values >= 0"):
+    with pytest.raises(ValueError, match="expected values >= 0.0, got -0.5"):
         Habituation(2, tau=5.0, alpha=1.05)(torch.tensor([[1.0, -0.5]]))
