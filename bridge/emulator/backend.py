@@ -28,7 +28,8 @@ class Truth:
         robot_ms: the robot time of the sample, ms since power-on (not wrapped).
         heading_deg: the robot's true heading, degrees counter-clockwise, in ``[-180, 180)``.
         lights: per light, whether it shines at that instant.
-        wheels: ``(left, right)`` wheel speeds in force, fractions of full speed.
+        wheels: ``(left, right)`` wheel speeds in force from that instant on (after a watchdog trip
+            at it), fractions of full speed.
     """
 
     robot_ms: int

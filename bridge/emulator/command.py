@@ -54,7 +54,6 @@ def run(args: argparse.Namespace) -> int:
     from bridge.emulator.emulator import Emulator
     from bridge.emulator.faults import FaultSpec
     from bridge.emulator.recorder import Recorder
-    from bridge.emulator.simulated import SimulatedRobot, experiment_world
     from bridge.emulator.transport import End, PtyEnd, TcpEnd, parse_tcp_address
 
     try:
@@ -62,9 +61,16 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError("--link goes with --pty, not with --tcp")
         if args.baud <= 0:
             raise ValueError(f"--baud: expected a positive integer, got {args.baud}")
+        if not args.speed > 0:
+            raise ValueError(f"--speed: expected a positive number, got {args.speed}")
         faults = FaultSpec.parse(args.faults)
-        world = experiment_world(args.scenario, seed=args.seed)
         address = parse_tcp_address(args.tcp) if args.tcp is not None else None
+        from bridge.emulator.simulated import (
+            SimulatedRobot,
+            experiment_world,
+        )  # torch: only once the flags are good
+
+        world = experiment_world(args.scenario, seed=args.seed)
     except ValueError as error:
         print(f"neotaxis emulate: {error}", file=sys.stderr)
         return 2

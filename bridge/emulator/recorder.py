@@ -8,7 +8,7 @@ Fields (flushed line by line):
 ``heading_deg``   the robot's true heading, degrees counter-clockwise, in ``[-180, 180)``
 ``lights``        per light, whether it shone at that instant
 ``cmd_seq``       the ``seq`` of the last ``WHEELS`` or ``STOP`` the robot applied (from the frame)
-``wheels``        ``[left, right]`` wheel speeds in force, fractions of full speed
+``wheels``        ``[left, right]`` wheel speeds in force from that instant on, fractions of full speed
 ``watchdog``      whether the link watchdog had stopped the motors (the frame's ``WATCHDOG`` flag)
 ================  ==============================================================================
 

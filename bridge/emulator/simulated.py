@@ -97,6 +97,7 @@ class SimulatedRobot:
             self.link.send_sample([int(c) for c in counts.tolist()])
             with torch.no_grad():
                 self.world.samples += 1  # the sensor noise of the next sample is a new draw
+            self._hold_wheels()  # the watchdog may have stopped the motors at this instant
             self._truths.append(
                 Truth(
                     robot_ms=at,
@@ -105,7 +106,6 @@ class SimulatedRobot:
                     wheels=(self._held[0] / WHEEL_SCALE, self._held[1] / WHEEL_SCALE),
                 )
             )
-            self._hold_wheels()  # the watchdog may have stopped the motors at this instant
         self._move_to(t)
 
     def _move_to(self, t: float) -> None:

@@ -44,7 +44,7 @@ def test_simulated_robot_turns_with_wheels_and_the_watchdog_stops_it() -> None:
     robot.advance(2.0)  # the watchdog trips at 1.5 s
     after = robot.truths()
     stopped = [t for t in after if t.wheels == (0.0, 0.0)]
-    assert stopped[0].robot_ms == 1550  # the first instant after the trip: wheels were held until 1.5 s
+    assert stopped[0].robot_ms == 1500  # the watchdog trips at 1.5 s, a sampling instant
     assert stopped[-1].heading_deg == stopped[0].heading_deg
 
 
