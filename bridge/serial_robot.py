@@ -119,6 +119,8 @@ class SerialRobot:
         self._backoff = backoff or Backoff()
         self.link = HostLink(baudrate=baudrate, stale_periods=stale_periods, down_after_s=down_after_s)
         self._samples: deque[Sample] = deque()
+        #: the ``SENSORS`` frame behind the last :meth:`read` (its ``seq``, flags, raw counts), ``None`` before
+        self.last_sample: Sample | None = None
         self._events: deque[RobotEvent] = deque()
         self._counts = {"reconnects": 0, "robot_resets": 0, "wrong_sensor_count": 0, "watchdog_trips": 0}
         self._flag_counts = {Flags.RX_ERROR: 0, Flags.OVERRUN: 0}
@@ -190,6 +192,7 @@ class SerialRobot:
                 )
             self._pump()
         sample = self._samples.popleft()
+        self.last_sample = sample
         readings = torch.tensor([sample.readings], dtype=self.dtype) / FULL_SCALE
         return SensorFrame(readings=readings, timestamp=torch.tensor([sample.robot_s], dtype=torch.float64))
 
