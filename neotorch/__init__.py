@@ -1,6 +1,7 @@
 """neotorch: habituation-based novelty detection as online PyTorch modules (Marsland, Nehmzow & Shapiro, 2000)."""
 
 from neotorch.clusterer import Clusterer, ClusterStep, PrototypeClusterer
+from neotorch.grow_when_required import GrowWhenRequired
 from neotorch.habituation import Habituation
 from neotorch.lag_vector import LagVector
 from neotorch.neural_gas import NeuralGas
@@ -13,6 +14,7 @@ from neotorch.temporal_kohonen_map import TemporalKohonenMap
 __all__ = [
     "ClusterStep",
     "Clusterer",
+    "GrowWhenRequired",
     "Habituation",
     "LagVector",
     "NeuralGas",

@@ -112,7 +112,9 @@ class Clusterer(nn.Module):
     winners). A clusterer with a fixed ring topology overrides :meth:`neighbour_table`; a growing network sets
     the class attribute ``grows = True`` (so that :meth:`_best` skips inactive units and a novelty filter takes
     ``neighbours`` and ``reinitialised`` from every step instead of tabulating them), keeps ``active`` up to
-    date and overrides :meth:`neighbours`. Register every buffer once in ``__init__`` and change it in place.
+    date and overrides :meth:`neighbours`; its :meth:`_winner` may name a free (inactive) slot, the one a step
+    would initialise for that input, which a novelty filter then scores as a new unit. Register every buffer
+    once in ``__init__`` and change it in place.
 
     Args:
         units: units per network (the robot's memory held 12).

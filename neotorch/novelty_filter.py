@@ -45,7 +45,10 @@ class NoveltyFilter(nn.Module):
 
     For a clusterer of fixed topology the per-winner habituation coefficients are tabulated once, so the
     habituation step is two table look-ups and an in-place multiply-add. A growing clusterer (``grows``) gives
-    its neighbours with every step; the slots it re-initialises get their synapses reset to ``y0``.
+    its neighbours with every step; the slots it re-initialises get their synapses reset to ``y0`` before the
+    winner is read, so a new unit reports ``y0`` and habituates as it wins. Where a growing clusterer's
+    side-effect-free winner is a free slot (the one a step would fill), :meth:`score` reports it as such a new
+    unit.
 
     Args:
         clusterer: any :class:`~neotorch.Clusterer`; its ``units`` and ``filters`` must match ``habituation``'s.
@@ -167,12 +170,13 @@ class NoveltyFilter(nn.Module):
         step = self.clusterer._step(x)
         habituation = self.habituation
         efficacy = habituation.efficacy
+        if self.clusterer.grows:  # a (re)initialised unit starts afresh, before it is read and habituates
+            efficacy.masked_fill_(step.reinitialised, habituation.y0)
         novelty = efficacy.gather(1, step.winner.unsqueeze(1)).squeeze(1)
         if self.clusterer.grows:
             stimulus = step.neighbours.to(efficacy.dtype).mul_(self.neighbour_stimulus)
             stimulus.scatter_(1, step.winner.unsqueeze(1), 1.0)
             habituation.advance(*habituation.coefficients(stimulus), clamp=self._clamp)
-            efficacy.masked_fill_(step.reinitialised, habituation.y0)
         else:
             habituation.advance(
                 self._decay_table.index_select(0, step.winner),
@@ -186,6 +190,10 @@ class NoveltyFilter(nn.Module):
         index = winner.unsqueeze(1)
         novelty = self.habituation.efficacy.gather(1, index).squeeze(1)
         new = self.clusterer.fired.gather(1, index).squeeze(1).logical_not_()
+        if self.clusterer.grows:  # a free slot as the winner: the unit a step would initialise there
+            fresh = self.clusterer.active.gather(1, index).squeeze(1).logical_not_()
+            novelty.masked_fill_(fresh, self.habituation.y0)
+            new.logical_or_(fresh)
         return NoveltyResult(novelty, winner, new)
 
     def extra_repr(self) -> str:

@@ -27,6 +27,7 @@ from torch import Tensor, nn
 
 from neotorch import (
     Clusterer,
+    GrowWhenRequired,
     Habituation,
     LagVector,
     NeuralGas,
@@ -145,6 +146,8 @@ CASES: list[Case] = [
     novelty(TemporalKohonenMap, habituation={"tau": 20.0, "alpha": 1.2, "forgetting": False}, units=5, width=0.3),
     novelty(OnlineKMeans, habituation={"tau": 2.0, "alpha": 0.5, "integrator": "euler"}, units=5, dim=3),
     novelty(NeuralGas, habituation=HABITUATION, units=5, dim=3),
+    clusterer(GrowWhenRequired, dim=3, max_units=6),
+    novelty(GrowWhenRequired, 0.3, habituation=HABITUATION, dim=2, max_units=5, max_age=2, firing_threshold=0.6),
     habituation(tau=3.0, alpha=1.05),
     habituation(tau=2.0, alpha=0.5, forgetting=False, integrator="euler"),
     habituation(tau=3.0, alpha=1.2, recovery_tau=50.0, dt=0.5),

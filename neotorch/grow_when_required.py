@@ -1,0 +1,346 @@
+"""Grow When Required (Marsland, Shapiro & Nehmzow, 2002): a network that adds nodes as inputs need them."""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import torch
+from torch import Tensor
+
+from neotorch._validation import check_count, check_positive
+from neotorch.clusterer import Clusterer, check_rate, squared_distances
+from neotorch.habituation import Habituation
+
+#: the largest ``max_age``: an edge may reach ``max_age + 1`` (for one moment) in the int16 ``edge_age``
+MAX_EDGE_AGE = torch.iinfo(torch.int16).max - 1
+
+
+def firing_step(tau: float, alpha: float) -> tuple[float, float]:
+    """``(M, Q)``: one step of a firing counter that fires (``S = 1``) is ``h <- h * M + Q``.
+
+    The exact step of :class:`~neotorch.Habituation` (``y0 = 1``, no recovery), computed by it in float64.
+
+    >>> [round(c, 4) for c in firing_step(3.33, 1.05)]
+    [0.7296, 0.0129]
+    """
+    counter = Habituation(1, tau=tau, alpha=alpha, forgetting=False, dtype=torch.float64)
+    decay, offset = counter.coefficients(torch.ones(1, dtype=torch.float64))
+    return float(decay), float(offset)
+
+
+def check_threshold(name: str, value: float) -> float:
+    """``value`` as a float, if ``0 < value <= 1``; otherwise ValueError.
+
+    >>> check_threshold("activity_threshold", 0.9)
+    0.9
+    """
+    number = float(value)
+    if not 0 < number <= 1:
+        raise ValueError(f"{name}: expected a threshold in (0, 1], got {value!r}")
+    return number
+
+
+class _Plan(NamedTuple):
+    """What a step will do, found without side effects (shared by the winner search and learning)."""
+
+    diff: Tensor  # (filters, units, dim): x - w
+    distance2: Tensor  # (filters, units): ||x - w||^2, +inf on inactive slots
+    best: Tensor  # (filters,): s, the nearest active node (garbage where young)
+    free: Tensor  # (filters,): the lowest free slot (0 where none is free)
+    nodes: Tensor  # (filters,): active nodes
+    young: Tensor  # (filters,) bool: fewer than two nodes, the input becomes a node
+    insert: Tensor  # (filters,) bool: a node is inserted between s and the input
+    refused: Tensor  # (filters,) bool: an insertion was due but every slot is in use
+    winner: Tensor  # (filters,): the free slot where young or inserting, else s
+
+
+class GrowWhenRequired(Clusterer):
+    r"""Grow When Required: a network of nodes and edges that inserts a node when no node matches well enough.
+
+    Each filter holds up to ``max_units`` nodes in fixed-capacity slots (``active`` marks the ones in use) and
+    an undirected graph of aged edges between them. It starts empty; the first two inputs of a filter become
+    its first two nodes, joined by an edge of age 0 (those two steps adapt and habituate nothing, and each
+    winner is new). From then on, one training step with input ``x``, for every filter at once:
+
+    1. ``s`` and ``t``, the nearest and second-nearest active nodes (squared Euclidean distance, ties to the
+       lower index); the edge ``s``-``t`` is made, or its age set to 0.
+    2. The activity of the best node is :math:`a = \exp(-\lVert x - w_s \rVert)`. If
+       ``a < activity_threshold`` and ``h_s < firing_threshold`` (the best node matches badly although it has
+       already fired a lot) and a slot is free, a node ``r`` goes into the lowest free slot at
+       :math:`w_r = (w_s + x) / 2` with :math:`h_r = 1`, joined to ``s`` and ``t`` by edges of age 0, and the
+       edge ``s``-``t`` is removed. With every slot in use, nothing is inserted and ``refused_insertions``
+       counts the step.
+    3. Otherwise ``s`` and each of its neighbours ``i`` (the nodes it has an edge with) move towards ``x``,
+       each by its own firing counter from before this step:
+
+       .. math:: w_s \leftarrow w_s + \epsilon_b h_s (x - w_s), \qquad
+                 w_i \leftarrow w_i + \epsilon_n h_i (x - w_i).
+
+    4. Every edge of ``s`` ages by one; edges older than ``max_age`` are removed, and a node left without any
+       edge is deactivated (its slot becomes free).
+    5. The firing counters habituate by Stanley's model with ``S = 1`` and no recovery, the exact step of
+       :class:`~neotorch.Habituation` (``y0 = 1``): ``s`` with ``tau_winner``, its neighbours (after step 4,
+       so ``r`` after an insertion) with ``tau_neighbour``,
+
+       .. math:: h \leftarrow h_\infty + (h - h_\infty) e^{-\alpha / \tau}, \qquad h_\infty = 1 - 1/\alpha.
+
+    The winner is ``s``, or ``r`` when a node was inserted, or the new node during the first two steps; the
+    step reports those new slots as re-initialised, so that a :class:`~neotorch.NoveltyFilter` resets their
+    synapses to ``y0`` and a reused slot carries nothing over. The firing counters decide insertion (and scale
+    the learning); novelty, ``new`` and forgetting come from the novelty filter's habituation as for every
+    network. :meth:`neighbours` are the winner's graph neighbours.
+
+    Without side effects (:meth:`~neotorch.Clusterer.winner`, and every step in eval mode) the winner is the
+    slot the input would take: the free slot where the filter has fewer than two nodes or an insertion is due,
+    otherwise ``s``. Such a slot is inactive, and a novelty filter scores it as a fresh unit (``y0``, new).
+
+    Everything runs batched over filters: masks, gathers and scatters, one row of the edge table per step.
+
+    Args:
+        dim: input dimension (6 for the robot's lag vector).
+        max_units: the capacity, slots per filter (>= 2). The network grows only as far as the inputs need;
+            memory is ``filters * max_units^2`` int16 edge ages plus ``filters * max_units * dim`` weights.
+        activity_threshold: ``a_T`` in ``(0, 1]``: a node whose activity is below it matches badly. An input
+            at distance ``d`` from every node has activity ``exp(-d)``, so ``a_T = 0.9`` asks for a node
+            within 0.105 of each input (readings normalised to ``[0, 1]``); lower values make fewer, coarser
+            nodes.
+        firing_threshold: ``h_T`` in ``(0, 1]``: only a node whose counter has fallen below it (that has
+            been trained) spawns a new one. With the default counter constants a winner's counter falls below
+            0.1 after ten wins; a threshold at or below ``1 - 1/alpha`` is never reached, and the network then
+            never grows past two nodes.
+        lr_winner: ``epsilon_b`` in ``(0, 1]``, the best node's learning rate.
+        lr_neighbour: ``epsilon_n`` in ``(0, 1]``, its neighbours' (usually much smaller than ``lr_winner``).
+        tau_winner: the time constant (> 0) of the winner's firing counter, in steps.
+        tau_neighbour: the time constant (> 0) of its neighbours' counters.
+        alpha: the counters' ``alpha`` (> 0); they level off at ``1 - 1/alpha`` (clamped at 0 when
+            ``alpha < 1``).
+        max_age: the age (an int in ``[1, 32766]``) beyond which an edge is removed; an edge ages each time
+            one of its ends is best, and is renewed each time its two ends are best and second best.
+        filters: the number of independent networks.
+        generator: accepted for the common clusterer signature; the network starts empty and its rules draw no
+            random numbers, so nothing depends on it.
+        device, dtype: as for :class:`~neotorch.Clusterer`.
+
+    Shape:
+        - input: ``(filters, dim)``.
+        - output: ``(filters,)`` long, the winners.
+
+    Buffers:
+        - ``weight`` ``(filters, max_units, dim)``: node positions (0 in slots never used).
+        - ``active`` ``(filters, max_units)`` bool: the slots holding a node; starts all False.
+        - ``firing`` ``(filters, max_units)``: the firing counters ``h``, habituation values starting at 1.
+        - ``edge_age`` ``(filters, max_units, max_units)`` int16, symmetric: the age of the edge ``i``-``j``,
+          ``-1`` where there is none (and on the diagonal).
+        - ``fired`` ``(filters, max_units)`` bool: whether the node in the slot has won (False on free slots).
+        - ``refused_insertions`` ``(filters,)`` long: steps at which a node was due but the capacity was full.
+
+    Example (the first two inputs make nodes 0 and 1; 0.1 twice trains node 0 and its neighbour; 0.6 matches
+    node 1 badly after node 1 has fired, so node 2 goes in halfway between them and takes the edges)::
+
+        >>> gwr = GrowWhenRequired(1, max_units=4, activity_threshold=0.8, firing_threshold=0.9)
+        >>> [int(gwr(torch.tensor([[v]]))) for v in (0.0, 1.0, 0.1, 0.1, 0.6)]
+        [0, 1, 0, 0, 2]
+        >>> gwr.active
+        tensor([[ True,  True,  True, False]])
+        >>> gwr.weight.flatten()
+        tensor([0.0167, 0.9827, 0.7913, 0.0000])
+        >>> gwr.edge_age[0]
+        tensor([[-1, -1,  0, -1],
+                [-1, -1,  1, -1],
+                [ 0,  1, -1, -1],
+                [-1, -1, -1, -1]], dtype=torch.int16)
+        >>> gwr.firing
+        tensor([[0.5545, 0.6475, 0.9326, 1.0000]])
+    """
+
+    #: nodes are inserted and removed as it runs
+    grows = True
+
+    firing: Tensor
+    edge_age: Tensor
+    refused_insertions: Tensor
+
+    def __init__(
+        self,
+        dim: int,
+        *,
+        max_units: int = 100,
+        activity_threshold: float = 0.9,
+        firing_threshold: float = 0.1,
+        lr_winner: float = 0.1,
+        lr_neighbour: float = 0.01,
+        tau_winner: float = 3.33,
+        tau_neighbour: float = 14.3,
+        alpha: float = 1.05,
+        max_age: int = 50,
+        filters: int = 1,
+        generator: torch.Generator | None = None,
+        device: torch.device | str | None = None,
+        dtype: torch.dtype | None = None,
+    ) -> None:
+        units = check_count("max_units", max_units, minimum=2)
+        super().__init__(units, dim, filters=filters, generator=generator, device=device, dtype=dtype)
+        self.activity_threshold = check_threshold("activity_threshold", activity_threshold)
+        self.firing_threshold = check_threshold("firing_threshold", firing_threshold)
+        self.lr_winner = check_rate("lr_winner", lr_winner)
+        self.lr_neighbour = check_rate("lr_neighbour", lr_neighbour)
+        self.tau_winner = check_positive("tau_winner", tau_winner)
+        self.tau_neighbour = check_positive("tau_neighbour", tau_neighbour)
+        self.alpha = check_positive("alpha", alpha)
+        self.max_age = check_count("max_age", max_age)
+        if self.max_age > MAX_EDGE_AGE:
+            raise ValueError(
+                f"max_age: expected an int in [1, {MAX_EDGE_AGE}] (ages are int16), got {max_age!r}"
+            )
+        self._winner_step = firing_step(self.tau_winner, self.alpha)
+        self._neighbour_step = firing_step(self.tau_neighbour, self.alpha)
+        self._clamp = not Habituation(1, tau=1.0, alpha=self.alpha).stays_in_range(1.0)
+        device = self.weight.device
+        self.register_buffer("firing", torch.ones(filters, units, dtype=self.weight.dtype, device=device))
+        self.register_buffer(
+            "edge_age", torch.full((filters, units, units), -1, dtype=torch.int16, device=device)
+        )
+        self.register_buffer("refused_insertions", torch.zeros(filters, dtype=torch.long, device=device))
+        self.reset_parameters()
+
+    # ----------------------------------------------------------------------------------------- public API
+
+    def neighbours(self, winner: Tensor) -> Tensor:
+        """``(filters, max_units)`` bool: the nodes joined to each filter's ``winner`` by an edge."""
+        return self._edge_row(winner).ge(0)
+
+    def reset_parameters(self, generator: torch.Generator | None = None) -> None:
+        """Empty every network: no nodes, no edges, counters at 1, ``refused_insertions`` at 0.
+
+        ``generator`` is accepted for the common signature; nothing is drawn.
+        """
+        with torch.no_grad():
+            self.weight.zero_()
+            self.active.fill_(False)
+            self.fired.fill_(False)
+            self.firing.fill_(1.0)
+            self.edge_age.fill_(-1)
+            self.refused_insertions.zero_()
+
+    def extra_repr(self) -> str:
+        return (
+            f"dim={self.dim}, max_units={self.units}, activity_threshold={self.activity_threshold}, "
+            f"firing_threshold={self.firing_threshold}, lr_winner={self.lr_winner}, "
+            f"lr_neighbour={self.lr_neighbour}, tau_winner={self.tau_winner}, "
+            f"tau_neighbour={self.tau_neighbour}, alpha={self.alpha}, max_age={self.max_age}, "
+            f"filters={self.filters}"
+        )
+
+    # ------------------------------------------------------------------------------------------ the step
+
+    def _plan(self, x: Tensor) -> _Plan:
+        active = self.active
+        diff, distance2 = squared_distances(x, self.weight)
+        distance2.masked_fill_(active.logical_not(), math.inf)
+        best = distance2.argmin(1)
+        count = active.sum(1)
+        young = count < 2
+        free = active.to(torch.uint8).argmin(1)
+        index = best.unsqueeze(1)
+        activity = distance2.gather(1, index).squeeze(1).sqrt_().neg_().exp_()
+        trained = self.firing.gather(1, index).squeeze(1) < self.firing_threshold
+        due = (activity < self.activity_threshold) & trained & young.logical_not()
+        room = count < self.units
+        insert = due & room
+        refused = due & room.logical_not()
+        winner = torch.where(insert | young, free, best)
+        return _Plan(diff, distance2, best, free, count, young, insert, refused, winner)
+
+    def _winner(self, x: Tensor) -> Tensor:
+        return self._plan(x).winner
+
+    def _learn(self, x: Tensor) -> tuple[Tensor, Tensor]:
+        plan = self._plan(x)
+        if not self.training:
+            return plan.winner, self._no_units
+        s, r, insert = plan.best, plan.free, plan.insert
+        mature = plan.young.logical_not()
+        adapt = mature & insert.logical_not()
+        second = plan.distance2.scatter(1, s.unsqueeze(1), math.inf).argmin(1)
+
+        # edges: s-t made (cut by an insertion), r-s and r-t on insertion, the second input joined to the 1st
+        joins_s = insert | (plan.nodes == 1)
+        self._set_edges(
+            torch.stack((s, r, r), 1),
+            torch.stack((second.where(mature, s), s.where(joins_s, r), second.where(insert, r)), 1),
+            torch.stack((adapt, joins_s, insert), 1),
+        )
+
+        # the new node (the first two inputs, or r halfway between s and x)
+        new_node = insert | plan.young
+        reinitialised = torch.zeros_like(self.active).scatter_(1, r.unsqueeze(1), new_node.unsqueeze(1))
+        rows = r.view(-1, 1, 1).expand(-1, 1, self.dim)
+        nearest = self.weight.gather(1, s.view(-1, 1, 1).expand(-1, 1, self.dim)).squeeze(1)
+        position = torch.where(insert.unsqueeze(1), (nearest + x) / 2, x)
+        kept = self.weight.gather(1, rows).squeeze(1)
+        self.weight.scatter_(1, rows, torch.where(new_node.unsqueeze(1), position, kept).unsqueeze(1))
+        self.active.logical_or_(reinitialised)
+        self.firing.masked_fill_(reinitialised, 1.0)
+
+        # adaptation of s and its neighbours, each by its own counter
+        edges = self._edge_row(s)
+        linked = edges.ge(0)
+        rate = self.firing.mul(linked).mul_(self.lr_neighbour)
+        rate.scatter_(1, s.unsqueeze(1), self.firing.gather(1, s.unsqueeze(1)).mul(self.lr_winner))
+        rate.mul_(adapt.unsqueeze(1))
+        self.weight.addcmul_(rate.unsqueeze(2), plan.diff)
+
+        # the edges of s age; old ones go, and so do the nodes they leave isolated
+        aged = edges.add_(linked & mature.unsqueeze(1))
+        cut = aged > self.max_age
+        aged.masked_fill_(cut, -1)
+        self._set_edge_row(s, aged)
+        self._deactivate_isolated(cut)
+
+        # the firing counters habituate: s as the winner, its remaining neighbours as neighbours
+        winner_decay, winner_offset = self._winner_step
+        neighbour_decay, neighbour_offset = self._neighbour_step
+        neighbour = aged.ge(0).logical_and_(mature.unsqueeze(1))
+        wins = torch.zeros_like(neighbour).scatter_(1, s.unsqueeze(1), mature.unsqueeze(1))
+        decay = torch.ones_like(self.firing).masked_fill_(neighbour, neighbour_decay)
+        decay.masked_fill_(wins, winner_decay)
+        offset = torch.zeros_like(self.firing).masked_fill_(neighbour, neighbour_offset)
+        offset.masked_fill_(wins, winner_offset)
+        self.firing.mul_(decay).add_(offset)
+        if self._clamp:
+            self.firing.clamp_(0.0, 1.0)
+
+        self.refused_insertions.add_(plan.refused)
+        return plan.winner, reinitialised
+
+    # ------------------------------------------------------------------------------------- edge helpers
+
+    def _edge_row(self, node: Tensor) -> Tensor:
+        """``(filters, max_units)``: a copy of row ``node[f]`` of each filter's edge table."""
+        index = node.view(-1, 1, 1).expand(-1, 1, self.units)
+        return self.edge_age.gather(1, index).squeeze(1)
+
+    def _set_edge_row(self, node: Tensor, ages: Tensor) -> None:
+        """Write ``ages`` ``(filters, max_units)`` into row and column ``node[f]`` of each filter's edges."""
+        index = node.view(-1, 1, 1)
+        self.edge_age.scatter_(1, index.expand(-1, 1, self.units), ages.unsqueeze(1))
+        self.edge_age.scatter_(2, index.expand(-1, self.units, 1), ages.unsqueeze(2))
+
+    def _set_edges(self, a: Tensor, b: Tensor, make: Tensor) -> None:
+        """Set the edges ``a[f, k]``-``b[f, k]`` (``(filters, K)``) to age 0 where ``make``, else remove them.
+
+        The diagonal always holds -1, so a pair ``(a, a)`` with ``make`` False is a no-op: callers point the
+        pairs they skip there. Distinct pairs of one filter must name distinct edges.
+        """
+        units = self.units
+        index = torch.cat((a * units + b, b * units + a), 1)
+        ages = make.to(torch.int16).sub_(1)
+        self.edge_age.view(self.filters, units * units).scatter_(1, index, ages.repeat(1, 2))
+
+    def _deactivate_isolated(self, candidates: Tensor) -> None:
+        """Free the slots among ``candidates`` ``(filters, max_units)`` bool whose node has no edge left."""
+        filt, node = candidates.nonzero(as_tuple=True)
+        keeps = self.edge_age[filt, node].ge(0).any(1)
+        self.active.index_put_((filt, node), keeps)
+        self.fired.index_put_((filt, node), self.fired[filt, node] & keeps)
