@@ -95,7 +95,10 @@ class Clusterer(nn.Module):
       :meth:`reset_parameters` draws new weights.
 
     Nothing builds an autograd graph. Ties (equal distances or activities) go to the lower unit index, unless a
-    clusterer documents another rule. ``validate=False`` skips the input checks (shape, dtype, device, finite).
+    clusterer documents another rule; note that units converged onto one prototype tie only to within rounding,
+    so which of them wins is then decided by the last bits of the distances. ``validate=False`` skips the input
+    checks (shape, dtype, device, finite); a caller that has checked the input and already holds a no-grad
+    context may call the bare :meth:`_step` (as :class:`~neotorch.NoveltyFilter` does).
 
     Buffers (every persistent buffer has the leading ``filters`` dimension):
 
