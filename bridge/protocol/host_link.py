@@ -13,8 +13,9 @@ detected resets, link state changes, request results.
 * **Liveness**: any valid frame counts. *up* while frames arrive, *stale* after ``stale_periods``
   sample periods without one, *down* after ``down_after_s``; each change is one :class:`LinkChange`
   event (and one log line). A frame after *stale* or *down* brings the link back *up*.
-* **Resets**: a ``HELLO`` with reason 1, or a ``SENSORS`` frame with the ``RESET`` flag after the
-  handshake (the ``HELLO`` was lost), is a :class:`RobotReset`; the host then sends ``STOP`` and asks for a ``HELLO``.
+* **Resets**: a ``HELLO`` with reason 1 after an earlier ``HELLO``, or a ``SENSORS`` frame with the
+  ``RESET`` flag after the handshake (the ``HELLO`` was lost), is a :class:`RobotReset`; the host then
+  sends ``STOP`` and asks for a ``HELLO``. (The power-on ``HELLO`` of the first robot seen is not a reset.)
 * **Requests** (``HELLO_REQ``, ``CONFIG``, ``STATUS_REQ``) are stop-and-wait: one at a time, sent again
   after ``request_timeout_s`` without an answer, given up after ``request_retries`` more tries
   (:class:`RequestFailed`). ``WHEELS`` and ``STOP`` are never retried: the latest wins.
@@ -28,7 +29,6 @@ detected resets, link state changes, request results.
 >>> for event in host.receive(robot.data_to_send(), now=0.06):
 ...     print(type(event).__name__)
 LinkChange
-RobotReset
 Handshake
 Sample
 >>> host.handshaken, host.state
@@ -342,9 +342,11 @@ class HostLink:
             robot_ms = self._epoch_ms + self._counter_ms
             events.append(Sample(seq, robot_ms, message.cmd_seq, self.flags, message.readings))
         elif isinstance(message, Hello):
-            self.hello = message
-            if message.reason == HelloReason.RESET:
+            known, self.hello = self.hello is not None, message
+            if message.reason == HelloReason.RESET and known:
                 self._reset(message, now, events)
+            elif message.reason == HelloReason.RESET:
+                self._ask_hello(now)  # the first robot seen, just powered on: not a reset under us
             else:
                 self.handshaken = True
                 events.append(Handshake(message))
@@ -362,5 +364,8 @@ class HostLink:
             self._epoch_ms += self._counter_ms
             self._counter_ms = None
         self.send(Stop())
+        self._ask_hello(now)
+
+    def _ask_hello(self, now: float) -> None:
         if not (self._pending and isinstance(self._pending.request, HelloRequest)):
             self.request(HelloRequest(), now)

@@ -229,3 +229,13 @@ def test_host_and_robot_links_together() -> None:
     assert samples[10].cmd_seq == samples[9].cmd_seq + 1
     assert robot.wheels == (0, 0)
     assert host.counters.drops() == host.counters.seq_gaps == 0
+
+
+def test_the_power_on_hello_of_the_first_robot_seen_is_not_a_reset() -> None:
+    host, robot = HostLink(), Robot()
+    host.connect(now=0.0)
+    robot.read(host)
+    events = host.receive(robot.frame(HELLO_RESET) + robot.frame(HELLO), now=0.01)
+    assert of_type(events, RobotReset) == []
+    assert of_type(events, Handshake) == [Handshake(HELLO)]
+    assert robot.read(host) == []  # the HELLO_REQ of connect() was enough
