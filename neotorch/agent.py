@@ -1,0 +1,287 @@
+"""The agent loop: the neotaxis system driving any :class:`neotorch.robot.Robot`, one cycle per frame.
+
+Each sensor frame goes to :class:`neotorch.neotaxis.Neotaxis`; when the comparator picks a sensor the
+robot turns to face that sensor's direction. The robot has no heading sensor, so turns are open loop:
+turning in place at wheel command ``(-u, u)`` (counter-clockwise; ``(u, -u)`` clockwise) for
+``|angle| / turn_rate`` seconds, timed by the robot's own frame timestamps, never by the host's clock.
+On the last frame of a turn the wheel command is scaled down so that the remainder is covered by one
+more frame interval (the last interval seen), which keeps the overshoot well below a sample's worth.
+
+Every robot is in one of three modes, and the rules of each are:
+
+========  ===============================  ==========================  =====================
+mode      wheels                           filters                     decisions
+========  ===============================  ==========================  =====================
+READY     stopped                          learn from every frame      acted on
+TURN      turning (comparator or scan)     see nothing (blind)         none
+HOLD      stopped                          learn from every frame      none (settle / pause)
+========  ===============================  ==========================  =====================
+
+* A comparator-driven turn to sensor bearing ``b`` turns by ``b`` wrapped into ``(-180, 180]`` degrees
+  (the shorter way). A decision for a sensor that already faces forwards (``b = 0``) moves nothing.
+* After a turn the robot holds still for ``settle`` seconds: the filters learn the stimuli that now
+  fall on other sensors (a known light landing on another sensor is new to that sensor's filter) and
+  the lag vectors refill with readings taken standing still; then it is READY again.
+* ``scan_on_novelty`` (the paper's fix, end of section 4): after a comparator-driven turn the robot
+  pauses ``scan_pause`` seconds, then four times turns a further 90 degrees counter-clockwise and
+  pauses, so every sensor's filter sees every stimulus; the fourth quarter turn brings it back to the
+  heading the comparator chose, and the settle period follows. Scan rotations are not decisions.
+
+The learned state (the filters, the modes and their deadlines) lives in buffers, so
+``state_dict()`` checkpoints the agent and ``load_state_dict()`` resumes it.
+
+Example:
+    >>> import torch
+    >>> from neotorch.neotaxis import Neotaxis, NeotaxisConfig
+    >>> from neotorch.robot import SensorFrame
+    >>> system = Neotaxis(1, 4, NeotaxisConfig(network="kmeans"), generator=torch.Generator().manual_seed(0))
+    >>> agent = Agent(system, torch.tensor([0.0, 90.0, 180.0, 270.0]).deg2rad(),
+    ...               AgentConfig(turn_rate_dps=90.0, settle=1.0))
+    >>> def frame(k, light):
+    ...     readings = torch.tensor([[0.1, 0.9 if light else 0.1, 0.1, 0.1]])
+    ...     return SensorFrame(readings, torch.tensor([0.05 * k], dtype=torch.float64))
+    >>> steps = [agent.step(frame(k, light=k >= 40)) for k in range(80)]
+    >>> [(k, round(float(s.turn[0]), 3)) for k, s in enumerate(steps) if s.turn[0] != 0]
+    [(46, 1.571)]
+    >>> [k for k, s in enumerate(steps) if s.turn_done[0]]   # 90 degrees at 90 degrees/s: 20 frames
+    [66]
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, replace
+from typing import Any, NamedTuple
+
+import torch
+from torch import Tensor, nn
+
+from neotorch.neotaxis import Neotaxis
+from neotorch.robot import Robot, SensorFrame
+
+__all__ = ["HOLD", "READY", "TURN", "Agent", "AgentConfig", "AgentStep", "run"]
+
+#: Modes of :class:`Agent` (values of ``AgentStep.mode``).
+READY, TURN, HOLD = 0, 1, 2
+#: Seconds of slack when comparing a timestamp with a deadline (sums of sample periods round).
+_EPSILON = 1e-6
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """How the agent moves. The defaults are the project's choices (``--profile default``).
+
+    Args:
+        turn_rate_dps: the robot's turning rate in place at wheel command ``turn_speed``, degrees per
+            second (a calibration of the robot; the simulated robot's is ``2 * v * u / wheel_base``).
+        turn_speed: wheel command for turning, a fraction of full speed in ``(0, 1]``.
+        settle: seconds to hold still after every turn (decisions suspended, filters learning). Rule
+            of thumb: long enough for a known flashing light to become boring on a sensor that has
+            not seen it (about four slow-flash periods).
+        scan_on_novelty: rotate through 360 degrees, pausing every 90, after each comparator turn.
+        scan_pause: seconds to pause at each quarter of a scan.
+    """
+
+    turn_rate_dps: float = 180.0
+    turn_speed: float = 1.0
+    settle: float = 1.6
+    scan_on_novelty: bool = False
+    scan_pause: float = 1.6
+
+    def __post_init__(self) -> None:
+        if not (self.turn_rate_dps > 0 and math.isfinite(self.turn_rate_dps)):
+            raise ValueError(
+                f"turn_rate_dps must be a positive number of degrees/s, got {self.turn_rate_dps}"
+            )
+        if not 0 < self.turn_speed <= 1:
+            raise ValueError(f"turn_speed must be in (0, 1], got {self.turn_speed}")
+        if self.settle < 0 or self.scan_pause < 0:
+            raise ValueError(f"settle and scan_pause must be >= 0 s, got {self.settle} and {self.scan_pause}")
+
+    @classmethod
+    def paper(cls, **changes: Any) -> AgentConfig:
+        """The paper's agent as written: it acts on every decision (no settle period)."""
+        return replace(cls(), settle=0.0, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The settings as plain data."""
+        return asdict(self)
+
+
+class AgentStep(NamedTuple):
+    """What the agent did with one frame of ``B`` robots with ``S`` sensors.
+
+    Attributes:
+        wheels: ``(B, 2)`` the wheel command sent.
+        decision: ``(B,)`` long, the sensor the comparator chose and the agent acted on, -1 for none.
+        turn: ``(B,)`` float64, radians of the comparator-driven turn started at this frame (0: none).
+        turn_done: ``(B,)`` bool, a comparator-driven turn finished at this frame.
+        mode: ``(B,)`` long, the mode after this frame (:data:`READY`, :data:`TURN`, :data:`HOLD`).
+        novelty: ``(B, S)`` novelty per sensor (for robots that were turning: what the filters would
+            have said; they learned nothing).
+        winner: ``(B, S)`` long, winning unit per sensor.
+        new: ``(B, S)`` bool, the winner had never fired.
+    """
+
+    wheels: Tensor
+    decision: Tensor
+    turn: Tensor
+    turn_done: Tensor
+    mode: Tensor
+    novelty: Tensor
+    winner: Tensor
+    new: Tensor
+
+
+def wrap_angle(angle: Tensor) -> Tensor:
+    """Angles wrapped into ``(-pi, pi]``.
+
+    >>> [round(a, 4) for a in wrap_angle(torch.tensor([3 * math.pi / 2, -math.pi, math.pi / 4])).tolist()]
+    [-1.5708, 3.1416, 0.7854]
+    """
+    wrapped = torch.remainder(angle + math.pi, 2 * math.pi) - math.pi
+    return torch.where(wrapped == -math.pi, torch.full_like(wrapped, math.pi), wrapped)
+
+
+class Agent(nn.Module):
+    """The neotaxis agent for ``B`` robots: decides with a :class:`Neotaxis`, turns open loop.
+
+    Args:
+        system: the neotaxis system (its ``batch_size`` and ``sensors`` are the robots').
+        sensor_bearings: ``(S,)`` each sensor's direction, radians counter-clockwise from the heading.
+        config: an :class:`AgentConfig`.
+
+    Buffers:
+        bearings: ``(S,)`` float64, the sensor bearings wrapped into ``(-pi, pi]``.
+        mode: ``(B,)`` long, :data:`READY`, :data:`TURN` or :data:`HOLD`.
+        until: ``(B,)`` float64, robot time at which the current turn or hold ends.
+        direction: ``(B,)`` float64, +1 counter-clockwise, -1 clockwise, for the current turn.
+        scan_left: ``(B,)`` long, quarter turns of a scan still to come.
+        comparator_turn: ``(B,)`` bool, the current turn is comparator-driven (not a scan rotation).
+        last_time: ``(B,)`` float64, timestamp of the previous frame (NaN before the first).
+    """
+
+    bearings: Tensor
+    mode: Tensor
+    until: Tensor
+    direction: Tensor
+    scan_left: Tensor
+    comparator_turn: Tensor
+    last_time: Tensor
+
+    def __init__(self, system: Neotaxis, sensor_bearings: Tensor, config: AgentConfig | None = None) -> None:
+        super().__init__()
+        if sensor_bearings.shape != (system.sensors,):
+            raise ValueError(
+                f"sensor_bearings must have shape ({system.sensors},), got {tuple(sensor_bearings.shape)}"
+            )
+        self.system = system
+        self.config = config or AgentConfig()
+        device = system.recent_new.device
+        b = system.batch_size
+        self.register_buffer("bearings", wrap_angle(sensor_bearings.to(device, torch.float64)))
+        self.register_buffer("mode", torch.full((b,), READY, dtype=torch.long, device=device))
+        self.register_buffer("until", torch.zeros(b, dtype=torch.float64, device=device))
+        self.register_buffer("direction", torch.zeros(b, dtype=torch.float64, device=device))
+        self.register_buffer("scan_left", torch.zeros(b, dtype=torch.long, device=device))
+        self.register_buffer("comparator_turn", torch.zeros(b, dtype=torch.bool, device=device))
+        self.register_buffer("last_time", torch.full((b,), math.nan, dtype=torch.float64, device=device))
+
+    @property
+    def turn_rate(self) -> float:
+        """Radians per second at the turning wheel command."""
+        return math.radians(self.config.turn_rate_dps)
+
+    def reset_state(self) -> None:
+        """Forget everything: the system's learning and the motion state."""
+        self.system.reset_state()
+        self.mode.fill_(READY)
+        self.until.zero_()
+        self.direction.zero_()
+        self.scan_left.zero_()
+        self.comparator_turn.zero_()
+        self.last_time.fill_(math.nan)
+
+    @torch.no_grad()
+    def step(self, frame: SensorFrame) -> AgentStep:
+        """One cycle: classify the frame, act on a decision or carry on turning or holding."""
+        b = self.system.batch_size
+        t = frame.timestamp.to(self.until.device, torch.float64)
+        if t.shape != (b,):
+            raise ValueError(f"frame timestamp must have shape ({b},), got {tuple(t.shape)}")
+        cfg = self.config
+        interval = torch.nan_to_num(t - self.last_time, nan=0.0)
+        first = self.last_time.isnan()
+        self.last_time.copy_(t)
+        # a robot starts by holding still for the settle period: its filters learn the surroundings
+        self.mode.copy_(torch.where(first, HOLD, self.mode))
+        self.until.copy_(torch.where(first, t + cfg.settle, self.until))
+
+        # turns that end at this frame
+        turning = self.mode == TURN
+        ended = turning & (t >= self.until - _EPSILON)
+        turn_done = ended & self.comparator_turn
+        hold_for = torch.where(self.scan_left > 0, cfg.scan_pause, cfg.settle)
+        self.mode.copy_(torch.where(ended, HOLD, self.mode))
+        self.until.copy_(torch.where(ended, t + hold_for, self.until))
+        self.comparator_turn.copy_(self.comparator_turn & ~ended)
+
+        # holds that end at this frame: the next quarter of a scan, or READY
+        holding = (self.mode == HOLD) & ~ended & (t >= self.until - _EPSILON)
+        quarter = holding & (self.scan_left > 0)
+        self.scan_left.copy_(self.scan_left - quarter.long())
+        self.mode.copy_(torch.where(holding & ~quarter, READY, self.mode))
+        self._start_turn(quarter, torch.full_like(t, math.pi / 2), t)
+
+        # the filters see the frames of robots standing still; decisions count only when READY
+        standing = self.mode != TURN
+        out = self.system(frame.readings, active=standing)
+        ready = self.mode == READY
+        decision = torch.where(ready, out.decision, torch.full_like(out.decision, -1))
+        angle = self.bearings[decision.clamp(min=0)]
+        moves = (decision >= 0) & (angle != 0)
+        self._start_turn(moves, angle, t)
+        self.comparator_turn.copy_(self.comparator_turn | moves)
+        if cfg.scan_on_novelty:
+            self.scan_left.copy_(torch.where(moves, 4, self.scan_left))
+
+        # wheels: full turning speed, scaled down on the last frame of a turn
+        remaining = (self.until - t).clamp(min=0.0)
+        fraction = torch.where(interval > 0, (remaining / interval.clamp(min=1e-9)).clamp(max=1.0), 1.0)
+        speed = cfg.turn_speed * fraction * (self.mode == TURN).to(torch.float64) * self.direction
+        wheels = torch.stack([-speed, speed], -1).to(frame.readings.dtype)
+        turn = torch.where(moves, angle, torch.zeros_like(angle))
+        return AgentStep(
+            wheels, decision, turn, turn_done, self.mode.clone(), out.novelty, out.winner, out.new
+        )
+
+    def _start_turn(self, which: Tensor, angle: Tensor, t: Tensor) -> None:
+        duration = angle.abs() / self.turn_rate
+        self.mode.copy_(torch.where(which, TURN, self.mode))
+        self.until.copy_(torch.where(which, t + duration, self.until))
+        self.direction.copy_(torch.where(which, torch.sign(angle), self.direction))
+
+    def extra_repr(self) -> str:
+        c = self.config
+        return (
+            f"turn_rate_dps={c.turn_rate_dps}, settle={c.settle}, scan_on_novelty={c.scan_on_novelty}, "
+            f"scan_pause={c.scan_pause}"
+        )
+
+
+def run(agent: Agent, robot: Robot, frames: int) -> list[AgentStep]:
+    """Drive ``robot`` with ``agent`` for ``frames`` sensor frames; returns every step. Stops the robot."""
+    if robot.batch_size != agent.system.batch_size or robot.sensors != agent.system.sensors:
+        raise ValueError(
+            f"agent is for {agent.system.batch_size} robots with {agent.system.sensors} sensors, "
+            f"robot has {robot.batch_size} with {robot.sensors}"
+        )
+    steps = []
+    try:
+        for _ in range(frames):
+            step = agent.step(robot.read())
+            robot.drive(step.wheels)
+            steps.append(step)
+    finally:
+        robot.stop()
+    return steps

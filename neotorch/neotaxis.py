@@ -1,0 +1,483 @@
+"""The neotaxis system of the paper's Figure 4: one novelty filter per sensor, a comparator and a bypass.
+
+Every cycle each sensor's reading is classified by its own novelty filter (a clustering network whose
+winning unit passes its output through a habituable synapse, :class:`neotorch.NoveltyFilter`). The SOM,
+K-means and Neural Gas see the sensor's lag vector (the current reading and the previous five,
+:class:`neotorch.LagVector`); the Temporal Kohonen Map keeps its own history and sees the newest
+reading only. The filters of all sensors of all ``B`` robots run as one batched bank of
+``B * sensors`` filters (or ``B`` filters with ``shared_filter``).
+
+The comparator (section 3 of the paper, with the rules this project adds written out):
+
+* *Novel*: a sensor is novel in a cycle when its filter's novelty (the winner's efficacy before this
+  cycle's habituation) exceeds the boredom ``threshold`` (0.4).
+* *Confirmation*: a sensor becomes a *candidate* only once it has been novel for ``confirm``
+  consecutive cycles (its *streak*). A change of reading takes ``lag - 1`` cycles to pass through the
+  lag vector; the transitional vectors of a change between two known inputs are novel in themselves
+  and are often won by never-fired units. With ``confirm >= lag`` a change alone cannot make a
+  candidate: the input that follows the change must be novel too. ``confirm = 1`` is the paper's
+  comparator as written.
+* *Bypass*: a candidate whose streak contains a cycle won by a never-fired unit is *new*. New
+  candidates are favoured over all others; of several new candidates the one with the strongest
+  current reading wins ("if two new signals were detected simultaneously, the stronger one was used").
+  Without a new candidate, the candidate with the largest novelty wins. Remaining ties go to the lower
+  sensor index.
+* Otherwise nothing happens and the cycle repeats (decision ``-1``).
+
+The system decides; it does not move. Turning towards the winning sensor, and when the robot is
+blind or deciding, is :class:`neotorch.agent.Agent`'s job. Worlds marked inactive in a call (robots
+that are turning) are left exactly as they were: their filters, lag vectors and streaks do not move.
+
+``shared_filter`` (the paper's other suggestion, end of section 4): one novelty filter per robot
+watches all its sensors, fed each cycle with the sensors' inputs one after another in sensor order;
+the memory of which sensor gave which input is the per-sensor novelty and streak, which pick the
+direction. A stimulus one sensor has learned is then familiar to all of them.
+
+Example:
+    >>> import torch
+    >>> g = torch.Generator().manual_seed(0)
+    >>> system = Neotaxis(batch_size=2, sensors=4, config=NeotaxisConfig(network="kmeans"), generator=g)
+    >>> dark = torch.full((2, 4), 0.1)
+    >>> for _ in range(40):
+    ...     step = system(dark)
+    >>> bool((step.decision == -1).all())
+    True
+    >>> light = dark.clone(); light[0, 1] = 0.9
+    >>> decisions = [system(light).decision.tolist() for _ in range(12)]
+    >>> [d for d in decisions if d != [-1, -1]][0]
+    [1, -1]
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, replace
+from typing import Any, NamedTuple, Protocol
+
+import torch
+from torch import Tensor, nn
+
+from neotorch.clusterer import Clusterer
+from neotorch.habituation import Habituation
+from neotorch.lag_vector import LagVector
+from neotorch.neural_gas import NeuralGas
+from neotorch.novelty_filter import NoveltyFilter
+from neotorch.online_kmeans import OnlineKMeans
+from neotorch.ring_som import RingSOM
+from neotorch.temporal_kohonen_map import TemporalKohonenMap
+
+__all__ = [
+    "NETWORKS",
+    "Neotaxis",
+    "NeotaxisConfig",
+    "NeotaxisStep",
+    "Network",
+    "comparator",
+]
+
+
+class _Builder(Protocol):
+    def __call__(
+        self,
+        *,
+        units: int,
+        dim: int,
+        filters: int,
+        generator: torch.Generator | None,
+        device: torch.device | str | None,
+        dtype: torch.dtype | None,
+    ) -> Clusterer: ...
+
+
+@dataclass(frozen=True)
+class Network:
+    """A clustering network the system can use.
+
+    Attributes:
+        build: makes the clusterer (keyword arguments ``units, dim, filters, generator, device, dtype``).
+        lagged: whether it sees the lag vector (``True``) or the newest reading only (the TKM).
+    """
+
+    build: _Builder
+    lagged: bool
+
+
+#: The TKM's kernel width in reading units. Readings lie in [0, 1], where the paper's width of 1 makes
+#: every unit's kernel nearly the same (exp(-0.5) to 1) and the winner follows the leaky history rather
+#: than the input; at 0.1 a unit's kernel falls to 0.6 one tenth of full scale away.
+TKM_WIDTH = 0.1
+
+
+#: The TKM's kernel width in reading units. Readings lie in [0, 1], where the paper's width of 1 makes
+#: every unit's kernel nearly the same (exp(-0.5) to 1) and the winner follows the leaky history rather
+#: than the input; at 0.1 a unit's kernel falls to 0.6 one tenth of full scale away.
+TKM_WIDTH = 0.1
+
+
+def _networks() -> dict[str, Network]:
+    def make(cls: Callable[..., Clusterer], **fixed: Any) -> _Builder:
+        def build(**kwargs: Any) -> Clusterer:
+            return cls(**kwargs, **fixed)
+
+        return build
+
+    return {
+        "som": Network(make(RingSOM), lagged=True),
+        "tkm": Network(make(TemporalKohonenMap, width=TKM_WIDTH), lagged=False),
+        "kmeans": Network(make(OnlineKMeans), lagged=True),
+        "gas": Network(make(NeuralGas), lagged=True),
+    }
+
+
+#: Network name -> :class:`Network`. Adding a clusterer to the system is one entry here.
+NETWORKS: dict[str, Network] = {}
+
+
+def network(name: str) -> Network:
+    """The registered network ``name`` (the registry is filled on first use)."""
+    if not NETWORKS:
+        NETWORKS.update(_networks())
+    if name not in NETWORKS:
+        raise ValueError(f"unknown network {name!r}; valid networks: {', '.join(NETWORKS)}")
+    return NETWORKS[name]
+
+
+@dataclass(frozen=True)
+class NeotaxisConfig:
+    """The system's settings. The defaults are the project's documented choices (``--profile default``).
+
+    Args:
+        network: a name in :data:`NETWORKS` (``"som"``, ``"tkm"``, ``"kmeans"``, ``"gas"``).
+        units: units per clustering network (the paper's robot had room for 12).
+        lag: lag vector length for the lagged networks (the paper: the reading and the previous five).
+        tau: habituation time constant, in cycles (Stanley's ``tau``). 3.33 habituates a unit that
+            keeps winning below the threshold in four cycles.
+        alpha: Stanley's ``alpha``; the resting level under constant stimulus is ``1 - 1/alpha``.
+        recovery_tau: time constant, in cycles, of recovery while a unit does not fire (with
+            forgetting). Much slower than ``tau``, so that a flashing light, whose lag vectors spread
+            over several units that each fire only now and then, does become boring; ``None`` uses
+            ``tau`` (Stanley's single equation).
+        integrator: ``"exact"`` or ``"euler"`` (see :class:`neotorch.Habituation`).
+        forgetting: whether units that do not fire recover (Table 1's "forgetting on").
+        neighbour_stimulus: the stimulus given to the winner's ring neighbours' synapses.
+        resolution: units whose weights lie within this of the winner's in every component (in
+            reading units; 3/255 is three 8-bit steps) are *twins*: they stand for the same input.
+            The novelty is the lowest efficacy among the winner and its twins, and the winner is new
+            only if none of them has fired. Ring neighbours learning at the full rate converge onto
+            the winner's prototype, and a never-fired twin winning by a hair (or by the lower index
+            on an exact tie) would otherwise make a familiar input look new. Rule of thumb: two to
+            three times the sensor noise. 0 switches merging off (the paper's filter as written).
+        threshold: the boredom threshold; novelty at or below it is ignored.
+        confirm: consecutive novel cycles a sensor needs before it is a candidate (1: the paper's
+            comparator as written; ``>= lag`` keeps a change's transitional lag vectors from turning
+            the robot on their own).
+        bypass: favour candidates whose streak was won by a never-fired unit.
+        shared_filter: one novelty filter per robot for all its sensors.
+    """
+
+    network: str = "som"
+    units: int = 12
+    lag: int = 6
+    tau: float = 6.0
+    alpha: float = 1.05
+    recovery_tau: float | None = 150.0
+    integrator: str = "exact"
+    forgetting: bool = True
+    neighbour_stimulus: float = 0.0
+    resolution: float = 3.0 / 255.0
+    threshold: float = 0.4
+    confirm: int = 6
+    span: int = 16
+    bypass: bool = True
+    shared_filter: bool = False
+
+    def __post_init__(self) -> None:
+        network(self.network)
+        if self.units < 1 or self.lag < 1:
+            raise ValueError(f"units and lag must be >= 1, got units={self.units}, lag={self.lag}")
+        if not 1 <= self.confirm <= self.span:
+            raise ValueError(
+                f"need 1 <= confirm <= span cycles, got confirm={self.confirm}, span={self.span}"
+            )
+        if not 0.0 <= self.threshold < 1.0:
+            raise ValueError(f"threshold must be in [0, 1), got {self.threshold}")
+
+    @classmethod
+    def paper(cls, **changes: Any) -> NeotaxisConfig:
+        """The paper's constants (section 4), as this project reads them (``--profile paper``).
+
+        ``tau = 0.1`` read as the rate of a discrete (Euler) update: a time constant of 10 cycles;
+        ``alpha = 0.5`` (its resting level is negative; the efficacy is clamped at 0); the same
+        equation for recovery (no separate recovery rate); ``beta = 0.1`` read as the stimulus given to
+        the winner's ring neighbours; threshold 0.4; the comparator as written (``confirm = 1``).
+        """
+        return replace(
+            cls(),
+            tau=10.0,
+            alpha=0.5,
+            recovery_tau=None,
+            integrator="euler",
+            neighbour_stimulus=0.1,
+            threshold=0.4,
+            confirm=1,
+            span=1,
+            resolution=0.0,
+            **changes,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The settings as plain data."""
+        return asdict(self)
+
+
+class NeotaxisStep(NamedTuple):
+    """What the system made of one sensor frame of ``B`` robots with ``S`` sensors.
+
+    Attributes:
+        novelty: ``(B, S)`` each sensor's novelty (its winner's efficacy before habituating).
+        winner: ``(B, S)`` long, each sensor's winning unit.
+        new: ``(B, S)`` bool, the winner had never fired before.
+        evidence: ``(B, S)`` long, cycles among the last ``span`` in which each sensor was novel.
+        decision: ``(B,)`` long, the sensor the comparator chose, ``-1`` for none.
+    """
+
+    novelty: Tensor
+    winner: Tensor
+    new: Tensor
+    evidence: Tensor
+    decision: Tensor
+
+
+def comparator(
+    novelty: Tensor,
+    candidate: Tensor,
+    new: Tensor,
+    reading: Tensor,
+    *,
+    bypass: bool = True,
+) -> Tensor:
+    """The comparator with its bypass, on ``(B, S)`` tensors; returns the chosen sensor ``(B,)`` or -1.
+
+    New candidates (``candidate & new``) come first and among them the strongest ``reading`` wins;
+    without one, the candidate with the largest ``novelty``; ties go to the lower sensor index.
+
+    >>> novelty = torch.tensor([[0.9, 1.0, 0.5, 0.2], [0.3, 0.2, 0.1, 0.0]])
+    >>> candidate = novelty > 0.4
+    >>> new = torch.tensor([[True, True, False, False], [False] * 4])
+    >>> reading = torch.tensor([[0.8, 0.6, 0.9, 0.1], [0.5] * 4])
+    >>> comparator(novelty, candidate, new, reading).tolist()
+    [0, -1]
+    >>> comparator(novelty, candidate, new, reading, bypass=False).tolist()
+    [1, -1]
+    """
+    sensors = novelty.shape[-1]
+    favoured = candidate & new if bypass else torch.zeros_like(candidate)
+    use_new = favoured.any(-1, keepdim=True)
+    pool = torch.where(use_new, favoured, candidate)
+    key = torch.where(use_new, reading, novelty)
+    # key in [0, 1] (novelty and readings); rank by key, then by lower index, among the pool only
+    order = torch.arange(sensors, 0, -1, device=novelty.device, dtype=key.dtype) / (sensors + 1)
+    score = torch.where(pool, key * (sensors + 1) + order, torch.full_like(key, -1.0))
+    choice = score.argmax(-1)
+    return torch.where(pool.any(-1), choice, torch.full_like(choice, -1))
+
+
+class Neotaxis(nn.Module):
+    """Per-sensor novelty filters, comparator and bypass for ``B`` robots (the paper's Figure 4).
+
+    Args:
+        batch_size: ``B``, robots (worlds) driven together.
+        sensors: ``S``, light sensors per robot.
+        config: a :class:`NeotaxisConfig`.
+        generator: draws the clusterers' initial weights.
+        seeds: one integer per robot instead of ``generator``: robot ``b``'s filters are drawn as if
+            it were alone, from a generator seeded with ``seeds[b]``, so that its run does not depend
+            on the batch it is in.
+
+    Shape:
+        ``forward(readings (B, S), active (B,) bool or None)`` -> :class:`NeotaxisStep`.
+
+    Buffers:
+        recent_novel: ``(B, S, span)`` bool, whether each sensor was novel in each of the last
+            ``span`` cycles (newest first).
+        recent_new: ``(B, S, span)`` bool, whether its winner had never fired, in each of them.
+    """
+
+    recent_novel: Tensor
+    recent_new: Tensor
+    lag: LagVector | None
+
+    def __init__(
+        self,
+        batch_size: int,
+        sensors: int,
+        config: NeotaxisConfig | None = None,
+        *,
+        generator: torch.Generator | None = None,
+        seeds: Sequence[int] | None = None,
+        device: torch.device | str | None = None,
+        dtype: torch.dtype | None = None,
+    ) -> None:
+        super().__init__()
+        if batch_size < 1 or sensors < 1:
+            raise ValueError(f"batch_size and sensors must be >= 1, got {batch_size} and {sensors}")
+        self.config = config = config or NeotaxisConfig()
+        self.batch_size = batch_size
+        self.sensors = sensors
+        spec = network(config.network)
+        filters = batch_size if config.shared_filter else batch_size * sensors
+        dim = config.lag if spec.lagged else 1
+        clusterer = spec.build(
+            units=config.units, dim=dim, filters=filters, generator=generator, device=device, dtype=dtype
+        )
+        if seeds is not None:
+            if len(seeds) != batch_size:
+                raise ValueError(f"seeds must hold one integer per robot ({batch_size}), got {len(seeds)}")
+            per = filters // batch_size
+            state = clusterer.state_dict(keep_vars=True)
+            for b, seed in enumerate(seeds):
+                alone = spec.build(
+                    units=config.units,
+                    dim=dim,
+                    filters=per,
+                    generator=torch.Generator().manual_seed(int(seed)),
+                    device=device,
+                    dtype=dtype,
+                )
+                for name, tensor in alone.state_dict().items():
+                    state[name][b * per : (b + 1) * per].copy_(tensor)
+        habituation = Habituation(
+            config.units,
+            tau=config.tau,
+            alpha=config.alpha,
+            forgetting=config.forgetting,
+            recovery_tau=config.recovery_tau,
+            integrator=config.integrator,
+            filters=filters,
+            device=device,
+            dtype=dtype,
+        )
+        self.filter = NoveltyFilter(clusterer, habituation, neighbour_stimulus=config.neighbour_stimulus)
+        # the filter's two parts, for reading their state (registered as the filter's submodules only)
+        self._parts: tuple[Clusterer, Habituation] = (clusterer, habituation)
+        # every sensor keeps its own lag vector, also with a shared filter
+        self.lag = (
+            LagVector(config.lag, filters=batch_size * sensors, device=device, dtype=dtype)
+            if spec.lagged
+            else None
+        )
+        shape = (batch_size, sensors, config.span)
+        self.register_buffer("recent_novel", torch.zeros(shape, dtype=torch.bool, device=device))
+        self.register_buffer("recent_new", torch.zeros(shape, dtype=torch.bool, device=device))
+
+    def reset_state(self) -> None:
+        """Forget the running state (fired units, habituation, lag vectors, evidence); weights stay."""
+        self.filter.reset_state()
+        if self.lag is not None:
+            self.lag.reset_state()
+        self.recent_novel.zero_()
+        self.recent_new.zero_()
+
+    @torch.no_grad()
+    def forward(self, readings: Tensor, active: Tensor | None = None) -> NeotaxisStep:
+        """Classify one frame, update the streaks and run the comparator.
+
+        Args:
+            readings: ``(B, S)`` sensor readings in ``[0, 1]``.
+            active: ``(B,)`` bool, robots whose filters see this frame; the others are left exactly as
+                they were (their outputs are computed but nothing of theirs changes). ``None``: all.
+        """
+        b, s = self.batch_size, self.sensors
+        if readings.shape != (b, s):
+            raise ValueError(f"readings must have shape ({b}, {s}), got {tuple(readings.shape)}")
+        if active is not None and active.shape != (b,):
+            raise ValueError(f"active must have shape ({b},), got {tuple(active.shape)}")
+        partial = active is not None and not bool(active.all())
+        keep = self._snapshot() if partial else []
+        x = readings.to(self.recent_new.device, self._dtype()).reshape(b * s)
+        inputs = self.lag(x) if self.lag is not None else x.unsqueeze(-1)
+        if self.config.shared_filter:
+            per_sensor = inputs.reshape(b, s, -1)
+            outs = [self._classify(per_sensor[:, k]) for k in range(s)]
+            novelty, winner, new = (torch.stack(parts, -1) for parts in zip(*outs, strict=True))
+        else:
+            novelty, winner, new = (t.reshape(b, s) for t in self._classify(inputs))
+        novel = novelty > self.config.threshold
+        recent_novel = torch.cat([novel.unsqueeze(-1), self.recent_novel[..., :-1]], -1)
+        recent_new = torch.cat([(novel & new).unsqueeze(-1), self.recent_new[..., :-1]], -1)
+        if active is not None and partial:
+            self._restore(keep, active)
+            moving = ~active.reshape(b, 1, 1)
+            recent_novel = torch.where(moving, self.recent_novel, recent_novel)
+            recent_new = torch.where(moving, self.recent_new, recent_new)
+        self.recent_novel.copy_(recent_novel)
+        self.recent_new.copy_(recent_new)
+        evidence = recent_novel.sum(-1)
+        candidate = novel & (evidence >= self.config.confirm)
+        decision = comparator(
+            novelty, candidate, recent_new.any(-1), readings.to(novelty.dtype), bypass=self.config.bypass
+        )
+        if active is not None:
+            decision = torch.where(active, decision, torch.full_like(decision, -1))
+        return NeotaxisStep(novelty, winner, new, evidence, decision)
+
+    def _classify(self, inputs: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """One step of the filter bank; novelty and ``new`` merged over the winner's twins."""
+        clusterer, habituation = self._parts
+        if self.config.resolution <= 0:
+            out = self.filter(inputs)
+            return out.novelty, out.winner, out.new
+        weight, efficacy, fired = (
+            clusterer.weight.clone(),
+            habituation.efficacy.clone(),
+            clusterer.fired.clone(),
+        )
+        out = self.filter(inputs)
+        index = out.winner.reshape(-1, 1, 1).expand(-1, 1, weight.shape[-1])
+        apart = (weight - weight.gather(1, index)).abs().amax(-1)
+        twins = (apart <= self.config.resolution) & clusterer.active
+        novelty = torch.where(twins, efficacy, torch.full_like(efficacy, math.inf)).amin(-1)
+        new = ~(twins & fired).any(-1)
+        return novelty, out.winner, new
+
+    def _dtype(self) -> torch.dtype:
+        """The floating point type the filters hold (follows ``.to(dtype)``)."""
+        floats = [t.dtype for t in self.filter.buffers() if t.is_floating_point()]
+        return floats[0] if floats else torch.get_default_dtype()
+
+    def _state(self) -> list[tuple[Tensor, int]]:
+        """Every persistent buffer of the filters and lag vectors, with how many rows one robot owns."""
+        modules: list[nn.Module] = [self.filter] + ([self.lag] if self.lag is not None else [])
+        state = []
+        for module in modules:
+            for name, tensor in module.state_dict(keep_vars=True).items():
+                if not isinstance(tensor, Tensor):  # extra state (a lag vector's "primed" flag)
+                    continue
+                rows, per = tensor.shape[0] if tensor.dim() else 0, 0
+                if rows == self.batch_size * self.sensors:
+                    per = self.sensors
+                elif rows == self.batch_size:
+                    per = 1
+                else:
+                    raise ValueError(
+                        f"buffer {name!r} of {type(module).__name__} has shape {tuple(tensor.shape)}; "
+                        f"a per-robot mask needs a leading dimension of filters"
+                    )
+                state.append((tensor, per))
+        return state
+
+    def _snapshot(self) -> list[Tensor]:
+        return [tensor.clone() for tensor, _ in self._state()]
+
+    def _restore(self, saved: list[Tensor], active: Tensor) -> None:
+        for (tensor, per), old in zip(self._state(), saved, strict=True):
+            mask = active.repeat_interleave(per).reshape((-1,) + (1,) * (tensor.dim() - 1))
+            tensor.copy_(torch.where(mask, tensor, old))
+
+    def extra_repr(self) -> str:
+        c = self.config
+        return (
+            f"batch_size={self.batch_size}, sensors={self.sensors}, network={c.network!r}, "
+            f"threshold={c.threshold}, confirm={c.confirm}, bypass={c.bypass}, shared_filter={c.shared_filter}"
+        )

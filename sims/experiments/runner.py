@@ -1,0 +1,200 @@
+"""Running the neotaxis agent on a batch of simulated robots and recording what happened.
+
+One call of :func:`simulate` runs ``B`` worlds (every run of a sweep: variants x seeds) as one batch:
+one :class:`~sims.world.LightWorld`, one :class:`~neotorch.neotaxis.Neotaxis` holding ``B x sensors``
+filters, one :class:`~neotorch.agent.Agent`. Robot ``b``'s filters are drawn from its own seed, and the
+world's random streams are keyed by it, so a run does not depend on the batch it is in.
+
+Profiles (``--profile``): ``default`` is the project's documented configuration
+(:class:`~neotorch.neotaxis.NeotaxisConfig` and :class:`~neotorch.agent.AgentConfig` defaults);
+``paper`` is the paper's constants and comparator as written (their ``paper()`` constructors). The
+network and the forgetting setting are the only things a sweep varies; ``system.KEY=VALUE`` and
+``agent.KEY=VALUE`` overrides change one setting of either for exploration.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import torch
+from torch import Tensor
+
+from neotorch.agent import Agent, AgentConfig
+from neotorch.neotaxis import Neotaxis, NeotaxisConfig
+from sims.experiments.scenario import Scenario
+from sims.lights import LightSpec
+from sims.sim_robot import SimRobot
+
+__all__ = ["PROFILES", "Recording", "Settings", "progress", "settings", "simulate", "split_overrides"]
+
+#: The profiles a sweep can run.
+PROFILES = ("default", "paper")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The configuration of one batch: the system's and the agent's (turn rate filled in later)."""
+
+    system: NeotaxisConfig
+    agent: AgentConfig
+
+
+def _typed(cls: type, key: str, text: Any) -> Any:
+    names = {f.name: f for f in fields(cls)}
+    if key not in names:
+        raise ValueError(f"no setting {key!r} in {cls.__name__}; valid: {', '.join(names)}")
+    return text
+
+
+def split_overrides(overrides: Sequence[str]) -> tuple[list[str], dict[str, Any], dict[str, Any]]:
+    """Split ``key=value`` overrides into scenario ones and ``system.``/``agent.`` settings.
+
+    >>> split_overrides(["world.noise_lsb=2", "system.confirm=3", "agent.settle=0.5"])
+    (['world.noise_lsb=2'], {'confirm': 3}, {'settle': 0.5})
+    """
+    from sims.experiments.scenario import _parse_value
+
+    scenario, system, agent = [], {}, {}
+    for override in overrides:
+        key, _, text = override.partition("=")
+        head, _, rest = key.strip().partition(".")
+        if head == "system":
+            system[rest] = _typed(NeotaxisConfig, rest, _parse_value(text.strip()))
+        elif head == "agent":
+            agent[rest] = _typed(AgentConfig, rest, _parse_value(text.strip()))
+        else:
+            scenario.append(override)
+    return scenario, system, agent
+
+
+def settings(
+    profile: str,
+    network: str,
+    forgetting: bool,
+    *,
+    system: dict[str, Any] | None = None,
+    agent: dict[str, Any] | None = None,
+) -> Settings:
+    """The settings of ``profile`` for one network and forgetting setting, with overrides applied."""
+    if profile not in PROFILES:
+        raise ValueError(f"unknown profile {profile!r}; valid profiles: {', '.join(PROFILES)}")
+    base = NeotaxisConfig.paper() if profile == "paper" else NeotaxisConfig()
+    moves = AgentConfig.paper() if profile == "paper" else AgentConfig()
+    return Settings(
+        replace(base, network=network, forgetting=forgetting, **(system or {})),
+        replace(moves, **(agent or {})),
+    )
+
+
+@dataclass(frozen=True)
+class Recording:
+    """Everything recorded, frame by frame, from a batch of ``B`` robots over ``T`` frames.
+
+    Attributes:
+        time: ``(T, B)`` float64 robot timestamps.
+        heading: ``(T, B)`` float64 true headings (radians).
+        offsets: ``(T, B, L)`` float64 each light's direction from the true heading.
+        position: ``(T, B, 2)`` float64 true positions (metres).
+        lit: ``(T, B, L)`` bool, which lights shine.
+        readings: ``(T, B, S)`` sensor readings.
+        novelty: ``(T, B, S)`` novelty per sensor.
+        turn: ``(T, B)`` float64, radians of a comparator-driven turn commanded at the frame (0: none).
+        turn_done: ``(T, B)`` bool, a comparator-driven turn ended at the frame.
+        mode: ``(T, B)`` long, the agent's mode.
+        decision: ``(T, B)`` long, the sensor acted on (-1: none).
+    """
+
+    time: Tensor
+    heading: Tensor
+    offsets: Tensor
+    position: Tensor
+    lit: Tensor
+    readings: Tensor
+    novelty: Tensor
+    turn: Tensor
+    turn_done: Tensor
+    mode: Tensor
+    decision: Tensor
+
+
+def progress(total: int, label: str) -> Callable[[int], None]:
+    """A progress bar on stderr, silent when stderr is not a terminal; call it with the steps done."""
+    if not sys.stderr.isatty():
+        return lambda done: None
+    width = 30
+
+    def show(done: int) -> None:
+        filled = width * done // max(total, 1)
+        end = "\n" if done >= total else ""
+        sys.stderr.write(f"\r{label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}{end}")
+        sys.stderr.flush()
+
+    return show
+
+
+def simulate(
+    scenario: Scenario,
+    lights: Sequence[Sequence[LightSpec]],
+    seeds: Sequence[int],
+    config: Settings,
+    duration: float,
+    *,
+    placements: Sequence[Sequence[tuple[float, int, float]]] = (),
+    on_frame: Callable[[int], None] | None = None,
+) -> Recording:
+    """Run ``len(seeds)`` robots, robot ``b`` in a world holding ``lights[b]``, for ``duration`` seconds.
+
+    ``placements[b]`` lists ``(time, light, bearing)``: light ``light`` of world ``b`` is moved to
+    ``bearing`` radians from the robot's true heading (``world.distance`` away) at the last frame
+    before ``time``.
+    """
+    world = scenario.make_world(lights, seeds)
+    pending = sorted({(t, light) for per_world in placements for t, light, _ in per_world})
+    distance = float(scenario.world["distance"])
+    robot = SimRobot(world)
+    system = Neotaxis(robot.batch_size, robot.sensors, config.system, seeds=list(seeds))
+    agent = Agent(
+        system, robot.sensor_bearings, replace(config.agent, turn_rate_dps=math.degrees(robot.turn_rate))
+    )
+    frames = math.ceil(duration / world.sample_period)
+    names = [f.name for f in fields(Recording)]
+    record: dict[str, list[Tensor]] = {name: [] for name in names}
+    try:
+        for k in range(frames):
+            frame = robot.read()
+            upcoming = float(frame.timestamp.max()) + world.sample_period
+            while pending and pending[0][0] <= upcoming:
+                when, light = pending.pop(0)
+                bearing = torch.zeros(robot.batch_size, dtype=torch.float64)
+                where = torch.zeros(robot.batch_size, dtype=torch.bool)
+                for b, per_world in enumerate(placements):
+                    for t, index, angle in per_world:
+                        if (t, index) == (when, light):
+                            bearing[b], where[b] = angle, True
+                world.place_light(light, bearing, distance, where)
+            step = agent.step(frame)
+            robot.drive(step.wheels)
+            values = {
+                "time": frame.timestamp,
+                "heading": world.true_heading.clone(),
+                "offsets": world.light_angles(),
+                "position": world.pose[:, :2].clone(),
+                "lit": world.lit(),
+                "readings": frame.readings,
+                "novelty": step.novelty,
+                "turn": step.turn,
+                "turn_done": step.turn_done,
+                "mode": step.mode,
+                "decision": step.decision,
+            }
+            for name in names:
+                record[name].append(values[name])
+            if on_frame is not None:
+                on_frame(k + 1)
+    finally:
+        robot.stop()
+    return Recording(**{name: torch.stack(record[name]) for name in names})

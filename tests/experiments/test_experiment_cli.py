@@ -1,0 +1,100 @@
+"""``neotaxis experiment``: JSON on stdout with exactly the issue's fields, errors as exit code 2."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from bridge.cli import main
+
+ROW_FIELDS = {
+    "experiment",
+    "forgetting",
+    "stage",
+    "stage_name",
+    "placement",
+    "network",
+    "expected",
+    "observed",
+    "offset_deg",
+    "noise_lsb",
+    "matched",
+}
+SHORT = ["--set", "timing.stage=6.0", "--set", "timing.lead_in=2.0", "--set", "timing.window=3.0"]
+
+
+def test_table1_json_has_24_rows_per_network_with_the_issue_fields(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    code = main(["experiment", "table1", "--network", "kmeans", "--seeds", "2", "--json", *SHORT])
+    captured = capsys.readouterr()
+    assert code == 0
+    rows = json.loads(captured.out)
+    assert "Table 1" in captured.err  # the human-readable table goes to stderr
+    assert len(rows) == 24
+    assert all(set(row) == ROW_FIELDS for row in rows)
+    for row in rows:
+        assert row["experiment"] in (1, 2, 3) and row["forgetting"] in ("on", "off")
+        assert row["network"] == "kmeans" and row["expected"] in ("turn", "none")
+        assert len(row["observed"]) == len(row["offset_deg"]) == 2
+        assert set(row["observed"]) <= {"turn", "none", "other"}
+        assert row["matched"] == sum(o == row["expected"] for o in row["observed"]) / 2
+        placed = row["experiment"] in (2, 3) and row["stage"] == 3
+        assert (row["placement"] in ("same", "different")) if placed else row["placement"] is None
+    assert [r["stage"] for r in rows if r["experiment"] == 1 and r["forgetting"] == "on"] == [1, 2, 3, 4]
+
+
+def test_patterns_and_scan_json(capsys: pytest.CaptureFixture[str]) -> None:
+    assert (
+        main(
+            [
+                "experiment",
+                "patterns",
+                "--network",
+                "kmeans",
+                "--seeds",
+                "2",
+                "--json",
+                "--set",
+                "timing.segment=4.0",
+            ]
+        )
+        == 0
+    )
+    patterns = json.loads(capsys.readouterr().out)
+    assert [(p["network"], p["jitter_s"]) for p in patterns] == [("kmeans", 0.0), ("kmeans", 0.01)]
+    assert all(0.0 <= p["familiar_called_novel"] <= 1.0 and 0 <= p["new_called_novel"] <= 1 for p in patterns)
+    assert (
+        main(
+            [
+                "experiment",
+                "scan",
+                "--network",
+                "kmeans",
+                "--forgetting",
+                "off",
+                "--seeds",
+                "1",
+                "--json",
+                "--set",
+                "timing.scan_stage=8.0",
+                "--set",
+                "timing.lead_in=2.0",
+            ]
+        )
+        == 0
+    )
+    scan = json.loads(capsys.readouterr().out)
+    assert [(r["scan_on_novelty"], r["forgetting"]) for r in scan["already_seen"]] == [
+        (False, "off"),
+        (True, "off"),
+    ]
+    assert {r["placement"] for r in scan["fragile_rows"]} <= {"same", None}
+
+
+def test_bad_settings_exit_2_with_a_message(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["experiment", "table1", "--set", "world.nosie=1"]) == 2
+    assert "no key 'nosie' in world" in capsys.readouterr().err
+    assert main(["experiment", "table1", "--set", "system.tua=1"]) == 2
+    assert "no setting 'tua' in NeotaxisConfig" in capsys.readouterr().err

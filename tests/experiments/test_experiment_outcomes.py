@@ -1,0 +1,41 @@
+"""Experiment outcomes, small: a few seeds of the real scenario, measured from the robot's motion."""
+
+from __future__ import annotations
+
+import torch
+
+from sims.experiments.runner import settings, simulate
+from sims.experiments.scenario import load_scenario
+from sims.experiments.table1 import run_table1
+
+
+def test_experiment_1_with_forgetting_turns_towards_each_stimulus_kmeans() -> None:
+    scenario = load_scenario()
+    rows = run_table1(scenario, ["kmeans"], ["on"], 3)
+    experiment_1 = [r for r in rows if r.experiment == 1]
+    assert [r.stage_name for r in experiment_1] == [
+        "Constant On",
+        "Slow Flashing On",
+        "Fast Flashing On",
+        "Constant Off",
+    ]
+    constant_on = experiment_1[0]
+    assert constant_on.observed == ["turn"] * 3
+    assert all(abs(o - 90.0) < 5.0 for o in constant_on.offset_deg)
+    assert len(rows) == 12 and all(r.noise_lsb == 1.0 for r in rows)
+
+
+def test_runs_are_deterministic_and_a_seed_runs_as_it_does_alone() -> None:
+    scenario = load_scenario(overrides=["timing.stage=5.0"])
+    variant = scenario.variants()[0]
+    config = settings("default", "som", True)
+    batch = simulate(
+        scenario, [variant.lights] * 3, [4, 5, 6], config, 12.0, placements=[variant.placements] * 3
+    )
+    again = simulate(
+        scenario, [variant.lights] * 3, [4, 5, 6], config, 12.0, placements=[variant.placements] * 3
+    )
+    alone = simulate(scenario, [variant.lights], [5], config, 12.0, placements=[variant.placements])
+    for name in ("heading", "novelty", "turn", "readings"):
+        assert torch.equal(getattr(batch, name), getattr(again, name))
+        assert torch.equal(getattr(batch, name)[:, 1:2], getattr(alone, name))

@@ -1,0 +1,143 @@
+"""The agent loop: open-loop turns timed by the robot's timestamps, settle, scan, state."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from neotorch.agent import HOLD, READY, TURN, Agent, AgentConfig, run, wrap_angle
+from neotorch.neotaxis import Neotaxis, NeotaxisConfig
+from neotorch.robot import Robot, SensorFrame
+from sims.lights import LightSpec
+from sims.sim_robot import SimRobot
+from sims.world import LightWorld
+
+BEARINGS = torch.tensor([0.0, 90.0, 180.0, 270.0], dtype=torch.float64).deg2rad()
+
+
+def agent_for(batch: int = 1, **config: object) -> Agent:
+    system = Neotaxis(batch, 4, NeotaxisConfig(network="kmeans"), seeds=list(range(batch)))
+    return Agent(system, BEARINGS, AgentConfig(**config))  # type: ignore[arg-type]
+
+
+def frame(readings: list[float], t: float) -> SensorFrame:
+    return SensorFrame(torch.tensor([readings]), torch.tensor([t], dtype=torch.float64))
+
+
+def test_wrap_angle() -> None:
+    angles = wrap_angle(torch.tensor([0.0, 3 * math.pi / 2, -math.pi / 2, math.pi, -math.pi]))
+    assert torch.allclose(angles, torch.tensor([0.0, -math.pi / 2, -math.pi / 2, math.pi, math.pi]))
+
+
+def test_turns_are_timed_by_the_robots_timestamps_not_by_frames() -> None:
+    """Irregular frame times: the turn stops at the first frame at or after start + angle / rate."""
+    agent = agent_for(turn_rate_dps=100.0, settle=0.5)
+    times = [0.0]
+    for k in range(400):
+        times.append(times[-1] + (0.03 if k % 3 else 0.08))  # jittered sampling
+    dark, light = [0.1, 0.1, 0.1, 0.1], [0.1, 0.1, 0.1, 0.7]  # light on the right sensor
+    steps = [agent.step(frame(light if t >= 3.0 else dark, t)) for t in times]
+    started = [k for k, s in enumerate(steps) if s.turn[0] != 0]
+    assert len(started) >= 1
+    k0 = started[0]
+    assert float(steps[k0].turn[0]) == -math.pi / 2  # the right sensor: turn clockwise by 90 degrees
+    deadline = times[k0] + 0.9  # 90 degrees at 100 degrees/s
+    stop = next(k for k, s in enumerate(steps) if k > k0 and s.turn_done[0])
+    assert times[stop] >= deadline - 1e-6 and times[stop - 1] < deadline
+    # clockwise: left wheel forwards, right backwards; full speed until the last interval
+    assert steps[k0].wheels[0].tolist() == [1.0, -1.0]
+    # on the last frame the command covers only what is left of the turn in one more interval
+    last = stop - 1
+    remaining = deadline - times[last]
+    interval = times[last] - times[last - 1]
+    expected = min(1.0, remaining / interval)
+    assert abs(float(steps[last].wheels[0, 0]) - expected) < 1e-6
+    assert int(steps[stop].mode[0]) == HOLD and float(steps[stop].wheels.abs().sum()) == 0.0
+
+
+def test_the_robot_is_blind_while_turning_and_holds_still_before_deciding() -> None:
+    agent = agent_for(turn_rate_dps=90.0, settle=1.0)
+    modes = []
+    for k in range(200):
+        readings = [0.1, 0.7 if k >= 60 else 0.1, 0.1, 0.1]
+        before = {n: v.clone() for n, v in agent.system.filter.state_dict().items()}
+        step = agent.step(frame(readings, 0.05 * k))
+        if int(step.mode[0]) == TURN and modes and modes[-1] == TURN:
+            after = agent.system.filter.state_dict()
+            assert all(torch.equal(before[n], after[n]) for n in before)
+        modes.append(int(step.mode[0]))
+    assert modes[:20] == [HOLD] * 20  # the start-up settle period
+    assert READY in modes and TURN in modes
+
+
+def test_against_a_simulated_robot_the_turn_ends_facing_the_light() -> None:
+    lamp = LightSpec(bearing_deg=-90.0, distance=1.0, schedule=((2.5, math.inf),))
+    world = LightWorld([[lamp]] * 2, seeds=[0, 1])
+    robot = SimRobot(world)
+    assert isinstance(robot, Robot)
+    system = Neotaxis(2, 4, NeotaxisConfig(network="kmeans"), seeds=[0, 1])
+    agent = Agent(system, robot.sensor_bearings, AgentConfig(turn_rate_dps=math.degrees(robot.turn_rate)))
+    steps = run(agent, robot, 120)
+    turned = torch.stack([s.turn for s in steps])
+    assert ((turned != 0).sum(0) == 1).all()
+    assert torch.allclose(turned[turned != 0], torch.tensor([-math.pi / 2] * 2, dtype=torch.float64))
+    assert torch.allclose(world.true_heading, torch.full((2,), -math.pi / 2, dtype=torch.float64), atol=0.05)
+    assert float(world.wheels.abs().sum()) == 0.0  # run() stops the robot
+
+
+def test_scan_on_novelty_rotates_a_full_circle_in_quarters_after_the_turn() -> None:
+    lamp = LightSpec(bearing_deg=90.0, distance=1.0, schedule=((2.5, math.inf),))
+    world = LightWorld([[lamp]], seeds=[0])
+    robot = SimRobot(world)
+    system = Neotaxis(1, 4, NeotaxisConfig(network="kmeans"), seeds=[0])
+    rate = math.degrees(robot.turn_rate)
+    agent = Agent(
+        system, robot.sensor_bearings, AgentConfig(turn_rate_dps=rate, scan_on_novelty=True, scan_pause=0.5)
+    )
+    headings: list[float] = []
+    steps = []
+    for _ in range(240):
+        step = agent.step(robot.read())
+        robot.drive(step.wheels)
+        steps.append(step)
+        headings.append(math.degrees(float(world.true_heading[0])))
+    assert sum(int(s.turn[0] != 0) for s in steps) == 1  # scan quarters are not decisions
+    assert sum(int(s.turn_done[0]) for s in steps) == 1
+    # the heading passes through every quarter and comes back to the light
+    visited = {round(h / 90) % 4 for h in headings}
+    assert visited == {0, 1, 2, 3}
+    assert abs(headings[-1] - 90.0) < 10.0
+
+
+def test_agent_state_dict_resumes_mid_turn() -> None:
+    first = agent_for(turn_rate_dps=60.0)
+    frames = [frame([0.1, 0.1 if k < 50 else 0.8, 0.1, 0.1], 0.05 * k) for k in range(140)]
+    for f in frames[:70]:
+        first.step(f)
+    assert int(first.mode[0]) == TURN
+    second = agent_for(turn_rate_dps=60.0)
+    second.load_state_dict(first.state_dict())
+    for f in frames[70:]:
+        a, b = first.step(f), second.step(f)
+        assert all(torch.equal(u, v) for u, v in zip(a, b, strict=True))
+
+
+def test_bad_frames_and_settings_raise() -> None:
+    agent = agent_for()
+    bad = SensorFrame(torch.zeros(1, 4), torch.zeros(2, dtype=torch.float64))
+    for call in (
+        lambda: agent.step(bad),
+        lambda: AgentConfig(turn_rate_dps=0.0),
+        lambda: AgentConfig(settle=-1),
+    ):
+        try:
+            call()
+        except ValueError as error:
+            assert "must" in str(error)
+        else:
+            raise AssertionError("expected a ValueError")
+    try:
+        Agent(agent.system, torch.zeros(3))
+    except ValueError as error:
+        assert "sensor_bearings must have shape (4,)" in str(error)

@@ -1,0 +1,187 @@
+"""The neotaxis system: comparator, bypass, evidence rule, twins, masking, seeding, state."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from torch import Tensor
+
+from neotorch.neotaxis import Neotaxis, NeotaxisConfig, comparator
+
+
+def test_comparator_picks_the_largest_novelty_among_candidates() -> None:
+    novelty = torch.tensor([[0.5, 0.9, 0.7, 0.1]])
+    candidate = torch.tensor([[True, False, True, False]])
+    new = torch.zeros(1, 4, dtype=torch.bool)
+    reading = torch.tensor([[0.9, 0.9, 0.1, 0.1]])
+    assert comparator(novelty, candidate, new, reading).tolist() == [2]
+
+
+def test_bypass_favours_new_candidates_and_the_stronger_reading_among_them() -> None:
+    novelty = torch.tensor([[1.0, 0.6, 0.95, 0.99]])
+    candidate = torch.tensor([[True, True, True, False]])
+    new = torch.tensor([[False, True, True, True]])  # sensor 3 is new but not a candidate
+    reading = torch.tensor([[0.9, 0.3, 0.5, 1.0]])
+    assert comparator(novelty, candidate, new, reading).tolist() == [2]
+    assert comparator(novelty, candidate, new, reading, bypass=False).tolist() == [0]
+
+
+def test_comparator_without_candidates_and_ties() -> None:
+    none = torch.zeros(2, 3, dtype=torch.bool)
+    values = torch.tensor([[0.8, 0.8, 0.8], [0.8, 0.8, 0.8]])
+    assert comparator(values, none, none, values).tolist() == [-1, -1]
+    every = torch.ones(2, 3, dtype=torch.bool)
+    assert comparator(values, every, none, values).tolist() == [0, 0]
+    assert comparator(values, every, every, values).tolist() == [0, 0]
+
+
+class Scripted(Neotaxis):
+    """The system with its filters replaced by a script of novelty values (and ``new`` flags)."""
+
+    def __init__(
+        self, script: list[list[float]], new: list[list[bool]] | None = None, **config: object
+    ) -> None:
+        super().__init__(1, len(script[0]), NeotaxisConfig(network="kmeans", **config))  # type: ignore[arg-type]
+        self.script = iter(script)
+        self.new_script = iter(new) if new is not None else None
+
+    def _classify(self, inputs: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        novelty = torch.tensor(next(self.script))
+        new = (
+            torch.tensor(next(self.new_script))
+            if self.new_script
+            else torch.zeros(novelty.shape, dtype=torch.bool)
+        )
+        return novelty, torch.zeros(novelty.shape, dtype=torch.long), new
+
+
+def decisions(system: Neotaxis, frames: int, readings: Tensor | None = None) -> list[int]:
+    x = readings if readings is not None else torch.full((1, system.sensors), 0.1)
+    return [int(system(x).decision[0]) for _ in range(frames)]
+
+
+def test_a_change_alone_does_not_make_a_candidate() -> None:
+    # five novel cycles (a change passing through the lag vector), then familiar again
+    script = [[0.1]] * 3 + [[1.0]] * 5 + [[0.05]] * 10
+    assert decisions(Scripted(script, confirm=6, span=16), len(script)) == [-1] * len(script)
+
+
+def test_evidence_counts_novel_cycles_within_the_span() -> None:
+    # a flashing stimulus: novel four cycles in eight, the rest familiar
+    pattern = [[0.9]] * 4 + [[0.1]] * 4
+    script = pattern * 3
+    out = decisions(Scripted(script, confirm=6, span=16), len(script))
+    # the sixth novel cycle is the second of the second flash (index 9); familiar cycles never decide
+    assert out.index(0) == 9
+    assert all(d == -1 for d, n in zip(out, script, strict=True) if n[0] <= 0.4)
+
+
+def test_paper_comparator_acts_on_the_first_novel_cycle() -> None:
+    script = [[0.1, 0.1], [0.1, 0.5], [0.3, 0.1]]
+    assert decisions(Scripted(script, confirm=1, span=1), 3) == [-1, 1, -1]
+
+
+def test_threshold_is_exclusive() -> None:
+    assert decisions(Scripted([[0.4]] * 3, confirm=1, span=1), 3) == [-1, -1, -1]
+
+
+def test_new_within_the_span_favours_a_sensor() -> None:
+    script = [[0.9, 0.0]] * 6 + [[0.95, 0.9]] * 6
+    new = [[False, True]] * 12
+    out = decisions(Scripted(script, new, confirm=6, span=8), 12)
+    assert out[5] == 0  # sensor 0 has six novel cycles first
+    assert out[11] == 1  # then sensor 1, new, wins against the more novel sensor 0
+
+
+def kmeans_system(**config: object) -> Neotaxis:
+    return Neotaxis(1, 1, NeotaxisConfig(network="kmeans", units=3, lag=1, **config), dtype=torch.float64)  # type: ignore[arg-type]
+
+
+def test_twins_merge_novelty_and_new() -> None:
+    """A never-fired unit sitting on a habituated unit's prototype does not make the input new."""
+    for resolution, expected in ((3 / 255, (0.3, False)), (0.0, (1.0, True))):
+        system = kmeans_system(resolution=resolution)
+        clusterer, habituation = system._parts
+        with torch.no_grad():
+            clusterer.weight.copy_(torch.tensor([[[0.5], [0.5 + 1 / 255], [0.9]]], dtype=torch.float64))
+            clusterer.fired.copy_(torch.tensor([[False, True, False]]))
+            habituation.efficacy.copy_(torch.tensor([[1.0, 0.3, 1.0]], dtype=torch.float64))
+        step = system(torch.tensor([[0.5]], dtype=torch.float64))
+        assert int(step.winner[0, 0]) == 0
+        assert (round(float(step.novelty[0, 0]), 6), bool(step.new[0, 0])) == expected
+
+
+def test_inactive_robots_are_left_exactly_as_they_were() -> None:
+    g = torch.Generator().manual_seed(1)
+    system = Neotaxis(3, 4, NeotaxisConfig(network="som"), generator=g, dtype=torch.float64)
+    x = torch.rand(3, 4, generator=g, dtype=torch.float64)
+    system(x)
+    before = {k: v.clone() for k, v in system.state_dict().items() if isinstance(v, Tensor)}
+    system(torch.rand(3, 4, generator=g, dtype=torch.float64), active=torch.tensor([True, False, True]))
+    after = system.state_dict()
+    for key, old in before.items():
+        new = after[key]
+        rows = old.shape[0] // 3
+        assert torch.equal(new[rows : 2 * rows], old[rows : 2 * rows]), key
+
+
+@pytest.mark.parametrize("network", ["som", "tkm", "kmeans", "gas"])
+def test_a_robot_in_a_batch_equals_the_robot_alone(network: str) -> None:
+    g = torch.Generator().manual_seed(2)
+    xs = torch.rand(40, 3, 4, generator=g, dtype=torch.float64)
+    batch = Neotaxis(3, 4, NeotaxisConfig(network=network), seeds=[5, 6, 7], dtype=torch.float64)
+    alone = Neotaxis(1, 4, NeotaxisConfig(network=network), seeds=[6], dtype=torch.float64)
+    for x in xs:
+        together, single = batch(x), alone(x[1:2])
+        for a, b in zip(together, single, strict=True):
+            assert torch.equal(a[1:2], b)
+
+
+def test_state_dict_round_trip_gives_the_same_future() -> None:
+    g = torch.Generator().manual_seed(3)
+    xs = torch.rand(30, 2, 4, generator=g)
+    first = Neotaxis(2, 4, NeotaxisConfig(network="tkm"), seeds=[0, 1])
+    for x in xs[:10]:
+        first(x)
+    second = Neotaxis(2, 4, NeotaxisConfig(network="tkm"), seeds=[8, 9])
+    second.load_state_dict(first.state_dict())
+    for x in xs[10:]:
+        a, b = first(x), second(x)
+        assert all(torch.equal(u, v) for u, v in zip(a, b, strict=True))
+
+
+def test_shared_filter_makes_a_stimulus_familiar_to_every_sensor() -> None:
+    config = NeotaxisConfig(network="kmeans", shared_filter=True, forgetting=False)
+    system = Neotaxis(1, 2, config, seeds=[0])
+    dark, lit_left = torch.tensor([[0.1, 0.1]]), torch.tensor([[0.1, 0.6]])
+    for _ in range(30):
+        system(dark)
+    for _ in range(60):
+        system(lit_left)
+    for _ in range(30):
+        system(dark)
+    lit_front = torch.tensor([[0.6, 0.1]])
+    outs = [system(lit_front) for _ in range(12)]
+    assert all(int(o.decision[0]) == -1 for o in outs)
+    assert float(outs[-1].novelty[0, 0]) <= config.threshold
+
+
+def test_bad_input_raises_clear_errors() -> None:
+    system = Neotaxis(2, 4)
+    with pytest.raises(ValueError, match=r"readings must have shape \(2, 4\)"):
+        system(torch.zeros(4))
+    with pytest.raises(ValueError, match=r"active must have shape \(2,\)"):
+        system(torch.zeros(2, 4), active=torch.ones(3, dtype=torch.bool))
+    with pytest.raises(ValueError, match="unknown network 'hopfield'; valid networks: som, tkm"):
+        NeotaxisConfig(network="hopfield")
+    with pytest.raises(ValueError, match="confirm <= span"):
+        NeotaxisConfig(confirm=9, span=8)
+    with pytest.raises(ValueError, match="one integer per robot"):
+        Neotaxis(2, 4, seeds=[1])
+
+
+def test_paper_profile_is_the_papers_constants() -> None:
+    paper = NeotaxisConfig.paper(network="kmeans")
+    assert (paper.tau, paper.alpha, paper.threshold, paper.neighbour_stimulus) == (10.0, 0.5, 0.4, 0.1)
+    assert (paper.recovery_tau, paper.integrator, paper.confirm, paper.resolution) == (None, "euler", 1, 0.0)
+    assert "network='som'" in repr(Neotaxis(1, 4))
