@@ -61,17 +61,18 @@ class RingSOM(PrototypeClusterer):
         device: torch.device | str | None = None,
         dtype: torch.dtype | None = None,
     ) -> None:
-        self.radius = check_count("radius", radius, minimum=0)
+        reach = check_count("radius", radius, minimum=0)
         super().__init__(
             units,
             dim,
-            neighbourhood=ring_mask(check_count("units", units), self.radius),
+            neighbourhood=ring_mask(check_count("units", units), reach),
             lr=lr,
             filters=filters,
             generator=generator,
             device=device,
             dtype=dtype,
         )
+        self.radius = reach
 
     def extra_repr(self) -> str:
         return f"{super().extra_repr()}, radius={self.radius}"

@@ -76,17 +76,18 @@ class TemporalKohonenMap(PrototypeClusterer):
         device: torch.device | str | None = None,
         dtype: torch.dtype | None = None,
     ) -> None:
-        self.radius = check_count("radius", radius, minimum=0)
+        reach = check_count("radius", radius, minimum=0)
         super().__init__(
             units,
             dim,
-            neighbourhood=ring_mask(check_count("units", units), self.radius),
+            neighbourhood=ring_mask(check_count("units", units), reach),
             lr=lr,
             filters=filters,
             generator=generator,
             device=device,
             dtype=dtype,
         )
+        self.radius = reach
         self.gamma = float(gamma)
         if not 0 <= self.gamma < 1:
             raise ValueError(f"gamma: expected a leak in [0, 1), got {gamma!r}")
