@@ -298,12 +298,18 @@ class SerialRobot:
         self._port.close()
         self._counts["reconnects"] += 1
         self._events.append(Reconnect(self._clock(), reason))
-        self._port = open_with_backoff(
-            self.url,
-            self.baudrate,
-            timeout=self.read_timeout_s,
-            give_up_after_s=self.reconnect_timeout_s,
-            backoff=self._backoff,
-            clock=self._clock,
-        )
-        self._start_link()
+        while True:
+            self._port = open_with_backoff(
+                self.url,
+                self.baudrate,
+                timeout=self.read_timeout_s,
+                give_up_after_s=self.reconnect_timeout_s,
+                backoff=self._backoff,
+                clock=self._clock,
+            )
+            try:
+                self._start_link()
+            except Disconnected:
+                self._port.close()  # gone again at once: try again
+            else:
+                return

@@ -199,7 +199,8 @@ def test_watchdog_stops_the_motors_when_the_host_is_killed(tmp_path: Path) -> No
             stop_process(host)
     lines = records(record)
     final = lines[-1]["cmd_seq"]
-    commanded = next(r["t"] for r in lines if r["cmd_seq"] == final)  # the last command arrived just before
+    before = max(i for i, r in enumerate(lines) if r["cmd_seq"] != final)
+    commanded = lines[before + 1]["t"]  # the first frame after the last command arrived
     tripped = next(r for r in lines if r["watchdog"] and r["t"] > commanded)
     assert 0.45 < tripped["t"] - commanded <= 0.55 + 1e-6  # within the 500 ms watchdog, at a sample
     assert all(r["wheels"] == [0.0, 0.0] and r["watchdog"] for r in lines if r["t"] >= tripped["t"])
