@@ -139,14 +139,12 @@ class NoveltyFilter(nn.Module):
         """
         clusterer = self.clusterer
         if validate:
-            steps = xs.shape[0] if isinstance(xs, Tensor) and xs.dim() == 3 else 0
-            check_input(
-                "NoveltyFilter sequence",
-                xs,
-                (steps, clusterer.filters, clusterer.dim),
-                "(T, filters, dim)",
-                clusterer.weight,
-            )
+            expected = f"(T, {clusterer.filters}, {clusterer.dim}) (T, filters, dim)"
+            if not isinstance(xs, Tensor) or xs.dim() != 3:
+                got = tuple(xs.shape) if isinstance(xs, Tensor) else type(xs).__name__
+                raise ValueError(f"NoveltyFilter sequence: expected a tensor of shape {expected}, got {got}")
+            shape = (xs.shape[0], clusterer.filters, clusterer.dim)
+            check_input("NoveltyFilter sequence", xs, shape, "(T, filters, dim)", clusterer.weight)
         with torch.no_grad():
             results = [self._step(x) for x in xs]
         if not results:

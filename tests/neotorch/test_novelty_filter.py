@@ -162,6 +162,10 @@ def test_forward_sequence_checks_its_input() -> None:
         nf.forward_sequence(torch.zeros(5, 3, 2, dtype=F64))
     with pytest.raises(ValueError, match="finite"):
         nf.forward_sequence(torch.full((2, 3, 3), math.nan, dtype=F64))
+    with pytest.raises(ValueError, match=r"expected a tensor of shape \(T, 3, 3\) \(T, filters, dim\), got \(3, 3\)"):
+        nf.forward_sequence(torch.zeros(3, 3, dtype=F64))
+    with pytest.raises(ValueError, match="got list"):
+        nf.forward_sequence([[0.0] * 3] * 3)  # type: ignore[arg-type]
 
 
 def test_tables_are_recomputed_when_the_dtype_changes() -> None:
