@@ -46,6 +46,11 @@ def experiment_world(scenario: str | Path | None = None, *, seed: int = 0, exper
     loaded = load_scenario(scenario)
     variants = loaded.variants()
     chosen = [v for v in variants if v.experiment == experiment]
+    if not variants:
+        raise ValueError(
+            f"scenario {loaded.source}: no [[experiment]] tables; the emulator reads the Table 1 format "
+            "(sims/scenarios/table1.toml)"
+        )
     if not chosen:
         numbers = sorted({v.experiment for v in variants})
         raise ValueError(f"scenario {loaded.source}: no experiment {experiment}; experiments: {numbers}")

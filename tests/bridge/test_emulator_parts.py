@@ -53,6 +53,8 @@ def test_scenario_world_and_unknown_experiment() -> None:
     assert world.batch_size == 1
     with pytest.raises(ValueError, match=r"no experiment 9; experiments: \[1, 2, 3\]"):
         experiment_world(experiment=9)
+    with pytest.raises(ValueError, match=r"no \[\[experiment\]\] tables"):
+        experiment_world(SCENARIOS / "patterns.toml")
     with pytest.raises(ValueError, match="not found"):
         experiment_world("/nonexistent.toml")
 
