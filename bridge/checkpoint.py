@@ -1,0 +1,214 @@
+"""Checkpoints of the daemon's learned state: written atomically, read without unpickling code.
+
+A checkpoint holds the neotaxis system's ``state_dict`` (every novelty filter, lag vector and streak:
+what the robot has learned) with the settings it was learned under::
+
+    {"format": "neotaxis-checkpoint", "version": 1, "sensors": S, "system": NeotaxisConfig as a dict,
+     "state": Neotaxis.state_dict()}
+
+The agent's motion state (turning, holding, their deadlines in robot time) is not in it: a restarted
+daemon may meet a robot whose clock restarted, so it begins with the settle period, as on a first start.
+
+Writing (:func:`save_checkpoint`) goes to a temporary file beside the target, is flushed and
+``fsync``-ed, then renamed over the target (and the folder is ``fsync``-ed): a reader sees the old
+checkpoint or the new one, never half of one. :class:`CheckpointWriter` does the writing on a thread
+of its own, so the daemon's command path never waits for a disk.
+
+Reading (:func:`load_checkpoint`) uses ``torch.load(weights_only=True)``, which builds tensors and
+plain containers only and refuses anything else. A file that is damaged, not a checkpoint, of another
+format version, or learned under settings that change the state's shape (another network, unit
+count, lag, sensor count) is refused with a :class:`CheckpointError` that says why.
+
+Example:
+    >>> import tempfile, torch
+    >>> from neotorch.neotaxis import Neotaxis, NeotaxisConfig
+    >>> system = Neotaxis(1, 4, NeotaxisConfig(network="kmeans"), generator=torch.Generator().manual_seed(0))
+    >>> _ = system(torch.full((1, 4), 0.2))
+    >>> path = Path(tempfile.mkdtemp()) / "neotaxis.pt"
+    >>> save_checkpoint(path, snapshot(system))
+    >>> fresh = Neotaxis(1, 4, NeotaxisConfig(network="kmeans"), generator=torch.Generator().manual_seed(1))
+    >>> restore(fresh, load_checkpoint(path))
+    >>> all(torch.equal(a, b) for a, b in zip(system.state_dict().values(), fresh.state_dict().values())
+    ...     if isinstance(a, torch.Tensor))
+    True
+    >>> restore(Neotaxis(1, 4, NeotaxisConfig(network="som")), load_checkpoint(path))
+    Traceback (most recent call last):
+    ...
+    bridge.checkpoint.CheckpointError: checkpoint learned with network='kmeans', this system has network='som'
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import pickle
+import threading
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import Tensor
+
+from neotorch.neotaxis import Neotaxis
+
+__all__ = [
+    "FORMAT",
+    "SHAPE_KEYS",
+    "VERSION",
+    "CheckpointError",
+    "CheckpointWriter",
+    "load_checkpoint",
+    "restore",
+    "save_checkpoint",
+    "snapshot",
+]
+
+FORMAT = "neotaxis-checkpoint"  #: the ``format`` tag every checkpoint carries
+VERSION = 1  #: the layout version; another is refused
+#: settings that fix the shapes of the learned state: a checkpoint must agree on each
+SHAPE_KEYS = ("network", "units", "lag", "span", "shared_filter")
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file that cannot be used: damaged, foreign, or learned under other settings."""
+
+
+def snapshot(system: Neotaxis) -> dict[str, Any]:
+    """A checkpoint of ``system``: a copy of its state (later learning does not change it) and settings."""
+    state = {
+        key: value.detach().clone() if isinstance(value, Tensor) else copy.deepcopy(value)
+        for key, value in system.state_dict().items()
+    }
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "sensors": system.sensors,
+        "batch_size": system.batch_size,
+        "system": system.config.to_dict(),
+        "state": state,
+    }
+
+
+def save_checkpoint(path: str | Path, checkpoint: dict[str, Any]) -> None:
+    """Write ``checkpoint`` (from :func:`snapshot`) to ``path`` atomically: temporary file, fsync, rename."""
+    target = Path(path)
+    temporary = target.with_name(f".{target.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+    try:
+        with temporary.open("wb") as handle:
+            torch.save(checkpoint, handle)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(temporary, target)
+    finally:
+        temporary.unlink(missing_ok=True)
+    folder = os.open(target.parent, os.O_RDONLY)
+    try:
+        os.fsync(folder)
+    finally:
+        os.close(folder)
+
+
+def load_checkpoint(path: str | Path) -> dict[str, Any]:
+    """Read a checkpoint written by :func:`save_checkpoint`, tensors and plain data only.
+
+    Raises:
+        CheckpointError: the file is missing, unreadable, damaged, holds anything but tensors and plain
+            data, or is not a neotaxis checkpoint of this version.
+    """
+    where = f"checkpoint {str(path)!r}"
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError as error:
+        raise CheckpointError(f"{where}: no such file") from error
+    except (OSError, RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, ValueError) as error:
+        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise CheckpointError(f"{where}: damaged or not a checkpoint ({first})") from error
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise CheckpointError(f"{where}: not a neotaxis checkpoint (expected format {FORMAT!r})")
+    if data.get("version") != VERSION:
+        raise CheckpointError(f"{where}: format version {data.get('version')!r}; this daemon reads version {VERSION}")
+    for key, kind in (("sensors", int), ("batch_size", int), ("system", dict), ("state", dict)):
+        if not isinstance(data.get(key), kind):
+            raise CheckpointError(f"{where}: damaged: {key!r} should be {kind.__name__}, got {data.get(key)!r}")
+    return data
+
+
+def restore(system: Neotaxis, checkpoint: dict[str, Any]) -> None:
+    """Load ``checkpoint`` into ``system`` (in place).
+
+    Raises:
+        CheckpointError: it was learned by a system of another shape (sensors, robots, or one of
+            :data:`SHAPE_KEYS`), or its state does not fit this system's buffers.
+    """
+    for key, ours in (("sensors", system.sensors), ("batch_size", system.batch_size)):
+        if checkpoint[key] != ours:
+            raise CheckpointError(f"checkpoint learned with {key}={checkpoint[key]!r}, this system has {key}={ours!r}")
+    settings = system.config.to_dict()
+    for key in SHAPE_KEYS:
+        if checkpoint["system"].get(key) != settings[key]:
+            raise CheckpointError(
+                f"checkpoint learned with {key}={checkpoint['system'].get(key)!r}, this system has {key}={settings[key]!r}"
+            )
+    try:
+        system.load_state_dict(checkpoint["state"], strict=True)
+    except (RuntimeError, KeyError, TypeError, ValueError) as error:
+        raise CheckpointError(f"checkpoint state does not fit this system: {error}") from error
+
+
+class CheckpointWriter:
+    """Writes checkpoints to ``path`` on a thread of its own; :meth:`submit` returns at once.
+
+    Only the newest submitted checkpoint waits to be written (an older one not yet written is
+    superseded). :meth:`close` writes what is pending and ends the thread.
+
+    Attributes:
+        written: checkpoints written so far.
+        errors: writes that failed; ``last_error`` says why (the daemon logs it and carries on).
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.written = 0
+        self.errors = 0
+        self.last_error: str | None = None
+        self._pending: dict[str, Any] | None = None
+        self._closing = False
+        self._wake = threading.Condition()
+        self._thread = threading.Thread(target=self._work, name="checkpoint-writer", daemon=True)
+        self._thread.start()
+
+    def __repr__(self) -> str:
+        return f"CheckpointWriter({str(self.path)!r}, written={self.written}, errors={self.errors})"
+
+    def submit(self, checkpoint: dict[str, Any]) -> None:
+        """Queue ``checkpoint`` (from :func:`snapshot`) for writing."""
+        with self._wake:
+            if self._closing:
+                raise RuntimeError("CheckpointWriter.submit: the writer is closed")
+            self._pending = checkpoint
+            self._wake.notify()
+
+    def close(self) -> None:
+        """Write what is pending, then stop the thread (waits for it)."""
+        with self._wake:
+            self._closing = True
+            self._wake.notify()
+        self._thread.join()
+
+    def _work(self) -> None:
+        while True:
+            with self._wake:
+                while self._pending is None and not self._closing:
+                    self._wake.wait()
+                checkpoint, self._pending = self._pending, None
+                closing = self._closing
+            if checkpoint is not None:
+                try:
+                    save_checkpoint(self.path, checkpoint)
+                    self.written += 1
+                except OSError as error:
+                    self.errors += 1
+                    self.last_error = f"{self.path}: {error}"
+            if closing and checkpoint is None:
+                return

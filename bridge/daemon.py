@@ -1,0 +1,365 @@
+"""``neotaxis run``: the bridge daemon, the neotaxis agent driving a robot on a serial line.
+
+::
+
+    neotaxis run --port URL [--network som|tkm|kmeans|ng] [--forgetting on|off] [--config FILE.toml]
+                 [--log FILE.jsonl] [--checkpoint FILE] [--checkpoint-every SECONDS] [--steps N]
+
+One cycle per sensor frame, at the robot's own sensor rate (the robot samples on its timer; the
+daemon waits for each frame): the frame goes to the agent (:class:`neotorch.agent.Agent`), its wheel
+command goes straight back to the robot (every cycle, zero speeds included, so the robot's watchdog
+fires only when the daemon is gone), and then the cycle is written down: a ``frame`` record, a
+``decision`` record when the agent acted, ``link`` records for link events, ``counters`` at least
+once a second (:mod:`bridge.telemetry`), and a status line on stderr at most once a second.
+
+The learned state is checkpointed every ``--checkpoint-every`` seconds (10) and at exit, by a
+writer thread (:class:`bridge.checkpoint.CheckpointWriter`): the command path only copies the state.
+An existing checkpoint is resumed on start; one that cannot be used stops the daemon with an error
+(it is never overwritten).
+
+It runs until SIGINT or SIGTERM (or ``--steps N`` cycles), then sends ``STOP``, writes the final
+checkpoint and the last counters, closes the log and exits 0. Settings come from ``--config``
+(:mod:`bridge.config`); the flags override the file. Exit codes: 0 done, 1 the robot could not be
+reached, 2 bad settings, configuration or checkpoint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from types import FrameType
+from typing import Any, TextIO
+
+import torch
+
+from bridge.checkpoint import CheckpointError, CheckpointWriter, load_checkpoint, restore, snapshot
+from bridge.config import DEFAULT_NETWORK, NETWORK_ALIASES, Config, ConfigError, load_config, with_overrides
+from bridge.protocol.host_link import Handshake, LinkChange, RequestFailed, RobotReset, Sample
+from bridge.serial_robot import Reconnect, RobotEvent, SerialRobot
+from bridge.telemetry import StatusLine, TelemetryLog
+from neotorch.agent import HOLD, READY, TURN, Agent, AgentStep
+from neotorch.neotaxis import Neotaxis
+
+__all__ = ["Daemon", "Shutdown", "build_agent", "configure", "event_record", "open_robot", "run", "shutdown_on_signals"]
+
+MODES = {READY: "ready", TURN: "turn", HOLD: "hold"}
+#: How long one wait for a frame lasts before the daemon does its housekeeping (counters, status).
+WAIT_S = 0.25
+
+
+class Shutdown(Exception):
+    """SIGINT or SIGTERM arrived: stop the robot, checkpoint, close the log."""
+
+
+@contextmanager
+def shutdown_on_signals() -> Iterator[None]:
+    """While inside, the first SIGINT or SIGTERM raises :class:`Shutdown` (later ones are ignored)."""
+    fired = False
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        nonlocal fired
+        if not fired:
+            fired = True
+            raise Shutdown(signal.Signals(signum).name)
+
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, old in previous.items():
+            signal.signal(s, old)
+
+
+def build_agent(config: Config, sensors: int, sensor_bearings: torch.Tensor) -> Agent:
+    """The agent of ``config`` for one robot with ``sensors`` sensors, filters drawn from ``daemon.seed``."""
+    generator = torch.Generator().manual_seed(config.daemon.seed)
+    system = Neotaxis(1, sensors, config.system, generator=generator)
+    return Agent(system, sensor_bearings, config.agent)
+
+
+def open_robot(config: Config) -> SerialRobot:
+    """The serial robot at ``daemon.port`` with the ``[link]`` settings (waits for its handshake)."""
+    if not config.daemon.port:
+        raise ConfigError("no port: give --port URL or daemon.port in the configuration file")
+    link = config.link
+    return SerialRobot(
+        config.daemon.port,
+        config.daemon.baudrate,
+        handshake_timeout_s=link.handshake_timeout_s,
+        open_timeout_s=link.open_timeout_s,
+        read_timeout_s=link.read_timeout_s,
+        stale_periods=link.stale_periods,
+        down_after_s=link.down_after_s,
+    )
+
+
+def event_record(event: RobotEvent) -> dict[str, Any]:
+    """The fields of the ``link`` record of one link event or reconnect."""
+    if isinstance(event, LinkChange):
+        return {"event": "state", "state": event.state.value, "previous": event.previous.value}
+    if isinstance(event, Handshake):
+        hello = event.hello
+        return {
+            "event": "handshake",
+            "version": hello.version,
+            "firmware": hello.firmware_id,
+            "sensors": hello.sensors,
+            "period_ms": hello.sample_period_ms,
+            "watchdog_ms": hello.watchdog_ms,
+        }
+    if isinstance(event, RobotReset):
+        return {"event": "robot_reset"}
+    if isinstance(event, Reconnect):
+        return {"event": "reconnect", "reason": event.reason}
+    if isinstance(event, RequestFailed):
+        return {"event": "request_failed", "request": type(event.request).__name__, "attempts": event.attempts}
+    return {"event": type(event).__name__}
+
+
+class Daemon:
+    """The agent driving one serial robot, with telemetry and checkpoints.
+
+    Args:
+        robot: an open :class:`~bridge.serial_robot.SerialRobot`.
+        agent: the agent (``B = 1``, as many sensors as the robot).
+        log: where the telemetry goes.
+        status: the stderr status line (``None``: none).
+        writer: the checkpoint writer (``None``: no checkpoints).
+        checkpoint_every: seconds (host clock) between periodic checkpoints.
+        on_step: called with every frame's sample and the agent's step (after the wheels are sent).
+        clock: host clock, monotonic seconds.
+    """
+
+    def __init__(
+        self,
+        robot: SerialRobot,
+        agent: Agent,
+        log: TelemetryLog,
+        *,
+        status: StatusLine | None = None,
+        writer: CheckpointWriter | None = None,
+        checkpoint_every: float = 10.0,
+        on_step: Callable[[Sample, AgentStep], None] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.robot = robot
+        self.agent = agent
+        self.log = log
+        self.status = status
+        self.writer = writer
+        self.checkpoint_every = checkpoint_every
+        self.on_step = on_step
+        self._clock = clock
+        self.frames_handled = 0
+        self.decisions = 0
+        self.last_robot_ms: int | None = None
+        now = clock()
+        self._next_counters = now
+        self._next_checkpoint = now + checkpoint_every
+
+    def __repr__(self) -> str:
+        return f"Daemon({self.robot!r}, frames_handled={self.frames_handled}, decisions={self.decisions})"
+
+    def run(self, steps: int | None = None, until_robot_ms: int | None = None) -> None:
+        """Cycle until ``steps`` frames were handled, a frame at or after ``until_robot_ms``, or :class:`Shutdown`."""
+        while steps is None or self.frames_handled < steps:
+            sample = self.cycle()
+            if sample is not None and until_robot_ms is not None and sample.robot_ms >= until_robot_ms:
+                return
+
+    def cycle(self) -> Sample | None:
+        """Wait for the next frame (up to :data:`WAIT_S`), act on it, write it down; the frame's sample."""
+        try:
+            frame = self.robot.read(timeout_s=WAIT_S)
+        except TimeoutError:
+            self._housekeeping()
+            return None
+        step = self.agent.step(frame)
+        self.robot.drive(step.wheels)  # first: nothing may stand between a frame and its command
+        sample = self.robot.last_sample
+        if sample is None:
+            raise RuntimeError("Daemon.cycle: the robot returned a frame but no sample")
+        self.frames_handled += 1
+        self.last_robot_ms = sample.robot_ms
+        self._write_frame(sample, step)
+        if self.on_step is not None:
+            self.on_step(sample, step)
+        self._housekeeping()
+        return sample
+
+    def close(self) -> None:
+        """Stop the robot, write the final checkpoint and counters (the caller closes the log's file)."""
+        try:
+            self.robot.close()
+        finally:
+            if self.writer is not None:
+                self.writer.submit(snapshot(self.agent.system))
+                self.writer.close()
+            self._write_links()
+            self._write_counters()
+            if self.status is not None:
+                self.status.show(self._status_text(), force=True)
+                self.status.end()
+
+    def counters(self) -> dict[str, int]:
+        """The serial robot's counters and the daemon's own."""
+        writer = self.writer
+        return {
+            **self.robot.counters(),
+            "frames_handled": self.frames_handled,
+            "decisions": self.decisions,
+            "checkpoints_written": writer.written if writer is not None else 0,
+            "checkpoint_errors": writer.errors if writer is not None else 0,
+        }
+
+    def _write_frame(self, sample: Sample, step: AgentStep) -> None:
+        self.log.write(
+            "frame",
+            seq=sample.seq,
+            robot_ms=sample.robot_ms,
+            readings=list(sample.readings),
+            novelty=[round(v, 6) for v in step.novelty[0].tolist()],
+            mode=MODES[int(step.mode[0])],
+            turn_done=bool(step.turn_done[0]),
+        )
+        sensor = int(step.decision[0])
+        if sensor >= 0:
+            self.decisions += 1
+            self.log.write(
+                "decision",
+                seq=sample.seq,
+                robot_ms=sample.robot_ms,
+                sensor=sensor,
+                turn_deg=round(math.degrees(float(step.turn[0])), 4),
+            )
+
+    def _write_links(self) -> None:
+        for event in self.robot.pop_events():
+            self.log.write("link", **event_record(event))
+
+    def _write_counters(self) -> None:
+        self.log.write("counters", **self.counters())
+
+    def _housekeeping(self) -> None:
+        self._write_links()
+        now = self._clock()
+        if now >= self._next_counters:
+            self._next_counters = now + 1.0
+            self._write_counters()
+        if self.writer is not None and now >= self._next_checkpoint:
+            self._next_checkpoint = now + self.checkpoint_every
+            self.writer.submit(snapshot(self.agent.system))
+            if self.writer.last_error is not None:
+                print(f"neotaxis run: checkpoint failed: {self.writer.last_error}", file=sys.stderr)
+                self.writer.last_error = None
+        if self.status is not None and self.status.due():
+            self.status.show(self._status_text())
+
+    def _status_text(self) -> str:
+        c = self.robot.counters()
+        robot_s = "-" if self.last_robot_ms is None else f"{self.last_robot_ms / 1000:.1f} s"
+        return (
+            f"neotaxis run: link {self.robot.link.state.value}, robot {robot_s}, frames {self.frames_handled}, "
+            f"decisions {self.decisions}, crc {c['crc_errors']}, framing {c['framing_errors']}, "
+            f"gaps {c['seq_gaps']}, reconnects {c['reconnects']}"
+        )
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the flags of ``neotaxis run``."""
+    add_agent_flags(parser, default_network=None)
+    parser.add_argument("--port", metavar="URL", help="the robot's serial port: a device, a pty, socket://HOST:PORT")
+    parser.add_argument("--config", type=Path, metavar="FILE.toml", help="configuration file (see bridge.config)")
+    parser.add_argument("--log", metavar="FILE.jsonl", help="telemetry, one JSON object per line")
+    parser.add_argument("--checkpoint", metavar="FILE", help="learned state: resumed on start, written periodically")
+    parser.add_argument(
+        "--checkpoint-every", type=float, metavar="SECONDS", help="seconds between checkpoints (default 10)"
+    )
+    parser.add_argument("--steps", type=int, metavar="N", help="stop after N cycles (default: run until a signal)")
+
+
+def add_agent_flags(parser: argparse.ArgumentParser, default_network: str | None) -> None:
+    """``--network`` and ``--forgetting`` (shared by ``run``, ``replay`` and ``demo``)."""
+    from neotorch.neotaxis import NETWORKS, network
+
+    network("som")  # fills the registry
+    parser.add_argument(
+        "--network",
+        choices=[*NETWORKS, *NETWORK_ALIASES],
+        default=default_network,
+        help=f"clustering network (ng: the Neural Gas; default {DEFAULT_NETWORK})",
+    )
+    parser.add_argument(
+        "--forgetting", choices=("on", "off"), default=None, help="habituated synapses recover (default on)"
+    )
+
+
+def settings_from(args: argparse.Namespace, **daemon: Any) -> Config:
+    """The configuration of ``--config`` (or the defaults) with ``--network``, ``--forgetting`` and ``daemon`` applied."""
+    config = load_config(args.config) if getattr(args, "config", None) is not None else Config()
+    forgetting = None if args.forgetting is None else args.forgetting == "on"
+    return with_overrides(config, network=args.network, forgetting=forgetting, **daemon)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the daemon until a signal or ``--steps``."""
+    try:
+        if args.steps is not None and args.steps < 1:
+            raise ConfigError(f"--steps: expected a positive number of cycles, got {args.steps}")
+        config = settings_from(
+            args, port=args.port, log=args.log, checkpoint=args.checkpoint, checkpoint_every=args.checkpoint_every
+        )
+        checkpoint = None
+        if config.daemon.checkpoint is not None and Path(config.daemon.checkpoint).exists():
+            checkpoint = load_checkpoint(config.daemon.checkpoint)
+    except (ConfigError, CheckpointError) as error:
+        print(f"neotaxis run: {error}", file=sys.stderr)
+        return 2
+    with shutdown_on_signals():
+        try:
+            return _serve(config, checkpoint, args.steps)
+        except Shutdown:
+            return 0  # a signal before the robot was open: nothing to stop or save
+
+
+def _serve(config: Config, checkpoint: dict[str, Any] | None, steps: int | None) -> int:
+    from bridge.serial_port import Disconnected
+
+    try:
+        robot = open_robot(config)
+    except (Disconnected, ValueError) as error:
+        print(f"neotaxis run: {error}", file=sys.stderr)
+        return 1
+    file: TextIO | None = None
+    try:
+        agent = build_agent(config, robot.sensors, robot.sensor_bearings)
+        if checkpoint is not None:
+            restore(agent.system, checkpoint)
+        if config.daemon.log is not None:
+            file = open(config.daemon.log, "a", encoding="utf-8")  # noqa: SIM115 (closed in finally)
+    except (CheckpointError, OSError, ValueError) as error:
+        robot.close()
+        print(f"neotaxis run: {error}", file=sys.stderr)
+        return 2
+    log = TelemetryLog(file)
+    writer = CheckpointWriter(config.daemon.checkpoint) if config.daemon.checkpoint is not None else None
+    daemon = Daemon(
+        robot, agent, log, status=StatusLine(), writer=writer, checkpoint_every=config.daemon.checkpoint_every
+    )
+    try:
+        daemon.run(steps)
+    except Shutdown:
+        pass
+    finally:
+        try:
+            daemon.close()
+        finally:
+            if file is not None:
+                file.close()
+    return 0
