@@ -155,12 +155,16 @@ def main(argv: Sequence[str] = ()) -> None:
         rows = itertools.cycle([r[:filters].copy() for r in readings])
         label = f"NumPy reference, {filters} filter{'s' if filters > 1 else ''}"
         cases[label, filters] = lambda reference=reference, rows=rows: reference.step(next(rows))
-    timings = median_seconds({label: case for (label, _), case in cases.items()})
+    plain = {label: case for (label, _), case in cases.items()}
+    grad_on = median_seconds(plain)
+    with torch.no_grad():  # as an agent loop runs: the modules then skip entering no_grad themselves
+        grad_off = median_seconds(plain)
     print(f"robot_step: LagVector({LENGTH}) + NoveltyFilter(RingSOM({UNITS} units, {LENGTH}-dim), Habituation), "
           f"torch {torch.__version__}, NumPy {np.__version__}, 1 thread")
     print(f"checked against the reference over 3000 steps, float64: same winners, new flags and novelty "
           f"({ties} winners decided by rounding between tied units)")
-    print(f"{'case':<40} {'us/call':>9} {'us/sample':>10}")
+    print("microseconds, medians of round-robin rounds; called with grad mode on, and inside one torch.no_grad()")
+    print(f"{'case':<40} {'per call':>9} {'per sample':>11} {'no_grad: call':>14} {'per sample':>11}")
     for label, filters in cases:
-        seconds = timings[label]
-        print(f"{label:<40} {seconds * 1e6:>9.2f} {seconds * 1e6 / filters:>10.2f}")
+        on, off = grad_on[label] * 1e6, grad_off[label] * 1e6
+        print(f"{label:<40} {on:>9.2f} {on / filters:>11.2f} {off:>14.2f} {off / filters:>11.2f}")

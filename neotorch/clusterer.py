@@ -7,6 +7,7 @@ from typing import ClassVar, NamedTuple
 import torch
 from torch import Tensor, nn
 
+from neotorch._grad_mode import without_grad
 from neotorch._validation import check_count, check_input
 
 
@@ -97,8 +98,10 @@ class Clusterer(nn.Module):
     Nothing builds an autograd graph. Ties (equal distances or activities) go to the lower unit index, unless a
     clusterer documents another rule; note that units converged onto one prototype tie only to within rounding,
     so which of them wins is then decided by the last bits of the distances. ``validate=False`` skips the input
-    checks (shape, dtype, device, finite); a caller that has checked the input and already holds a no-grad
-    context may call the bare :meth:`_step` (as :class:`~neotorch.NoveltyFilter` does).
+    checks (shape, dtype, device, finite). The public methods enter ``torch.no_grad()`` only when grad mode is
+    on, so a loop run under one ``torch.no_grad()`` or ``torch.inference_mode()`` saves its cost per call; a
+    caller that has checked the input and turned grad mode off may call the bare :meth:`_step` (as
+    :class:`~neotorch.NoveltyFilter` does).
 
     Buffers (every persistent buffer has the leading ``filters`` dimension):
 
@@ -110,8 +113,8 @@ class Clusterer(nn.Module):
     reinitialised)``: find the winner of every filter with :meth:`_best` (which honours ``active``) and, only if
     ``self.training``, update ``weight`` (and the clusterer's own state) in place; return the winner ``(filters,)``
     long and the ``(filters, units)`` bool mask of slots it (re)initialised (``self._no_units`` for none).
-    Implement :meth:`_winner` ``(x)``, the same winner without side effects. The base class validates, enters
-    ``torch.no_grad()``, computes ``new``, and keeps ``fired`` (clearing re-initialised slots, then marking
+    Implement :meth:`_winner` ``(x)``, the same winner without side effects. The base class validates, turns
+    grad mode off, computes ``new``, and keeps ``fired`` (clearing re-initialised slots, then marking
     winners). A clusterer with a fixed ring topology overrides :meth:`neighbour_table`; a growing network sets
     the class attribute ``grows = True`` (so that :meth:`_best` skips inactive units and a novelty filter takes
     ``neighbours`` and ``reinitialised`` from every step instead of tabulating them), keeps ``active`` up to
@@ -164,12 +167,12 @@ class Clusterer(nn.Module):
         """One step (learning only in training mode); returns the winner ``(filters,)`` long."""
         return self.step(x, validate=validate).winner
 
+    @without_grad
     def step(self, x: Tensor, *, validate: bool = True) -> ClusterStep:
         """One step: the winner, whether it is new, its neighbours and any re-initialised slots."""
         if validate:
             self.check_input(x)
-        with torch.no_grad():
-            return self._step(x)
+        return self._step(x)
 
     def _step(self, x: Tensor) -> ClusterStep:
         """:meth:`step` without the input checks and the no-grad context (for callers that provide both)."""
@@ -182,12 +185,12 @@ class Clusterer(nn.Module):
             self.fired.scatter_(1, index, True)
         return ClusterStep(winner, new, self.neighbours(winner), reinitialised)
 
+    @without_grad
     def winner(self, x: Tensor, *, validate: bool = True) -> Tensor:
         """The winner ``(filters,)`` long that :meth:`step` would choose for ``x`` now; no side effects."""
         if validate:
             self.check_input(x)
-        with torch.no_grad():
-            return self._winner(x)
+        return self._winner(x)
 
     def neighbour_table(self) -> Tensor:
         """``(units, units)`` bool: ``[k, i]`` True where unit ``i`` is a neighbour of unit ``k`` (``k`` excluded).
@@ -200,19 +203,19 @@ class Clusterer(nn.Module):
         """``(filters, units)`` bool: the neighbours of each filter's ``winner`` (read-only)."""
         return self._no_units
 
+    @without_grad
     def reset_state(self) -> None:
         """Forget which units have fired (and any temporal state); the weights stay."""
-        with torch.no_grad():
-            self.fired.fill_(False)
+        self.fired.fill_(False)
 
+    @without_grad
     def reset_parameters(self, generator: torch.Generator | None = None) -> None:
         """Draw new initial weights (see :func:`initial_weights`) and mark every slot active."""
-        with torch.no_grad():
-            drawn = initial_weights(
-                self.filters, self.units, self.dim, generator=generator, device=None, dtype=self.weight.dtype
-            )
-            self.weight.copy_(drawn)
-            self.active.fill_(True)
+        drawn = initial_weights(
+            self.filters, self.units, self.dim, generator=generator, device=None, dtype=self.weight.dtype
+        )
+        self.weight.copy_(drawn)
+        self.active.fill_(True)
 
     def check_input(self, x: Tensor) -> None:
         """Raise ValueError unless ``x`` is a finite ``(filters, dim)`` tensor of the module's dtype and device."""

@@ -7,6 +7,7 @@ import math
 import torch
 from torch import Tensor, nn
 
+from neotorch._grad_mode import without_grad
 from neotorch._validation import check_count, check_input, check_positive
 
 #: the integrators :class:`Habituation` accepts
@@ -133,10 +134,10 @@ class Habituation(nn.Module):
         self._recovery_decay = step_decay(self.alpha, self.dt, recovery, integrator)
         self.register_buffer("efficacy", torch.full((self.filters, units), self.y0, device=device, dtype=dtype))
 
+    @without_grad
     def reset_state(self) -> None:
         """Put every efficacy back to ``y0``."""
-        with torch.no_grad():
-            self.efficacy.fill_(self.y0)
+        self.efficacy.fill_(self.y0)
 
     def resting_level(self, stimulus: float) -> float:
         """Where the efficacy levels off under a constant stimulus: ``y0 - S/alpha`` clamped to ``[0, y0]``.
@@ -180,6 +181,7 @@ class Habituation(nn.Module):
             offset.masked_fill_(resting, 0.0)
         return decay, offset
 
+    @without_grad
     def forward(self, stimulus: Tensor, *, validate: bool = True) -> Tensor:
         """Advance one step with ``stimulus`` ``(filters, units)`` and return the new efficacy.
 
@@ -194,11 +196,10 @@ class Habituation(nn.Module):
                 self.efficacy,
                 minimum=0.0,
             )
-        with torch.no_grad():
-            if not self.training:
-                return self.efficacy.clone()
-            decay, offset = self.coefficients(stimulus)
-            return self.advance(decay, offset, clamp=True).clone()
+        if not self.training:
+            return self.efficacy.clone()
+        decay, offset = self.coefficients(stimulus)
+        return self.advance(decay, offset, clamp=True).clone()
 
     def advance(self, decay: Tensor, offset: Tensor, *, clamp: bool) -> Tensor:
         """Apply an affine step in place, ``y <- y * decay + offset`` (clamped to ``[0, y0]`` if ``clamp``).

@@ -5,6 +5,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
+from neotorch._grad_mode import without_grad
 from neotorch._validation import check_count, check_input
 
 
@@ -63,23 +64,23 @@ class LagVector(nn.Module):
         self.register_buffer("window", torch.zeros(filters, length, device=device, dtype=dtype))
         self.primed = False
 
+    @without_grad
     def forward(self, reading: Tensor, *, validate: bool = True) -> Tensor:
         """Push ``reading`` ``(filters,)`` in and return the window ``(filters, length)``, newest first."""
         if validate:
             check_input("LagVector reading", reading, (self.filters,), "(filters,)", self.window)
-        with torch.no_grad():
-            if self.primed:
-                window = torch.cat((reading.unsqueeze(1), self.window[:, :-1]), dim=1)
-            else:
-                window = reading.unsqueeze(1).repeat(1, self.length)
-                self.primed = True
-            self.window.copy_(window)
-            return window
+        if self.primed:
+            window = torch.cat((reading.unsqueeze(1), self.window[:, :-1]), dim=1)
+        else:
+            window = reading.unsqueeze(1).repeat(1, self.length)
+            self.primed = True
+        self.window.copy_(window)
+        return window
 
+    @without_grad
     def reset_state(self) -> None:
         """Empty the delay line: the next reading fills every slot."""
-        with torch.no_grad():
-            self.window.zero_()
+        self.window.zero_()
         self.primed = False
 
     def get_extra_state(self) -> dict[str, bool]:

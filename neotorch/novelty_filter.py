@@ -8,6 +8,7 @@ from typing import NamedTuple, Self
 import torch
 from torch import Tensor, nn
 
+from neotorch._grad_mode import without_grad
 from neotorch._validation import check_input, check_non_negative
 from neotorch.clusterer import Clusterer
 from neotorch.habituation import Habituation
@@ -118,20 +119,21 @@ class NoveltyFilter(nn.Module):
         self._decay_table, self._offset_table = self._tabulate()
         return self
 
+    @without_grad
     def forward(self, x: Tensor, *, validate: bool = True) -> NoveltyResult:
         """One step: the novelty of ``x`` ``(filters, dim)``, then learning and habituation (training only)."""
         if validate:
             self.clusterer.check_input(x)
-        with torch.no_grad():
-            return self._step(x)
+        return self._step(x)
 
+    @without_grad
     def score(self, x: Tensor, *, validate: bool = True) -> NoveltyResult:
         """What :meth:`forward` would report for ``x`` now, with no side effects."""
         if validate:
             self.clusterer.check_input(x)
-        with torch.no_grad():
-            return self._score(x)
+        return self._score(x)
 
+    @without_grad
     def forward_sequence(self, xs: Tensor, *, validate: bool = True) -> NoveltyResult:
         """:meth:`forward` over a recorded stream ``xs`` ``(T, filters, dim)``; results stacked to ``(T, filters)``.
 
@@ -145,8 +147,7 @@ class NoveltyFilter(nn.Module):
                 raise ValueError(f"NoveltyFilter sequence: expected a tensor of shape {expected}, got {got}")
             shape = (xs.shape[0], clusterer.filters, clusterer.dim)
             check_input("NoveltyFilter sequence", xs, shape, "(T, filters, dim)", clusterer.weight)
-        with torch.no_grad():
-            results = [self._step(x) for x in xs]
+        results = [self._step(x) for x in xs]
         if not results:
             filters = clusterer.filters
             efficacy = self.habituation.efficacy

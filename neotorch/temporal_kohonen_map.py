@@ -5,6 +5,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
+from neotorch._grad_mode import without_grad
 from neotorch._validation import check_count, check_positive
 from neotorch.clusterer import PrototypeClusterer, ring_mask, squared_distances
 
@@ -96,12 +97,12 @@ class TemporalKohonenMap(PrototypeClusterer):
         self.register_buffer("activity", torch.zeros_like(self.weight[..., 0]))
         self.register_buffer("trace", torch.zeros_like(self.weight))
 
+    @without_grad
     def reset_state(self) -> None:
         """Forget which units have fired and zero the activity and the trace; the weights stay."""
         super().reset_state()
-        with torch.no_grad():
-            self.activity.zero_()
-            self.trace.zero_()
+        self.activity.zero_()
+        self.trace.zero_()
 
     def _kernel(self, x: Tensor) -> tuple[Tensor, Tensor]:
         """``(diff, k)``: ``x - w`` and the Gaussian kernel ``exp(-||x - w||^2 / (2 width^2))``."""
