@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -74,8 +75,8 @@ def test_failed_write_keeps_the_old_checkpoint(tmp_path: Path) -> None:
     path = tmp_path / "state.pt"
     save_checkpoint(path, snapshot(trained()))
     old = path.read_bytes()
-    with pytest.raises(pickle.PicklingError):
-        save_checkpoint(path, {"format": "neotaxis-checkpoint", "bad": lambda: None})  # cannot be pickled
+    with pytest.raises(TypeError, match="pickle"):
+        save_checkpoint(path, {"format": "neotaxis-checkpoint", "bad": threading.Lock()})  # cannot be pickled
     assert path.read_bytes() == old
     assert sorted(p.name for p in tmp_path.iterdir()) == ["state.pt"]
 
