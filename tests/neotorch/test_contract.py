@@ -8,7 +8,8 @@ The contract: a ``state_dict`` round trip gives the same next 100 outputs; so do
 moves every buffer; the same seed gives the same buffers; ``eval()`` changes no buffer (and forward in eval
 mode changes none, unless the module is a delay line that must keep shifting); nothing requires grad or builds a
 graph; ``filters=4`` equals four separate single filters bit for bit in float64; the side-effect-free method
-agrees with ``forward``; repr names the settings; bad input raises ValueError saying expected and got.
+agrees with ``forward``; repr names the settings; bad input raises ValueError saying expected and got;
+inside ``torch.inference_mode()`` the results are the same and the buffers stay usable outside it.
 """
 
 from __future__ import annotations
@@ -333,3 +334,13 @@ def test_bad_input_raises_value_error_saying_expected_and_got(case: Case) -> Non
                 call(bad)
             assert "got" in str(raised.value)
     assert_same_buffers(before, buffers(module))
+
+
+def test_inference_mode_gives_the_same_results_and_leaves_usable_buffers(case: Case) -> None:
+    inside, outside = build(case, seed=11), build(case, seed=11)
+    xs = case.inputs(inside, 30, seeded(12))
+    with torch.inference_mode():
+        early = run(inside, xs[:20])
+    assert_same_outputs(early, run(outside, xs[:20]))
+    assert not any(b.is_inference() for b in inside.buffers())
+    assert_same_outputs(run(inside, xs[20:]), run(outside, xs[20:]))
