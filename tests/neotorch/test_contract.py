@@ -286,9 +286,9 @@ def test_four_filters_equal_four_single_filters(case: Case) -> None:
         assert_same_outputs([tuple(t[i : i + 1] for t in out) for out in together], alone)
 
 
+@pytest.mark.parametrize("case", [c for c in CASES if c.peek is not None], ids=lambda case: case.name)
 def test_peek_has_no_side_effects_and_agrees_with_forward(case: Case) -> None:
-    if case.peek is None:
-        pytest.skip("the module has no side-effect-free method")
+    assert case.peek is not None
     module, xs = warmed(case)
     for x in xs[:20]:
         before = buffers(module)
