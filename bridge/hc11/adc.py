@@ -16,7 +16,7 @@ of one channel. With the converter unpowered (OPTION ADPU clear) the results rea
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from bridge.hc11.option import OptionRegister
 from bridge.hc11.registers import ADCTL, ADR1, ADR4, NEVER, Reader, Writer
@@ -35,11 +35,23 @@ def convert(level: float) -> int:
 
 
 class Adc:
-    """The A/D converter, with its analog inputs set from outside (the simulated sensors)."""
+    """The A/D converter, with its analog inputs set from outside (the simulated sensors).
+
+    Args:
+        option: OPTION, for ADPU.
+        channels: analog inputs AN0..AN(channels-1).
+
+    Attributes:
+        source: when set, called with the cycle of each conversion sweep the firmware reads (reads
+            within :data:`SEQUENCE_CYCLES` of each other belong to one sweep) to set the inputs; this
+            is how a simulated world learns the sampling instants of the firmware.
+    """
 
     def __init__(self, option: OptionRegister, channels: int = 8) -> None:
         self.option = option
         self.inputs = [0.0] * channels
+        self.source: Callable[[int], Sequence[float]] | None = None
+        self._sweep = -SEQUENCE_CYCLES
         self.reset(0)
 
     def reset(self, now: int) -> None:
@@ -78,6 +90,9 @@ class Adc:
             return self._read_adctl(now)
         if not self.option.adpu:
             return 0
+        if self.source is not None and now - self._sweep >= SEQUENCE_CYCLES:
+            self._sweep = now
+            self.set_inputs(self.source(now))
         channel = self._channels()[offset - ADR1]
         return convert(self.inputs[channel]) if channel < len(self.inputs) else 0
 

@@ -77,7 +77,9 @@ class Rig:
 
 def replies(messages: list[Message]) -> list[Message]:
     """The answers among a robot's messages: everything but samples and the power-on HELLO."""
-    return [m for m in messages if not isinstance(m, Sensors) and not (isinstance(m, Hello) and m.reason == 1)]
+    return [
+        m for m in messages if not isinstance(m, Sensors) and not (isinstance(m, Hello) and m.reason == 1)
+    ]
 
 
 def python_robot_after(wire: bytes) -> tuple[RobotLink, list[Message]]:
@@ -150,7 +152,11 @@ def test_sensors_at_the_configured_period_with_timestamps_of_the_sampling_instan
     assert all(s.readings == (0, 64, 128, 255) for s in default)
     # each frame leaves at its sampling instant: its closing delimiter 15 bytes after time_ms, plus the
     # start-up before the first tick and the time to build the frame (under 3 ms), the same every time
-    lags = [at - frame.message.time_ms / 1000 for at, frame in rig.received[1:] if isinstance(frame.message, Sensors)]
+    lags = [
+        at - frame.message.time_ms / 1000
+        for at, frame in rig.received[1:]
+        if isinstance(frame.message, Sensors)
+    ]
     assert len(lags) == 5 and all(15 * BYTE_SECONDS <= lag <= 15 * BYTE_SECONDS + 0.003 for lag in lags)
     assert max(lags) - min(lags) < 0.0005
     rig.send(Config(key=1, value=20))

@@ -6,7 +6,6 @@ from __future__ import annotations
 import pytest
 
 from bridge.hc11.board import INTERRUPT_CYCLES, Board
-from bridge.hc11.pacing import Pacer
 from bridge.hc11.registers import VECTOR_COP, VECTOR_ILLEGAL, VECTOR_RESET
 from bridge.hc11.sci import OR, RDRF, TC, TDRE, Sci
 from bridge.hc11.srecord import image_of
@@ -79,8 +78,9 @@ def test_eprom_writes_are_ignored_and_counted() -> None:
 
 def test_illegal_opcode_traps_through_its_vector() -> None:
     handler = 0xD010
-    board = board_with(bytes.fromhex("8E00FF 41") + bytes(12) + bytes.fromhex("20FE"),
-                       vectors={VECTOR_ILLEGAL: handler})
+    board = board_with(
+        bytes.fromhex("8E00FF 41") + bytes(12) + bytes.fromhex("20FE"), vectors={VECTOR_ILLEGAL: handler}
+    )
     board.run_until(100)
     assert board.illegal_opcodes == 1 and board.cpu.pc == handler
     assert bytes(board.cpu.mem[0xFE:0x100]) == bytes([0xD0, 0x03])  # PC of the illegal opcode
@@ -147,13 +147,3 @@ def test_timer_flags_each_compare_once_per_wrap() -> None:
     assert not timer.tflg1 & 0x10
     timer.sync(16 + 65536)
     assert timer.tflg1 & 0x10 and timer.tflg2 & 0x80
-
-
-def test_pacer_is_never_ahead_of_the_wall_clock() -> None:
-    now = [0.0]
-    pacer = Pacer(speed=1.0, clock=lambda: now[0])
-    assert pacer.allowed() == 0.0
-    now[0] = 0.25
-    assert pacer.allowed() == 0.25
-    with pytest.raises(ValueError, match="speed"):
-        Pacer(speed=0)

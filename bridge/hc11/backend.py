@@ -1,0 +1,133 @@
+"""The firmware on the emulated board as the robot behind ``neotaxis emulate --hc11``.
+
+:class:`Hc11Backend` is a :class:`~bridge.emulator.backend.RobotBackend`: the emulator front hands it
+host bytes and robot times; it runs the board (:class:`~bridge.hc11.robot.Hc11Robot`) to each time
+and returns what the SCI transmitted. The simulated light world is tied to the chip's pins:
+
+* the firmware's sampling instants are the A/D sweeps it reads; at each, the world moves to that
+  instant and its four 8-bit counts become the input levels of AN0-AN3 (``count / 255`` of the span,
+  which the converter turns back into the same count);
+* the wheel speeds are read off the motor pins every millisecond of robot time, and the world's
+  wheels follow them from that instant.
+
+Robot time is the board's E-clock time since power-on. The firmware's millisecond clock counts its
+1 ms ticks (output compare 4) since reset, which is what a :class:`~bridge.emulator.backend.Truth`
+carries as ``robot_ms`` so that the recorder pairs it with the frame's ``time_ms``.
+
+The headroom (:meth:`Hc11Backend.headroom`) is how many times faster than real time the emulation
+ran: robot seconds advanced per wall second spent running the board.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+
+import torch
+
+from bridge.emulator.backend import Truth
+from bridge.hc11.registers import E_CLOCK_HZ, VECTOR_OC
+from bridge.hc11.robot import Hc11Robot
+from sims.world import LightWorld
+
+__all__ = ["Hc11Backend"]
+
+#: E cycles between looks at the motor pins (1 ms)
+WHEEL_POLL_CYCLES = E_CLOCK_HZ // 1000
+TICK_VECTOR = VECTOR_OC[4]
+FULL_SCALE = 255
+
+
+class Hc11Backend:
+    """The 68HC11 firmware on the emulated board, in a one-robot :class:`~sims.world.LightWorld`.
+
+    Args:
+        world: a light world of one robot (``B = 1``) at time 0, with four sensors.
+        robot: the emulated board (default: the committed firmware image, COP on).
+        clock: wall clock for the headroom, monotonic seconds.
+
+    Raises:
+        ValueError: the world holds more than one robot, or not four sensors.
+    """
+
+    def __init__(
+        self, world: LightWorld, robot: Hc11Robot | None = None, clock: Callable[[], float] = time.perf_counter
+    ) -> None:
+        if world.batch_size != 1 or world.sensors != 4:
+            raise ValueError(
+                f"Hc11Backend: expected a world of one robot with 4 sensors, got B = {world.batch_size}, "
+                f"{world.sensors} sensors"
+            )
+        self.world = world
+        self.robot = robot if robot is not None else Hc11Robot()
+        self.robot.board.adc.source = self._sample
+        self._clock = clock
+        self._busy = 0.0
+        self._truths: list[Truth] = []
+        self._wheels = (0.0, 0.0)
+        self._ticks_at_reset = 0
+        self._resets = 1
+
+    def __repr__(self) -> str:
+        return f"Hc11Backend({self.robot!r}, headroom={self.headroom():.1f})"
+
+    def receive(self, data: bytes, t: float) -> None:
+        self._run_until(t)
+        self.robot.receive(data)
+
+    def advance(self, t: float) -> bytes:
+        self._run_until(t)
+        return self.robot.take_output()
+
+    def truths(self) -> list[Truth]:
+        truths, self._truths = self._truths, []
+        return truths
+
+    def headroom(self) -> float:
+        """Robot seconds per wall second spent running the board (inf before any run)."""
+        return self.robot.seconds / self._busy if self._busy > 0 else math.inf
+
+    def firmware_line(self) -> str:
+        """``firmware sha256=<hex> instructions=<n> cycles=<n>``: what the chip ran."""
+        board = self.robot.board
+        return f"firmware sha256={self.robot.image.sha256()} instructions={board.instructions} cycles={board.cpu.cycles}"
+
+    def _run_until(self, t: float) -> None:
+        began = self._clock()
+        board = self.robot.board
+        target = round(t * E_CLOCK_HZ)
+        while board.cpu.cycles < target:
+            board.run_until(min(target, board.cpu.cycles + WHEEL_POLL_CYCLES))
+            wheels = self.robot.wheels()
+            if wheels != self._wheels:
+                self._move_to(self.robot.seconds)
+                self._wheels = wheels
+                self.world.set_wheels(torch.tensor([wheels], dtype=torch.float64))
+        self._move_to(self.robot.seconds)
+        self._busy += self._clock() - began
+
+    def _sample(self, cycle: int) -> Sequence[float]:
+        board = self.robot.board
+        resets = sum(board.resets.values())
+        if resets != self._resets:  # the chip reset: its millisecond clock restarted
+            self._resets = resets
+            self._ticks_at_reset = board.interrupts[TICK_VECTOR] - 1
+        self._move_to(cycle / E_CLOCK_HZ)
+        counts = [int(c) for c in self.world.counts()[0].tolist()]
+        with torch.no_grad():
+            self.world.samples += 1  # the next sample's noise is a new draw
+        self._truths.append(
+            Truth(
+                robot_ms=board.interrupts[TICK_VECTOR] - self._ticks_at_reset,
+                heading_deg=math.degrees(float(self.world.true_heading[0])),
+                lights=tuple(bool(lit) for lit in self.world.lit()[0].tolist()),
+                wheels=self._wheels,
+            )
+        )
+        return [c / FULL_SCALE for c in counts]
+
+    def _move_to(self, t: float) -> None:
+        dt = t - float(self.world.time[0])
+        if dt > 0:
+            self.world.step(dt)
