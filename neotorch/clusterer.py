@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import ClassVar, NamedTuple
+from collections.abc import Callable
+from typing import ClassVar, NamedTuple, Self
 
 import torch
 from torch import Tensor, nn
@@ -288,10 +289,20 @@ class PrototypeClusterer(Clusterer):
                 f"neighbourhood: expected a ({units}, {units}) bool table with a True diagonal (the winner "
                 f"learns), got shape {tuple(learns.shape)}"
             )
-        rates = learns.to(self.weight.dtype) * self.lr
-        self.register_buffer("_rates", rates.unsqueeze(2).contiguous(), persistent=False)
         eye = torch.eye(units, dtype=torch.bool, device=self.weight.device)
         self.register_buffer("_neighbours", learns & ~eye, persistent=False)
+        self.register_buffer("_rates", self._rate_table(), persistent=False)
+
+    def _rate_table(self) -> Tensor:
+        """``(units, units, 1)``: ``lr`` where a unit learns with the winner (row), in ``weight``'s dtype."""
+        learns = self._neighbours | torch.eye(self.units, dtype=torch.bool, device=self._neighbours.device)
+        return (learns.to(self.weight.dtype) * self.lr).unsqueeze(2).contiguous()
+
+    def _apply(self, fn: Callable[[Tensor], Tensor], recurse: bool = True) -> Self:
+        # the rates are derived: recompute them in the new dtype rather than round the old ones
+        super()._apply(fn, recurse)  # type: ignore[no-untyped-call]  # torch leaves _apply unannotated
+        self._rates = self._rate_table()
+        return self
 
     def neighbour_table(self) -> Tensor:
         return self._neighbours

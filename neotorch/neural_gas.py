@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Self
 
 import torch
 from torch import Tensor
@@ -76,10 +78,18 @@ class NeuralGas(Clusterer):
         super().__init__(units, dim, filters=filters, generator=generator, device=device, dtype=dtype)
         self.lr = check_rate("lr", lr)
         self.decay = check_positive("decay", decay)
-        rates = torch.tensor(rank_rates(units, self.lr, self.decay), dtype=self.weight.dtype)
-        self.register_buffer(
-            "_rank_rates", rates.to(self.weight.device).expand(filters, units).contiguous(), persistent=False
-        )
+        self.register_buffer("_rank_rates", self._rate_table(), persistent=False)
+
+    def _rate_table(self) -> Tensor:
+        """``(filters, units)``: the rate of each rank (:func:`rank_rates`), in ``weight``'s dtype and device."""
+        rates = torch.tensor(rank_rates(self.units, self.lr, self.decay), dtype=self.weight.dtype)
+        return rates.to(self.weight.device).expand(self.filters, self.units).contiguous()
+
+    def _apply(self, fn: Callable[[Tensor], Tensor], recurse: bool = True) -> Self:
+        # the rates are derived: recompute them in the new dtype rather than round the old ones
+        super()._apply(fn, recurse)  # type: ignore[no-untyped-call]  # torch leaves _apply unannotated
+        self._rank_rates = self._rate_table()
+        return self
 
     def _learn(self, x: Tensor) -> tuple[Tensor, Tensor]:
         diff, d2 = squared_distances(x, self.weight)

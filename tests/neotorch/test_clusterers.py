@@ -213,3 +213,16 @@ def test_ring_neighbour_table_excludes_the_unit_itself() -> None:
 def test_bad_settings(make: object, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         make()  # type: ignore[operator]
+
+
+@pytest.mark.parametrize("cls", CLUSTERERS)
+def test_rate_tables_are_recomputed_when_the_dtype_changes(cls: Callable[..., Clusterer]) -> None:
+    """Built in float32 and moved to float64, a clusterer learns with lr itself, not lr rounded to float32."""
+    moved = cls(units=4, dim=1, lr=0.1, generator=torch.Generator().manual_seed(0)).to(F64)
+    native = cls(units=4, dim=1, lr=0.1, dtype=F64)
+    with torch.no_grad():
+        native.weight.copy_(moved.weight)
+    x = torch.tensor([[0.3]], dtype=F64)
+    moved(x)
+    native(x)
+    assert torch.equal(moved.weight, native.weight)
