@@ -65,12 +65,12 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--speed: expected a positive number, got {args.speed}")
         faults = FaultSpec.parse(args.faults)
         address = parse_tcp_address(args.tcp) if args.tcp is not None else None
-        from bridge.emulator.simulated import (
-            SimulatedRobot,
-            experiment_world,
-        )  # torch: only once the flags are good
+        import torch  # only once the flags are good: it takes a second or two to load
+
+        from bridge.emulator.simulated import SimulatedRobot, experiment_world
 
         world = experiment_world(args.scenario, seed=args.seed)
+        torch.set_num_threads(1)  # one robot's tiny tensors: threads would only spin beside the host
     except ValueError as error:
         print(f"neotaxis emulate: {error}", file=sys.stderr)
         return 2

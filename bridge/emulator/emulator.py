@@ -11,7 +11,9 @@ the wire shows the speed. Each turn of the loop:
 3. the bytes due by now are written to the line;
 4. every ``disconnect`` seconds of robot time the end is closed and reopened, and bytes still queued
    are lost;
-5. it waits for host bytes, or the next byte due, or at most a millisecond of wall time.
+5. it waits for host bytes, or the next byte due, or at most 10 ms of robot time (5 ms of wall time):
+   the robot's frames are stamped at their sampling instants whatever the wait, which only bounds
+   how late an idle robot notices that an instant has come.
 """
 
 from __future__ import annotations
@@ -28,7 +30,8 @@ from bridge.emulator.transport import End
 
 __all__ = ["Emulator"]
 
-_MAX_WAIT_S = 0.001
+_MAX_WAIT_WALL_S = 0.005
+_MAX_WAIT_ROBOT_S = 0.01
 
 
 class Emulator:
@@ -107,7 +110,7 @@ class Emulator:
         self._wait(t)
 
     def _wait(self, t: float) -> None:
-        wait = _MAX_WAIT_S
+        wait = min(_MAX_WAIT_WALL_S, _MAX_WAIT_ROBOT_S / self.speed)
         next_due = self.pacer.next_due()
         if next_due is not None:
             wait = min(wait, max(0.0, (next_due - t) / self.speed))

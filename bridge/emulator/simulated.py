@@ -3,9 +3,10 @@
 :class:`SimulatedRobot` is a :class:`~bridge.emulator.backend.RobotBackend`. Wheel commands move the
 simulated robot of a one-world :class:`sims.world.LightWorld` from the robot time they arrive; at
 each of the link's sampling instants the world is moved to that instant and its sensors' 8-bit
-counts go into the ``SENSORS`` frame. The world's own sampling jitter is not used: this robot samples
-on its timer, which is the point of protocol v1. A watchdog trip stops the simulated wheels at the
-next sampling instant or command, whichever the link sees first.
+counts go into the ``SENSORS`` frame (the world moves only then and when host bytes arrive). The
+world's own sampling jitter is not used: this robot samples on its timer, which is the point of
+protocol v1. A watchdog trip stops the simulated wheels at the next sampling instant or command,
+whichever the link sees first.
 
 :func:`experiment_world` builds the world of a scenario file (``sims/scenarios/*.toml``, the format
 of :mod:`sims.experiments.scenario`); without one, Experiment 1 of ``table1.toml``.
@@ -84,6 +85,7 @@ class SimulatedRobot:
 
     def receive(self, data: bytes, t: float) -> None:
         self._run_until(t)
+        self._move_to(t)  # the wheels held so far drove the robot until now
         self.link.receive(data, _ms(t))
         self._hold_wheels()
 
@@ -111,7 +113,6 @@ class SimulatedRobot:
                     wheels=(self._held[0] / WHEEL_SCALE, self._held[1] / WHEEL_SCALE),
                 )
             )
-        self._move_to(t)
 
     def _move_to(self, t: float) -> None:
         dt = t - float(self.world.time[0])
