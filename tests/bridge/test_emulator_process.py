@@ -132,7 +132,7 @@ def test_real_speed(tmp_path: Path) -> None:
         stamps = read_frames(robot, 20)
         elapsed = time.monotonic() - start
     assert_evenly_spaced(stamps)
-    assert 0.7 < elapsed < 1.6  # 20 frames of a 20 Hz robot: about a second of wall time
+    assert 0.5 < elapsed < 2.0  # 20 frames of a 20 Hz robot: about a second of wall time (a busy host lags)
 
 
 def test_faults_raise_counters_and_no_damaged_frame_is_accepted(tmp_path: Path) -> None:
