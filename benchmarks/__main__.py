@@ -9,6 +9,7 @@ import importlib
 BENCHMARKS: dict[str, str] = {
     "robot_step": "the four-filter robot step (LagVector + NoveltyFilter(RingSOM, Habituation)) against NumPy",
     "sims_world": "one sensor sample of B simulated light worlds",
+    "grow_when_required": "NoveltyFilter(GrowWhenRequired) at capacity 12, 100, 1000, dim 6, 64, B = 1, 64",
 }
 
 

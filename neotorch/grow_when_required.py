@@ -46,7 +46,8 @@ class _Plan(NamedTuple):
 
     diff: Tensor  # (filters, units, dim): x - w
     distance2: Tensor  # (filters, units): ||x - w||^2, +inf on inactive slots
-    best: Tensor  # (filters,): s, the nearest active node (garbage where young)
+    best: Tensor  # (filters,): s, the nearest active node (meaningless where young)
+    firing: Tensor  # (filters,): h_s
     free: Tensor  # (filters,): the lowest free slot (0 where none is free)
     nodes: Tensor  # (filters,): active nodes
     young: Tensor  # (filters,) bool: fewer than two nodes, the input becomes a node
@@ -65,7 +66,8 @@ class GrowWhenRequired(Clusterer):
 
     1. ``s`` and ``t``, the nearest and second-nearest active nodes (squared Euclidean distance, ties to the
        lower index); the edge ``s``-``t`` is made, or its age set to 0.
-    2. The activity of the best node is :math:`a = \exp(-\lVert x - w_s \rVert)`. If
+    2. The activity of the best node is :math:`a = \exp(-\lVert x - w_s \rVert)` (compared with the threshold
+       as :math:`\lVert x - w_s \rVert^2 > (\ln a_T)^2`, the same condition without a square root). If
        ``a < activity_threshold`` and ``h_s < firing_threshold`` (the best node matches badly although it has
        already fired a lot) and a slot is free, a node ``r`` goes into the lowest free slot at
        :math:`w_r = (w_s + x) / 2` with :math:`h_r = 1`, joined to ``s`` and ``t`` by edges of age 0, and the
@@ -182,6 +184,7 @@ class GrowWhenRequired(Clusterer):
         units = check_count("max_units", max_units, minimum=2)
         super().__init__(units, dim, filters=filters, generator=generator, device=device, dtype=dtype)
         self.activity_threshold = check_threshold("activity_threshold", activity_threshold)
+        self._match_distance2 = math.log(self.activity_threshold) ** 2
         self.firing_threshold = check_threshold("firing_threshold", firing_threshold)
         self.lr_winner = check_rate("lr_winner", lr_winner)
         self.lr_neighbour = check_rate("lr_neighbour", lr_neighbour)
@@ -239,18 +242,19 @@ class GrowWhenRequired(Clusterer):
         diff, distance2 = squared_distances(x, self.weight)
         distance2.masked_fill_(active.logical_not(), math.inf)
         best = distance2.argmin(1)
-        count = active.sum(1)
-        young = count < 2
-        free = active.to(torch.uint8).argmin(1)
         index = best.unsqueeze(1)
-        activity = distance2.gather(1, index).squeeze(1).sqrt_().neg_().exp_()
-        trained = self.firing.gather(1, index).squeeze(1) < self.firing_threshold
-        due = (activity < self.activity_threshold) & trained & young.logical_not()
-        room = count < self.units
+        nodes = active.sum(1)
+        young = nodes < 2
+        free = active.to(torch.uint8).argmin(1)
+        firing = self.firing.gather(1, index).squeeze(1)
+        # a < a_T, as ||x - w_s||^2 > (ln a_T)^2
+        far = distance2.gather(1, index).squeeze(1) > self._match_distance2
+        due = far & (firing < self.firing_threshold) & young.logical_not()
+        room = nodes < self.units
         insert = due & room
         refused = due & room.logical_not()
         winner = torch.where(insert | young, free, best)
-        return _Plan(diff, distance2, best, free, count, young, insert, refused, winner)
+        return _Plan(diff, distance2, best, firing, free, nodes, young, insert, refused, winner)
 
     def _winner(self, x: Tensor) -> Tensor:
         return self._plan(x).winner
@@ -260,20 +264,21 @@ class GrowWhenRequired(Clusterer):
         if not self.training:
             return plan.winner, self._no_units
         s, r, insert = plan.best, plan.free, plan.insert
+        at_s = s.unsqueeze(1)
         mature = plan.young.logical_not()
         adapt = mature & insert.logical_not()
-        second = plan.distance2.scatter(1, s.unsqueeze(1), math.inf).argmin(1)
-
-        # edges: s-t made (cut by an insertion), r-s and r-t on insertion, the second input joined to the 1st
-        joins_s = insert | (plan.nodes == 1)
-        self._set_edges(
-            torch.stack((s, r, r), 1),
-            torch.stack((second.where(mature, s), s.where(joins_s, r), second.where(insert, r)), 1),
-            torch.stack((adapt, joins_s, insert), 1),
-        )
-
-        # the new node (the first two inputs, or r halfway between s and x)
         new_node = insert | plan.young
+        second = plan.distance2.scatter(1, at_s, math.inf).argmin(1)
+
+        # the edges of s: s-t made (cut by an insertion), s-r made (by an insertion, or the second input);
+        # entries not to change point at s itself, the diagonal, which holds -1
+        joins_s = insert | (plan.nodes == 1)
+        edges = self._edge_row(s)
+        at = torch.stack((second.where(mature, s), r.where(joins_s, s)), 1)
+        edges.scatter_(1, at, torch.stack((adapt, joins_s), 1).to(torch.int16).sub_(1))
+        self._set_edge(r, second.where(insert, r), insert)
+
+        # the new node: the first two inputs, or r halfway between s and x
         reinitialised = torch.zeros_like(self.active).scatter_(1, r.unsqueeze(1), new_node.unsqueeze(1))
         rows = r.view(-1, 1, 1).expand(-1, 1, self.dim)
         nearest = self.weight.gather(1, s.view(-1, 1, 1).expand(-1, 1, self.dim)).squeeze(1)
@@ -284,10 +289,9 @@ class GrowWhenRequired(Clusterer):
         self.firing.masked_fill_(reinitialised, 1.0)
 
         # adaptation of s and its neighbours, each by its own counter
-        edges = self._edge_row(s)
         linked = edges.ge(0)
         rate = self.firing.mul(linked).mul_(self.lr_neighbour)
-        rate.scatter_(1, s.unsqueeze(1), self.firing.gather(1, s.unsqueeze(1)).mul(self.lr_winner))
+        rate.scatter_(1, at_s, plan.firing.mul(self.lr_winner).unsqueeze(1))
         rate.mul_(adapt.unsqueeze(1))
         self.weight.addcmul_(rate.unsqueeze(2), plan.diff)
 
@@ -296,20 +300,19 @@ class GrowWhenRequired(Clusterer):
         cut = aged > self.max_age
         aged.masked_fill_(cut, -1)
         self._set_edge_row(s, aged)
-        self._deactivate_isolated(cut)
+        if bool(cut.any()):
+            self._deactivate_isolated(cut)
 
         # the firing counters habituate: s as the winner, its remaining neighbours as neighbours
+        neighbour = aged.ge(0).logical_and_(mature.unsqueeze(1))
+        wins = torch.zeros_like(neighbour).scatter_(1, at_s, mature.unsqueeze(1))
         winner_decay, winner_offset = self._winner_step
         neighbour_decay, neighbour_offset = self._neighbour_step
-        neighbour = aged.ge(0).logical_and_(mature.unsqueeze(1))
-        wins = torch.zeros_like(neighbour).scatter_(1, s.unsqueeze(1), mature.unsqueeze(1))
-        decay = torch.ones_like(self.firing).masked_fill_(neighbour, neighbour_decay)
-        decay.masked_fill_(wins, winner_decay)
-        offset = torch.zeros_like(self.firing).masked_fill_(neighbour, neighbour_offset)
-        offset.masked_fill_(wins, winner_offset)
-        self.firing.mul_(decay).add_(offset)
+        h = self.firing
+        as_neighbour = torch.where(neighbour, h * neighbour_decay + neighbour_offset, h)
+        h.copy_(torch.where(wins, h * winner_decay + winner_offset, as_neighbour))
         if self._clamp:
-            self.firing.clamp_(0.0, 1.0)
+            h.clamp_(0.0, 1.0)
 
         self.refused_insertions.add_(plan.refused)
         return plan.winner, reinitialised
@@ -327,16 +330,16 @@ class GrowWhenRequired(Clusterer):
         self.edge_age.scatter_(1, index.expand(-1, 1, self.units), ages.unsqueeze(1))
         self.edge_age.scatter_(2, index.expand(-1, self.units, 1), ages.unsqueeze(2))
 
-    def _set_edges(self, a: Tensor, b: Tensor, make: Tensor) -> None:
-        """Set the edges ``a[f, k]``-``b[f, k]`` (``(filters, K)``) to age 0 where ``make``, else remove them.
+    def _set_edge(self, a: Tensor, b: Tensor, make: Tensor) -> None:
+        """Set the edge ``a[f]``-``b[f]`` to age 0 where ``make`` ``(filters,)``, else remove it.
 
-        The diagonal always holds -1, so a pair ``(a, a)`` with ``make`` False is a no-op: callers point the
-        pairs they skip there. Distinct pairs of one filter must name distinct edges.
+        The diagonal always holds -1, so the pair ``(a, a)`` with ``make`` False changes nothing: callers
+        point the filters they skip there.
         """
         units = self.units
-        index = torch.cat((a * units + b, b * units + a), 1)
-        ages = make.to(torch.int16).sub_(1)
-        self.edge_age.view(self.filters, units * units).scatter_(1, index, ages.repeat(1, 2))
+        index = torch.stack((a * units + b, b * units + a), 1)
+        ages = make.to(torch.int16).sub_(1).unsqueeze(1).expand(-1, 2)
+        self.edge_age.view(self.filters, units * units).scatter_(1, index, ages)
 
     def _deactivate_isolated(self, candidates: Tensor) -> None:
         """Free the slots among ``candidates`` ``(filters, max_units)`` bool whose node has no edge left."""
