@@ -53,17 +53,25 @@ _start:
         staa pending
         cli
 
-; The main loop runs once per interrupt: WAI stacks the context and sleeps until the next one.
-; Work that an interrupt queues just before the WAI waits at most one tick (1 ms).
+; The main loop runs once per interrupt: WAI stacks the context and sleeps until the next one. An idle
+; pass (the 1 ms tick with nothing to do) is 13 instructions. Work that an interrupt queues just before
+; the WAI waits at most one tick (1 ms).
 main_loop:
         ldaa #0x55              ; COP service
         staa COPRST
         ldaa #0xAA
         staa COPRST
+        ldab rx_tail            ; received bytes waiting
+        cmpb rx_head
+        beq 1f
         jsr rx_poll
+1:      ldaa rx_len             ; a frame half way in: it may have timed out
+        beq 2f
         jsr rx_timeout
+2:      ldaa pending            ; a reply waiting for the transmitter
+        beq 3f
         jsr tx_kick
-        wai
+3:      wai
         bra main_loop
 
         .section .vectors, "a"

@@ -100,6 +100,8 @@ class Board:
             self.option,
             self.cop,
         ]
+        # the ones with events or interrupts; the others are synced when their registers are touched
+        self._active: list[Peripheral] = [self.timer, self.sci, self.cop]
         self._registers: dict[int, tuple[Peripheral, Reader | None, Writer | None]] = {}
         for peripheral in self._peripherals:
             for offset, (read, write) in peripheral.registers().items():
@@ -161,19 +163,19 @@ class Board:
 
     def _update(self) -> None:
         now = self.cpu.cycles
-        for peripheral in self._peripherals:
+        active = self._active
+        for peripheral in active:
             peripheral.sync(now)
         if self.cop.expired(now):
             self.cop.timeouts += 1
             self.reset(VECTOR_COP)
-            now = self.cpu.cycles
         self._vector = None
-        for peripheral in self._peripherals:
+        for peripheral in active:
             vector = peripheral.pending()
             if vector is not None:
                 self._vector = vector
                 break
-        self._next_event = min(peripheral.next_event() for peripheral in self._peripherals)
+        self._next_event = min(self.timer.next_event(), self.sci.next_event(), self.cop.next_event())
 
     def _interrupt(self, vector: int) -> None:
         cpu = self.cpu
