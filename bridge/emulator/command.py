@@ -1,7 +1,7 @@
 """``neotaxis emulate``: the emulated serial robot, as a process of its own.
 
     neotaxis emulate [--pty [--link PATH] | --tcp 127.0.0.1:PORT] [--scenario FILE] [--baud 9600]
-                     [--speed N] [--faults SPEC] [--record FILE.jsonl] [--seed N]
+                     [--speed N] [--faults SPEC] [--record FILE.jsonl] [--seed N] [--hc11]
 
 Plays the robot's side of protocol v1 over a real pseudo-terminal (the default) or a loopback TCP
 port, backed by the simulated light world of ``--scenario`` (default: Experiment 1 of
@@ -19,6 +19,11 @@ import signal
 import sys
 from pathlib import Path
 from types import FrameType
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from bridge.hc11.backend import Hc11Backend
+    from sims.world import LightWorld
 
 __all__ = ["configure", "run"]
 
@@ -47,6 +52,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--record", type=Path, metavar="FILE.jsonl", help="write the ground truth, one line per frame"
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the world's noise and of the faults (0)")
+    parser.add_argument(
+        "--hc11",
+        action="store_true",
+        help="run the 68HC11 firmware (bridge/firmware/neotaxis.s19) on the emulated board instead",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -63,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--baud: expected a positive integer, got {args.baud}")
         if not args.speed > 0:
             raise ValueError(f"--speed: expected a positive number, got {args.speed}")
+        if args.hc11 and args.baud != 9600:
+            raise ValueError(f"--hc11: the firmware's SCI runs at 9600 baud (BAUD = $30), got --baud {args.baud}")
         faults = FaultSpec.parse(args.faults)
         address = parse_tcp_address(args.tcp) if args.tcp is not None else None
         import torch  # only once the flags are good: it takes a second or two to load
@@ -85,8 +97,9 @@ def run(args: argparse.Namespace) -> int:
     end: End = TcpEnd(*address) if address is not None else PtyEnd(args.link)
     record = args.record.open("w", encoding="utf-8") if args.record is not None else None
     try:
+        hc11 = _hc11_backend(world) if args.hc11 else None
         emulator = Emulator(
-            SimulatedRobot(world),
+            hc11 if hc11 is not None else SimulatedRobot(world),
             end,
             baudrate=args.baud,
             speed=args.speed,
@@ -106,4 +119,13 @@ def run(args: argparse.Namespace) -> int:
         "disconnects": emulator.disconnects,
     }
     print(f"neotaxis emulate: faults injected {json.dumps(summary)}", file=sys.stderr)
+    if hc11 is not None:
+        print(f"neotaxis emulate: {hc11.firmware_line()} headroom={hc11.headroom():.2f}", file=sys.stderr)
     return 0
+
+
+def _hc11_backend(world: LightWorld) -> Hc11Backend:
+    """The firmware on the emulated 68HC11 board (imported only for ``--hc11``)."""
+    from bridge.hc11.backend import Hc11Backend
+
+    return Hc11Backend(world)
