@@ -17,6 +17,8 @@ TURN      turning (comparator or scan)     see nothing (blind)         none
 HOLD      stopped                          learn from every frame      none (settle / pause)
 ========  ===============================  ==========================  =====================
 
+* A robot starts in HOLD for ``warmup`` seconds from its first frame: its filters learn the
+  surroundings before the first decision (every unit is new at first).
 * A comparator-driven turn to sensor bearing ``b`` turns by ``b`` wrapped into ``(-180, 180]`` degrees
   (the shorter way). A decision for a sensor that already faces forwards (``b = 0``) moves nothing.
 * After a turn the robot holds still for ``settle`` seconds: the filters learn the stimuli that now
@@ -77,16 +79,19 @@ class AgentConfig:
         turn_speed: wheel command for turning, a fraction of full speed in ``(0, 1]``.
         settle: seconds to hold still after every turn (decisions suspended, filters learning). Rule
             of thumb: long enough for a known flashing light to become boring on a sensor that has
-            not seen it (about four slow-flash periods).
+            not seen it; 4 s is ten slow-flash periods.
         scan_on_novelty: rotate through 360 degrees, pausing every 90, after each comparator turn.
         scan_pause: seconds to pause at each quarter of a scan.
+        warmup: seconds to hold still from the first frame before the first decision (every unit is
+            new at first, so every sensor is novel until its filter has learned the surroundings).
     """
 
     turn_rate_dps: float = 180.0
     turn_speed: float = 1.0
-    settle: float = 1.6
+    settle: float = 4.0
     scan_on_novelty: bool = False
     scan_pause: float = 1.6
+    warmup: float = 1.5
 
     def __post_init__(self) -> None:
         if not (self.turn_rate_dps > 0 and math.isfinite(self.turn_rate_dps)):
@@ -95,13 +100,15 @@ class AgentConfig:
             )
         if not 0 < self.turn_speed <= 1:
             raise ValueError(f"turn_speed must be in (0, 1], got {self.turn_speed}")
-        if self.settle < 0 or self.scan_pause < 0:
-            raise ValueError(f"settle and scan_pause must be >= 0 s, got {self.settle} and {self.scan_pause}")
+        if min(self.settle, self.scan_pause, self.warmup) < 0:
+            raise ValueError(
+                f"settle, scan_pause and warmup must be >= 0 s, got {self.settle}, {self.scan_pause}, {self.warmup}"
+            )
 
     @classmethod
     def paper(cls, **changes: Any) -> AgentConfig:
-        """The paper's agent as written: it acts on every decision (no settle period)."""
-        return replace(cls(), settle=0.0, **changes)
+        """The paper's agent as written: it acts on every decision (no settle period, no warm-up)."""
+        return replace(cls(), settle=0.0, warmup=0.0, **changes)
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as plain data."""
@@ -213,9 +220,9 @@ class Agent(nn.Module):
         interval = torch.nan_to_num(t - self.last_time, nan=0.0)
         first = self.last_time.isnan()
         self.last_time.copy_(t)
-        # a robot starts by holding still for the settle period: its filters learn the surroundings
+        # a robot starts by holding still for the warm-up: its filters learn the surroundings
         self.mode.copy_(torch.where(first, HOLD, self.mode))
-        self.until.copy_(torch.where(first, t + cfg.settle, self.until))
+        self.until.copy_(torch.where(first, t + cfg.warmup, self.until))
 
         # turns that end at this frame
         turning = self.mode == TURN

@@ -7,31 +7,41 @@ K-means and Neural Gas see the sensor's lag vector (the current reading and the 
 reading only. The filters of all sensors of all ``B`` robots run as one batched bank of
 ``B * sensors`` filters (or ``B`` filters with ``shared_filter``).
 
-The comparator (section 3 of the paper, with the rules this project adds written out):
+The novelty of a sensor (section 3 of the paper, with the rules this project adds written out):
 
-* *Novel*: a sensor is novel in a cycle when its filter's novelty (the winner's efficacy before this
-  cycle's habituation) exceeds the boredom ``threshold`` (0.4).
-* *Confirmation*: a sensor becomes a *candidate* only once it has been novel for ``confirm``
-  consecutive cycles (its *streak*). A change of reading takes ``lag - 1`` cycles to pass through the
-  lag vector; the transitional vectors of a change between two known inputs are novel in themselves
-  and are often won by never-fired units. With ``confirm >= lag`` a change alone cannot make a
-  candidate: the input that follows the change must be novel too. ``confirm = 1`` is the paper's
-  comparator as written.
-* *Bypass*: a candidate whose streak contains a cycle won by a never-fired unit is *new*. New
-  candidates are favoured over all others; of several new candidates the one with the strongest
-  current reading wins ("if two new signals were detected simultaneously, the stronger one was used").
-  Without a new candidate, the candidate with the largest novelty wins. Remaining ties go to the lower
-  sensor index.
+* *Novelty*: the efficacy, before this cycle's habituation, of the winner's synapse, merged over the
+  winner's *twins* (units whose prototype lies within ``resolution`` of the winner's in every
+  component, the winner included): the lowest efficacy among them; and *new* only if none of them
+  has ever fired. Ring neighbours that learn at the full rate converge onto the winner's prototype;
+  without merging, a never-fired neighbour that wins by a hair of noise (or on an exact tie, by the
+  lower index) makes a familiar input look brand new. The price: a habituated unit dragged onto a
+  new input's prototype makes that input boring sooner.
+* *Novel*: a sensor is novel in a cycle when its novelty exceeds the boredom ``threshold`` (0.4).
+
+The comparator and its bypass:
+
+* *Evidence*: a sensor is a *candidate* when it is novel now and has been novel in at least
+  ``confirm`` of the last ``span`` cycles (6 of 16). A change of reading takes ``lag - 1`` = 5
+  cycles to pass through the lag vector, and the transitional vectors of a change between two known
+  inputs are novel in themselves: with ``confirm > lag - 1`` a change alone cannot make a candidate,
+  the input that follows it must be novel too (so switching off a light whose dark is familiar gives
+  no response without forgetting). Counting within a span rather than demanding consecutive cycles
+  lets a flashing light through, whose on and off windows alternate between novel and familiar
+  units. ``confirm = span = 1`` is the paper's comparator as written.
+* *Bypass*: a candidate that was won by a never-fired unit within the span is *new*. New candidates
+  are favoured over all others; of several new candidates the one with the strongest current reading
+  wins ("if two new signals were detected simultaneously, the stronger one was used"). Without a new
+  candidate, the candidate with the largest novelty wins. Remaining ties go to the lower sensor index.
 * Otherwise nothing happens and the cycle repeats (decision ``-1``).
 
 The system decides; it does not move. Turning towards the winning sensor, and when the robot is
-blind or deciding, is :class:`neotorch.agent.Agent`'s job. Worlds marked inactive in a call (robots
-that are turning) are left exactly as they were: their filters, lag vectors and streaks do not move.
+blind or deciding, is :class:`neotorch.agent.Agent`'s job. Robots marked inactive in a call (those
+that are turning) are left exactly as they were: their filters, lag vectors and evidence do not move.
 
 ``shared_filter`` (the paper's other suggestion, end of section 4): one novelty filter per robot
 watches all its sensors, fed each cycle with the sensors' inputs one after another in sensor order;
-the memory of which sensor gave which input is the per-sensor novelty and streak, which pick the
-direction. A stimulus one sensor has learned is then familiar to all of them.
+the memory of which sensor saw what is each sensor's own lag vector, novelty and evidence, which pick
+the direction. A stimulus one sensor has learned is then familiar to all of them.
 
 Example:
     >>> import torch
@@ -109,12 +119,6 @@ class Network:
 TKM_WIDTH = 0.1
 
 
-#: The TKM's kernel width in reading units. Readings lie in [0, 1], where the paper's width of 1 makes
-#: every unit's kernel nearly the same (exp(-0.5) to 1) and the winner follows the leaky history rather
-#: than the input; at 0.1 a unit's kernel falls to 0.6 one tenth of full scale away.
-TKM_WIDTH = 0.1
-
-
 def _networks() -> dict[str, Network]:
     def make(cls: Callable[..., Clusterer], **fixed: Any) -> _Builder:
         def build(**kwargs: Any) -> Clusterer:
@@ -151,8 +155,10 @@ class NeotaxisConfig:
         network: a name in :data:`NETWORKS` (``"som"``, ``"tkm"``, ``"kmeans"``, ``"gas"``).
         units: units per clustering network (the paper's robot had room for 12).
         lag: lag vector length for the lagged networks (the paper: the reading and the previous five).
-        tau: habituation time constant, in cycles (Stanley's ``tau``). 3.33 habituates a unit that
-            keeps winning below the threshold in four cycles.
+        tau: habituation time constant, in cycles (Stanley's ``tau``). 10 keeps a unit that wins
+            every cycle above the threshold for nine cycles (exact step, alpha 1.05): long enough to
+            collect ``confirm`` novel cycles from a new constant stimulus with margin, short enough
+            that a known stimulus landing on another sensor is boring within the settle period.
         alpha: Stanley's ``alpha``; the resting level under constant stimulus is ``1 - 1/alpha``.
         recovery_tau: time constant, in cycles, of recovery while a unit does not fire (with
             forgetting). Much slower than ``tau``, so that a flashing light, whose lag vectors spread
@@ -161,25 +167,24 @@ class NeotaxisConfig:
         integrator: ``"exact"`` or ``"euler"`` (see :class:`neotorch.Habituation`).
         forgetting: whether units that do not fire recover (Table 1's "forgetting on").
         neighbour_stimulus: the stimulus given to the winner's ring neighbours' synapses.
-        resolution: units whose weights lie within this of the winner's in every component (in
-            reading units; 3/255 is three 8-bit steps) are *twins*: they stand for the same input.
-            The novelty is the lowest efficacy among the winner and its twins, and the winner is new
-            only if none of them has fired. Ring neighbours learning at the full rate converge onto
-            the winner's prototype, and a never-fired twin winning by a hair (or by the lower index
-            on an exact tie) would otherwise make a familiar input look new. Rule of thumb: two to
-            three times the sensor noise. 0 switches merging off (the paper's filter as written).
+        resolution: units whose weights lie within this of the winner's in every component (reading
+            units; 3/255 is three 8-bit steps) are its *twins*: the novelty is their lowest efficacy
+            and the winner is new only if none has fired (see above). Rule of thumb: two to three
+            times the sensor noise. 0 switches merging off (the paper's filter as written).
         threshold: the boredom threshold; novelty at or below it is ignored.
-        confirm: consecutive novel cycles a sensor needs before it is a candidate (1: the paper's
-            comparator as written; ``>= lag`` keeps a change's transitional lag vectors from turning
-            the robot on their own).
-        bypass: favour candidates whose streak was won by a never-fired unit.
+        confirm: novel cycles among the last ``span`` a sensor needs to be a candidate (1: the
+            paper's comparator as written; ``>= lag`` keeps a change's transitional lag vectors from
+            turning the robot on their own).
+        span: cycles over which the evidence is counted. Rule of thumb: about two periods of the
+            slowest flashing stimulus that should count as one stimulus.
+        bypass: favour candidates won by a never-fired unit within the span.
         shared_filter: one novelty filter per robot for all its sensors.
     """
 
     network: str = "som"
     units: int = 12
     lag: int = 6
-    tau: float = 6.0
+    tau: float = 10.0
     alpha: float = 1.05
     recovery_tau: float | None = 150.0
     integrator: str = "exact"
@@ -381,7 +386,7 @@ class Neotaxis(nn.Module):
 
     @torch.no_grad()
     def forward(self, readings: Tensor, active: Tensor | None = None) -> NeotaxisStep:
-        """Classify one frame, update the streaks and run the comparator.
+        """Classify one frame, update the evidence and run the comparator.
 
         Args:
             readings: ``(B, S)`` sensor readings in ``[0, 1]``.
@@ -438,8 +443,7 @@ class Neotaxis(nn.Module):
         apart = (weight - weight.gather(1, index)).abs().amax(-1)
         twins = (apart <= self.config.resolution) & clusterer.active
         novelty = torch.where(twins, efficacy, torch.full_like(efficacy, math.inf)).amin(-1)
-        new = ~(twins & fired).any(-1)
-        return novelty, out.winner, new
+        return novelty, out.winner, ~(twins & fired).any(-1)
 
     def _dtype(self) -> torch.dtype:
         """The floating point type the filters hold (follows ``.to(dtype)``)."""
