@@ -1,4 +1,4 @@
-; Wheel speeds to motor outputs: PWM on PA6 (left) and PA5 (right) in hardware, direction on PB0/PB1.
+; Wheel speeds to motor outputs: PWM on PA6 (left) and PA5 (right) in hardware, direction on PB0/PB1 (DIR_PORT).
 ; OC1 sets both enable pins at TCNT = TOC1 = 0; OC2 (left) and OC3 (right) clear them at TCNT = duty,
 ; so each pin is high for duty/65536 of the 32.768 ms timer period (30.5 Hz PWM), with no interrupts.
         .include "regs.inc"
@@ -22,7 +22,7 @@ motors_off:
 
 ; motor: A = speed, X -> wheel {toc: u16, enable pin: u8, force bit: u8, reverse bit: u8}
 motor:
-        ldab PORTB
+        ldab DIR_PORT
         orab 4,x
         tsta
         bpl 1f
@@ -31,7 +31,7 @@ motor:
         ldaa #0x7F              ; -128 is treated as -127
         bra 2f
 1:      eorb 4,x                ; forwards: reverse bit off
-2:      stab PORTB
+2:      stab DIR_PORT
         tsta
         beq 3f
         ldab #129

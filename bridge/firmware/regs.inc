@@ -39,9 +39,10 @@
 ; OPTION: A/D powered up, COP timeout E/2^17 (65.5 ms at a 2 MHz E clock)
         .equ OPTION_INIT, 0x81
 ; motor pins: PA6 (OC2) left enable/PWM, PA5 (OC3) right enable/PWM,
-; PB0 left reverse, PB1 right reverse
+; PB0 left reverse, PB1 right reverse (an A1 in expanded mode: DIR_PORT = PORTA, PA4 and PA3; README.md)
         .equ LEFT_EN,  0x40
         .equ RIGHT_EN, 0x20
+        .equ DIR_PORT, PORTB
         .equ LEFT_REV, 0x01
         .equ RIGHT_REV, 0x02
 
