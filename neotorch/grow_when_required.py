@@ -270,13 +270,15 @@ class GrowWhenRequired(Clusterer):
         new_node = insert | plan.young
         second = plan.distance2.scatter(1, at_s, math.inf).argmin(1)
 
-        # the edges of s: s-t made (cut by an insertion), s-r made (by an insertion, or the second input);
-        # entries not to change point at s itself, the diagonal, which holds -1
+        # an insertion cuts s-t and makes r-t; then, in the row of s, s-t is made (without an insertion) and
+        # s-r (with one, or for the second input). Pairs and entries not to change point at the diagonal.
+        t_cut = second.where(insert, s)
+        self._set_edges(torch.stack((s, r), 1), torch.stack((t_cut, second.where(insert, r)), 1),
+                        torch.stack((torch.zeros_like(insert), insert), 1))
         joins_s = insert | (plan.nodes == 1)
         edges = self._edge_row(s)
-        at = torch.stack((second.where(mature, s), r.where(joins_s, s)), 1)
+        at = torch.stack((second.where(adapt, s), r.where(joins_s, s)), 1)
         edges.scatter_(1, at, torch.stack((adapt, joins_s), 1).to(torch.int16).sub_(1))
-        self._set_edge(r, second.where(insert, r), insert)
 
         # the new node: the first two inputs, or r halfway between s and x
         reinitialised = torch.zeros_like(self.active).scatter_(1, r.unsqueeze(1), new_node.unsqueeze(1))
@@ -299,7 +301,7 @@ class GrowWhenRequired(Clusterer):
         aged = edges.add_(linked & mature.unsqueeze(1))
         cut = aged > self.max_age
         aged.masked_fill_(cut, -1)
-        self._set_edge_row(s, aged)
+        self._set_edge_row(s, aged, linked)
         if bool(cut.any()):
             self._deactivate_isolated(cut)
 
@@ -324,21 +326,24 @@ class GrowWhenRequired(Clusterer):
         index = node.view(-1, 1, 1).expand(-1, 1, self.units)
         return self.edge_age.gather(1, index).squeeze(1)
 
-    def _set_edge_row(self, node: Tensor, ages: Tensor) -> None:
-        """Write ``ages`` ``(filters, max_units)`` into row and column ``node[f]`` of each filter's edges."""
-        index = node.view(-1, 1, 1)
-        self.edge_age.scatter_(1, index.expand(-1, 1, self.units), ages.unsqueeze(1))
-        self.edge_age.scatter_(2, index.expand(-1, self.units, 1), ages.unsqueeze(2))
+    def _set_edge_row(self, node: Tensor, ages: Tensor, touched: Tensor) -> None:
+        """Write ``ages`` ``(filters, units)`` into row ``node[f]``, and where ``touched`` into its column.
 
-    def _set_edge(self, a: Tensor, b: Tensor, make: Tensor) -> None:
-        """Set the edge ``a[f]``-``b[f]`` to age 0 where ``make`` ``(filters,)``, else remove it.
+        A column is strided in memory, so only the entries that may have changed are written there.
+        """
+        self.edge_age.scatter_(1, node.view(-1, 1, 1).expand(-1, 1, self.units), ages.unsqueeze(1))
+        filt, other = touched.nonzero(as_tuple=True)
+        self.edge_age.index_put_((filt, other, node[filt]), ages[filt, other])
 
-        The diagonal always holds -1, so the pair ``(a, a)`` with ``make`` False changes nothing: callers
-        point the filters they skip there.
+    def _set_edges(self, a: Tensor, b: Tensor, make: Tensor) -> None:
+        """Set the edges ``a[f, k]``-``b[f, k]`` (``(filters, K)``) to age 0 where ``make``, else remove them.
+
+        The diagonal always holds -1, so a pair ``(a, a)`` with ``make`` False changes nothing: callers
+        point the pairs they skip there. The other pairs of one filter must name distinct edges.
         """
         units = self.units
-        index = torch.stack((a * units + b, b * units + a), 1)
-        ages = make.to(torch.int16).sub_(1).unsqueeze(1).expand(-1, 2)
+        index = torch.cat((a * units + b, b * units + a), 1)
+        ages = make.to(torch.int16).sub_(1).repeat(1, 2)
         self.edge_age.view(self.filters, units * units).scatter_(1, index, ages)
 
     def _deactivate_isolated(self, candidates: Tensor) -> None:
