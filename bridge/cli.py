@@ -20,6 +20,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "emulate": ("bridge.emulator.command", "the emulated serial robot on a pseudo-terminal or loopback TCP port"),
     "experiment": ("sims.experiments.cli", "the paper's experiments on the simulator: table1, patterns, scan"),
     "run": ("bridge.daemon", "the bridge daemon: the neotaxis agent driving a robot on a serial port"),
+    "replay": ("bridge.replay", "a recorded sensor stream (the daemon's frame records) through any filter, offline"),
     "demo": ("bridge.demo", "Experiment 1 through the serial path: the emulated robot driven by the daemon, scored"),
 }
 

@@ -315,6 +315,8 @@ def run(args: argparse.Namespace) -> int:
         config = settings_from(
             args, port=args.port, log=args.log, checkpoint=args.checkpoint, checkpoint_every=args.checkpoint_every
         )
+        if not config.daemon.port:
+            raise ConfigError("no port: give --port URL or daemon.port in the configuration file")
         checkpoint = None
         if config.daemon.checkpoint is not None and Path(config.daemon.checkpoint).exists():
             checkpoint = load_checkpoint(config.daemon.checkpoint)

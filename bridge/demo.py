@@ -47,10 +47,11 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, TextIO
 
 __all__ = [
     "DEFAULT_SPEED",
@@ -180,6 +181,25 @@ def demo_scenario(data: dict[str, Any], experiment: int = 1) -> dict[str, Any]:
     return {**{k: v for k, v in data.items() if k != "experiment"}, "experiment": [{**chosen[0], "stages": stages}]}
 
 
+def settled_headings(records: Sequence[dict[str, Any]]) -> dict[int, float]:
+    """Robot ms of each recorded frame -> the true heading at the first recorded frame at or after it
+    with both wheels stopped (the heading the robot comes to rest at); frames after the last stop are left out.
+
+    >>> rows = [{"t": 0.0, "heading_deg": 0.0, "wheels": [0, 0]}, {"t": 0.05, "heading_deg": 5.0, "wheels": [-1, 1]},
+    ...         {"t": 0.1, "heading_deg": 9.0, "wheels": [0, 0]}, {"t": 0.15, "heading_deg": 9.0, "wheels": [-1, 1]}]
+    >>> settled_headings(rows)
+    {100: 9.0, 50: 9.0, 0: 0.0}
+    """
+    settled: dict[int, float] = {}
+    rest: float | None = None
+    for record in reversed(records):
+        if not any(record["wheels"]):
+            rest = float(record["heading_deg"])
+        if rest is not None:
+            settled[round(float(record["t"]) * 1000)] = rest
+    return settled
+
+
 def score(
     stages: Sequence[Any],
     light_bearings_deg: Sequence[float],
@@ -197,7 +217,9 @@ def score(
         stages: the variant's :class:`~sims.experiments.scenario.Stage` s.
         light_bearings_deg: each light's bearing from the origin, degrees.
         frames: per frame the daemon handled, in order: ``(robot_ms, turn started, turn done)``.
-        headings: robot ms -> true heading (degrees) from the emulator's record.
+        headings: robot ms -> the true heading (degrees) the robot comes to rest at, from the emulator's
+            record (:func:`settled_headings`): a turn ends where the robot stopped, which is a
+            command's latency after the frame at which the agent stopped it.
         forgetting: which of a stage's expectations applies.
         window, tolerance_deg: the scoring rule's (``[timing]``).
         end_ms: robot time of the experiment's end (the last stage's frames count up to it).
@@ -244,6 +266,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--scenario", type=Path, metavar="FILE", help="scenario TOML (default: sims/scenarios/table1.toml)")
     parser.add_argument("--seed", type=int, default=0, help="seeds the emulated world's noise and the filters (0)")
+    parser.add_argument("--log", type=Path, metavar="FILE.jsonl", help="also keep the daemon's telemetry")
+    parser.add_argument("--record", type=Path, metavar="FILE.jsonl", help="also keep the emulator's ground truth")
 
 
 def _first_line(process: subprocess.Popen[str], timeout_s: float) -> str:
@@ -274,6 +298,8 @@ def run_demo(
     seed: int,
     scenario: Path | None,
     progress: IO[str],
+    log: Path | None = None,
+    record: Path | None = None,
 ) -> list[StageResult]:
     """Run the demo (see the module docstring) and return its stages; ``progress`` gets what happens."""
     from dataclasses import replace
@@ -300,7 +326,7 @@ def run_demo(
     with tempfile.TemporaryDirectory(prefix="neotaxis-demo-") as folder:
         scenario_file = Path(folder) / "experiment1.toml"
         scenario_file.write_text(to_toml(data), encoding="utf-8")
-        record = Path(folder) / "emulator.jsonl"
+        record = record or Path(folder) / "emulator.jsonl"
         command = [
             sys.executable, "-m", "bridge", "emulate", "--pty", "--scenario", str(scenario_file),
             "--record", str(record), "--speed", f"{speed:g}", "--seed", str(seed),
@@ -308,7 +334,7 @@ def run_demo(
         root = str(Path(__file__).resolve().parent.parent)
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
         print(f"neotaxis demo: starting the emulated robot ({' '.join(command[1:])})", file=progress)
-        with (Path(folder) / "emulator.stderr").open("w") as errors:
+        with (Path(folder) / "emulator.stderr").open("w") as errors, _maybe_open(log) as log_file:
             process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=errors, text=True, env=env)
             try:
                 port = _first_line(process, START_TIMEOUT_S)
@@ -323,7 +349,7 @@ def run_demo(
                 daemon = Daemon(
                     robot,
                     agent,
-                    TelemetryLog(None),
+                    TelemetryLog(log_file),
                     on_step=lambda sample, step: frames.append(
                         (sample.robot_ms, bool(step.turn[0] != 0), bool(step.turn_done[0]))
                     ),
@@ -340,7 +366,7 @@ def run_demo(
                 )
             finally:
                 _stop(process)
-        headings = {round(r["t"] * 1000): float(r["heading_deg"]) for r in read_records(record)}
+        headings = settled_headings(list(read_records(record)))
     bearings = [float(light.bearing_deg or 0.0) for light in variant.lights]
     timing = layout.timing
     return score(
@@ -353,6 +379,15 @@ def run_demo(
         tolerance_deg=float(timing["tolerance_deg"]),
         end_ms=round(variant.end * 1000),
     )
+
+
+@contextmanager
+def _maybe_open(path: Path | None) -> Iterator[TextIO | None]:
+    if path is None:
+        yield None
+        return
+    with path.open("w", encoding="utf-8") as handle:
+        yield handle
 
 
 def _drops(counters: dict[str, int]) -> str:
@@ -391,6 +426,8 @@ def run(args: argparse.Namespace) -> int:
             seed=args.seed,
             scenario=args.scenario,
             progress=sys.stderr,
+            log=args.log,
+            record=args.record,
         )
     except ValueError as error:
         print(f"neotaxis demo: {error}", file=sys.stderr)

@@ -1,0 +1,291 @@
+"""``neotaxis run`` as a real process against ``neotaxis emulate`` as another, over a real pty or loopback TCP.
+
+Every test starts its own processes, bounds their time, and kills them in ``finally``. Robot time
+runs ``--speed`` times the wall clock except in the one real-speed test.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import pytest
+import torch
+
+from bridge.checkpoint import load_checkpoint, restore, snapshot
+from bridge.telemetry import read_records
+from neotorch.neotaxis import Neotaxis, NeotaxisConfig
+
+ROOT = Path(__file__).resolve().parents[2]
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+START_TIMEOUT_S = 60.0
+RUN_TIMEOUT_S = 90.0
+COUNTER_KEYS = ("crc_errors", "framing_errors", "oversize", "unknown_type", "seq_gaps", "reconnects", "robot_flags")
+
+
+def stop(process: subprocess.Popen[str], how: int = signal.SIGTERM) -> int:
+    if process.poll() is None:
+        process.send_signal(how)
+    try:
+        return process.wait(15)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        return process.wait()
+
+
+@contextmanager
+def emulator(tmp_path: Path, *args: str) -> Iterator[str]:
+    """Start ``neotaxis emulate ARGS``; yield the port it printed."""
+    with (tmp_path / "emulator.stderr").open("w") as stderr:
+        process = subprocess.Popen(
+            [sys.executable, "-m", "bridge", "emulate", *args],
+            stdout=subprocess.PIPE,
+            stderr=stderr,
+            text=True,
+            cwd=ROOT,
+            env=ENV,
+        )
+        try:
+            assert process.stdout is not None
+            ready, _, _ = select.select([process.stdout], [], [], START_TIMEOUT_S)
+            line = process.stdout.readline().strip() if ready else ""
+            assert line, f"the emulator printed no port (rc {process.poll()}): {(tmp_path / 'emulator.stderr').read_text()}"
+            yield line
+        finally:
+            stop(process)
+
+
+@contextmanager
+def daemon(tmp_path: Path, *args: str) -> Iterator[subprocess.Popen[str]]:
+    """Start ``neotaxis run ARGS`` (stderr to ``daemon.stderr``); kill it on the way out."""
+    with (tmp_path / "daemon.stderr").open("w") as stderr:
+        process = subprocess.Popen(
+            [sys.executable, "-m", "bridge", "run", *args],
+            stdout=subprocess.DEVNULL,
+            stderr=stderr,
+            text=True,
+            cwd=ROOT,
+            env=ENV,
+        )
+        try:
+            yield process
+        finally:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+
+
+def run_daemon(tmp_path: Path, *args: str) -> tuple[int, str]:
+    """Run ``neotaxis run ARGS`` to the end; its exit status and stderr."""
+    with daemon(tmp_path, *args) as process:
+        rc = process.wait(RUN_TIMEOUT_S)
+    return rc, (tmp_path / "daemon.stderr").read_text()
+
+
+def wait_for(condition: Callable[[], bool], what: str, timeout_s: float = RUN_TIMEOUT_S) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.02)
+
+
+def lines(path: Path, kind: str | None = None) -> list[dict[str, Any]]:
+    return list(read_records(path, kind)) if path.exists() else []
+
+
+def recorded_frames(path: Path) -> set[tuple[int, int]]:
+    """``(frame_seq, robot_ms)`` of every sensor frame the emulated robot sent."""
+    return {(r["frame_seq"], round(r["t"] * 1000)) for r in lines(path)}
+
+
+def check_telemetry(log: Path, frames: int) -> dict[str, Any]:
+    """The common shape of a finished daemon's log; returns its last counters record."""
+    records = lines(log)
+    assert {r["type"] for r in records} <= {"frame", "decision", "link", "counters"}
+    got = [r for r in records if r["type"] == "frame"]
+    assert len(got) == frames
+    for r in got:
+        assert isinstance(r["seq"], int) and 0 <= r["seq"] <= 255
+        assert isinstance(r["robot_ms"], int)
+        assert len(r["readings"]) == 4 and all(isinstance(v, int) and 0 <= v <= 255 for v in r["readings"])
+        assert len(r["novelty"]) == 4 and all(0.0 <= v <= 1.0 for v in r["novelty"])
+    stamps = [r["robot_ms"] for r in got]
+    assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps)
+    counters = [r for r in records if r["type"] == "counters"]
+    assert counters and counters[-1] is records[-1]  # the last word is the final counters
+    for r in counters:
+        assert all(isinstance(r[key], int) and not isinstance(r[key], bool) for key in COUNTER_KEYS)
+    gaps = [b["host_s"] - a["host_s"] for a, b in itertools.pairwise(counters)]
+    assert all(gap <= 1.6 for gap in gaps), gaps  # at least once a second (with scheduling slack)
+    states = [(r["previous"], r["state"]) for r in records if r["type"] == "link" and r["event"] == "state"]
+    assert states and states[0] == ("down", "up")
+    assert all(a != b for a, b in states) and all(s[1] != t[1] for s, t in itertools.pairwise(states))
+    return counters[-1]
+
+
+def test_end_to_end_over_a_pty(tmp_path: Path) -> None:
+    record, log, checkpoint = tmp_path / "truth.jsonl", tmp_path / "run.jsonl", tmp_path / "state.pt"
+    with emulator(tmp_path, "--pty", "--speed", "4", "--record", str(record)) as port:
+        rc, stderr = run_daemon(
+            tmp_path, "--port", port, "--steps", "300", "--log", str(log), "--checkpoint", str(checkpoint)
+        )
+    assert rc == 0, stderr
+    final = check_telemetry(log, 300)
+    assert final["frames_handled"] == 300 and final["crc_errors"] == 0 and final["reconnects"] == 0
+    sent = recorded_frames(record)
+    assert {(r["seq"], r["robot_ms"]) for r in lines(log, "frame")} <= sent
+    assert "neotaxis run: link up" in stderr  # the status line
+    assert len(stderr.splitlines()) <= 300 / 20 / 4 * 2 + 6  # at most about once a second
+    state = load_checkpoint(checkpoint)
+    assert state["system"]["network"] == "kmeans" and state["sensors"] == 4
+
+
+def test_end_to_end_over_loopback_tcp(tmp_path: Path) -> None:
+    log = tmp_path / "run.jsonl"
+    with emulator(tmp_path, "--tcp", "127.0.0.1:0", "--speed", "4") as url:
+        assert url.startswith("socket://127.0.0.1:")
+        rc, stderr = run_daemon(tmp_path, "--port", url, "--steps", "120", "--log", str(log), "--network", "som")
+    assert rc == 0, stderr
+    assert check_telemetry(log, 120)["frames_handled"] == 120
+
+
+def test_real_speed(tmp_path: Path) -> None:
+    log = tmp_path / "run.jsonl"
+    with emulator(tmp_path, "--pty", "--speed", "1") as port:
+        start = time.monotonic()
+        rc, stderr = run_daemon(tmp_path, "--port", port, "--steps", "30", "--log", str(log))
+        elapsed = time.monotonic() - start
+    assert rc == 0, stderr
+    stamps = [r["robot_ms"] for r in lines(log, "frame")]
+    assert len(stamps) == 30 and stamps[-1] - stamps[0] == 29 * 50  # every frame, 50 ms apart
+    assert elapsed >= 29 * 0.05  # 30 frames at 20 Hz take at least 1.45 s of wall time
+
+
+def test_faults_count_and_no_decision_on_a_damaged_frame(tmp_path: Path) -> None:
+    record, log = tmp_path / "truth.jsonl", tmp_path / "run.jsonl"
+    faults = "drop=0.02,flip=0.01,garbage=0.01"
+    with emulator(tmp_path, "--pty", "--speed", "4", "--faults", faults, "--seed", "3", "--record", str(record)) as port:
+        rc, stderr = run_daemon(tmp_path, "--port", port, "--steps", "400", "--log", str(log))
+    assert rc == 0, stderr
+    final = lines(log, "counters")[-1]
+    assert final["frames_handled"] == 400
+    assert final["crc_errors"] + final["framing_errors"] > 0 and final["seq_gaps"] > 0
+    sent = recorded_frames(record)
+    frames = lines(log, "frame")
+    assert {(r["seq"], r["robot_ms"]) for r in frames} <= sent  # every frame acted on was sent as it came
+    assert {(r["seq"], r["robot_ms"]) for r in lines(log, "decision")} <= sent
+    counts = [r["crc_errors"] + r["framing_errors"] for r in lines(log, "counters")]
+    assert counts == sorted(counts) and counts[-1] > counts[0]  # rising while it runs
+
+
+def test_unplug_reconnects_and_resumes(tmp_path: Path) -> None:
+    link, log = tmp_path / "robot", tmp_path / "run.jsonl"
+    with emulator(tmp_path, "--pty", "--link", str(link), "--speed", "4", "--faults", "disconnect=6") as port:
+        assert port == str(link)
+        rc, stderr = run_daemon(tmp_path, "--port", port, "--steps", "500", "--log", str(log))
+    assert rc == 0, stderr
+    reconnects = [r for r in lines(log, "link") if r["event"] == "reconnect"]
+    assert reconnects, stderr
+    final = lines(log, "counters")[-1]
+    assert final["reconnects"] >= 1 and final["frames_handled"] == 500
+    records = lines(log)
+    first = records.index(reconnects[0])
+    assert any(r["type"] == "frame" for r in records[first:])  # frames again after the reconnect
+
+
+def test_sigkill_mid_drive_the_robot_stops_within_the_watchdog_time(tmp_path: Path) -> None:
+    record, config = tmp_path / "truth.jsonl", tmp_path / "slow.toml"
+    # slow turns (a quarter turn takes 2.4 s of robot time), so that the daemon is easily caught mid-turn
+    config.write_text("[agent]\nturn_speed = 0.2\nturn_rate_dps = 38.2\n")
+    with emulator(tmp_path, "--pty", "--speed", "2", "--record", str(record)) as port:
+        with daemon(tmp_path, "--port", port, "--config", str(config)) as process:
+            wait_for(lambda: any(any(r["wheels"]) for r in lines(record)), "the daemon to turn the robot")
+            process.send_signal(signal.SIGKILL)
+            process.wait(10)
+            killed_at = lines(record)[-1]["t"]
+        wait_for(lambda: lines(record)[-1]["t"] > killed_at + 1.5, "the emulator to run on", 20)
+    rows = lines(record)
+    after = [r for r in rows if r["t"] >= killed_at]
+    assert any(after[0]["wheels"]), "the robot was turning when the daemon died"
+    applied = [r for r in rows if r["cmd_seq"] == rows[-1]["cmd_seq"]]
+    since = applied[0]["t"]  # the first frame that echoed the daemon's last command
+    tripped = next(r for r in rows if r["t"] >= since and r["watchdog"])
+    assert tripped["t"] - since <= 0.5 + 0.05 + 1e-9  # the watchdog (500 ms), to the next frame
+    assert all(r["wheels"] == [0.0, 0.0] and r["watchdog"] for r in rows if r["t"] >= tripped["t"])
+
+
+def test_sigterm_stops_the_robot_checkpoints_and_a_restart_resumes(tmp_path: Path) -> None:
+    record, log, checkpoint = tmp_path / "truth.jsonl", tmp_path / "run.jsonl", tmp_path / "state.pt"
+    with emulator(tmp_path, "--pty", "--speed", "4", "--record", str(record)) as port:
+        with daemon(tmp_path, "--port", port, "--log", str(log), "--checkpoint", str(checkpoint)) as process:
+            wait_for(lambda: len(lines(log, "frame")) >= 150, "150 frames")
+            process.send_signal(signal.SIGTERM)
+            assert process.wait(20) == 0
+        saved = load_checkpoint(checkpoint)
+        assert lines(log)[-1]["type"] == "counters" and lines(log)[-1]["checkpoints_written"] >= 1
+        # the robot was told to stop: its last applied command leaves the wheels at rest
+        assert lines(record)[-1]["wheels"] == [0.0, 0.0]
+        # a restart resumes: its first frame's novelty is the saved state's, and one frame later so is its state
+        resumed = tmp_path / "resumed.pt"
+        resumed.write_bytes(checkpoint.read_bytes())
+        log2 = tmp_path / "run2.jsonl"
+        rc, stderr = run_daemon(tmp_path, "--port", port, "--steps", "1", "--log", str(log2), "--checkpoint", str(resumed))
+    assert rc == 0, stderr
+    first = lines(log2, "frame")[0]
+    system = Neotaxis(1, 4, NeotaxisConfig(network="kmeans"), generator=torch.Generator().manual_seed(123))
+    restore(system, saved)
+    step = system(torch.tensor([first["readings"]], dtype=torch.get_default_dtype()) / 255)
+    assert [round(v, 6) for v in step.novelty[0].tolist()] == first["novelty"]
+    after = load_checkpoint(resumed)["state"]
+    ours = snapshot(system)["state"]
+    assert after.keys() == ours.keys()
+    for key, value in ours.items():
+        assert torch.equal(value, after[key]) if isinstance(value, torch.Tensor) else value == after[key], key
+
+
+def test_bad_configuration_is_a_clear_error(tmp_path: Path) -> None:
+    config = tmp_path / "bad.toml"
+    config.write_text("[system]\nthreshold = 'high'\n")
+    rc, stderr = run_daemon(tmp_path, "--port", "loop://", "--config", str(config))
+    assert rc == 2
+    assert "system.threshold: expected a number (float), got 'high'" in stderr
+    config.write_text("[daemon]\nprot = 'x'\n")
+    rc, stderr = run_daemon(tmp_path, "--config", str(config))
+    assert rc == 2 and "daemon.prot: unknown key; valid keys: port," in stderr
+
+
+def test_bad_checkpoint_is_refused_and_left_alone(tmp_path: Path) -> None:
+    checkpoint = tmp_path / "state.pt"
+    checkpoint.write_bytes(b"\x80\x04 this is not a checkpoint")
+    rc, stderr = run_daemon(tmp_path, "--port", "loop://", "--checkpoint", str(checkpoint))
+    assert rc == 2 and f"checkpoint {str(checkpoint)!r}: damaged or not a checkpoint" in stderr
+    assert checkpoint.read_bytes() == b"\x80\x04 this is not a checkpoint"
+
+
+def test_no_robot_on_the_port(tmp_path: Path) -> None:
+    config = tmp_path / "quick.toml"
+    config.write_text("[link]\nopen_timeout_s = 0.3\nhandshake_timeout_s = 0.3\n")
+    rc, stderr = run_daemon(tmp_path, "--port", str(tmp_path / "no-such-port"), "--config", str(config))
+    assert rc == 1 and "no-such-port" in stderr
+    rc, stderr = run_daemon(tmp_path, "--port", "loop://", "--config", str(config))
+    assert rc == 1 and "no HELLO from the robot" in stderr
+    rc, stderr = run_daemon(tmp_path, "--steps", "5")
+    assert rc == 2 and "no port: give --port URL" in stderr
+
+
+@pytest.mark.parametrize("text", ['{"type": "frame"', ""])
+def test_read_records_skips_a_torn_last_line(tmp_path: Path, text: str) -> None:
+    path = tmp_path / "log.jsonl"
+    path.write_text(json.dumps({"type": "counters", "crc_errors": 0}) + "\n" + text)
+    assert [r["type"] for r in read_records(path)] == ["counters"]
