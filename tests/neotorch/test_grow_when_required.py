@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -309,3 +310,12 @@ def test_repr_names_the_settings() -> None:
     text = repr(GrowWhenRequired(6))
     assert text.startswith("GrowWhenRequired(dim=6, max_units=100, activity_threshold=0.9")
     assert "max_age=50, filters=1" in text
+
+
+def test_the_readme_example_runs_and_says_what_it_claims() -> None:
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    section = readme.split("\n### Grow When Required\n", 1)[1]
+    example = section.split("```python\n", 1)[1].split("```", 1)[0]
+    namespace: dict[str, Any] = {}
+    exec(compile(example, "README.md", "exec"), namespace)  # noqa: S102  (our own README, on purpose)
+    assert namespace["gwr"].active.sum(1).tolist() == [2, 2, 10, 2]
