@@ -1,0 +1,130 @@
+"""``neotaxis demo``: the scoring of stages by hand, the demo's layout and TOML, and the JSON it prints (a real run)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from bridge.demo import demo_scenario, score, settled_headings, to_toml, wrap_deg
+from sims.experiments.scenario import Scenario, Stage, load_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+
+
+def stage(number: int, light: int, time: float, on: str = "turn", off: str = "turn") -> Stage:
+    return Stage(number, f"stage {number}", light, "on", time, {"on": on, "off": off})
+
+
+def test_score_by_hand() -> None:
+    # lights at 90 and 180 degrees; frames every 100 ms from 0 to 2.9 s
+    frames = [(ms, False, False) for ms in range(0, 3000, 100)]
+    # a turn commanded at 0.5 s and stopped at 1.0 s; another commanded at 2.2 s, stopped at 2.6 s
+    frames[5] = (500, True, False)
+    frames[10] = (1000, False, True)
+    frames[22] = (2200, True, False)
+    frames[26] = (2600, False, True)
+    headings = {ms: 0.0 for ms, _, _ in frames}
+    headings.update({ms: 85.0 for ms in range(600, 2300, 100)})  # came to rest at 85 degrees
+    headings.update({ms: 85.0 - 120.0 for ms in range(2300, 3000, 100)})  # then at -35 degrees
+    stages = [stage(1, 0, 0.2), stage(2, 1, 1.5, on="none"), stage(3, 1, 2.0)]
+    results = score(
+        stages, [90.0, 180.0], frames, headings, forgetting=True, window=1.0, tolerance_deg=45.0, end_ms=3000
+    )
+    assert [(r.stage, r.expected, r.observed, r.heading_change_deg, r.frames_received) for r in results] == [
+        (1, "turn", "turn", 85.0, 13),  # the turn at 0.5 s ends 5 degrees from light 0; frames 0.2 to 1.4 s
+        (2, "none", "other", -120.0, 5),  # the turn at 2.2 s starts within 1 s of 1.5 s and ends 145 from light 1
+        (3, "turn", "other", -120.0, 10),  # the same turn is stage 3's first too
+    ]
+    off = score(stages, [90.0, 180.0], frames, headings, forgetting=False, window=0.2, tolerance_deg=45.0, end_ms=3000)
+    assert [r.observed for r in off] == ["none", "none", "none"]  # no turn starts within 0.2 s of an event
+    assert [r.heading_change_deg for r in off] == [None, None, None]
+
+
+def test_frames_missing_from_the_record_are_left_out_of_turns() -> None:
+    frames = [(0, False, False), (100, True, False), (200, False, True), (300, False, False)]
+    headings = {0: 0.0, 200: 90.0, 300: 90.0}  # the frame at 100 ms was never sent by the emulator
+    results = score([stage(1, 0, 0.0)], [90.0], frames, headings, forgetting=True, window=1, tolerance_deg=45, end_ms=400)
+    assert results[0].observed == "none" and results[0].frames_received == 4
+
+
+def test_settled_headings_are_where_the_robot_came_to_rest() -> None:
+    rows = [
+        {"t": 0.0, "heading_deg": 0.0, "wheels": [0.0, 0.0]},
+        {"t": 0.05, "heading_deg": 9.5, "wheels": [-1.0, 1.0]},
+        {"t": 0.1, "heading_deg": 19.0, "wheels": [-0.4, 0.4]},
+        {"t": 0.15, "heading_deg": 22.0, "wheels": [0.0, 0.0]},
+        {"t": 0.2, "heading_deg": 22.0, "wheels": [0.0, 0.0]},
+    ]
+    assert settled_headings(rows) == {0: 0.0, 50: 22.0, 100: 22.0, 150: 22.0, 200: 22.0}
+
+
+@pytest.mark.parametrize(("angle", "wrapped"), [(0.0, 0.0), (180.0, 180.0), (-180.0, 180.0), (190.0, -170.0), (-541.0, 179.0)])
+def test_wrap_deg(angle: float, wrapped: float) -> None:
+    assert wrap_deg(angle) == pytest.approx(wrapped)
+
+
+def test_demo_layout_of_the_shipped_experiment_and_its_toml_round_trip() -> None:
+    data = demo_scenario(load_scenario().data)
+    assert [e["number"] for e in data["experiment"]] == [1]
+    assert [s.get("relative_deg") for s in data["experiment"][0]["stages"]] == [90.0, 180.0, -90.0, None]
+    assert tomllib.loads(to_toml(data)) == data
+    variant = Scenario(data, "demo").variants()[0]
+    assert [light.bearing_deg for light in variant.lights] == [90.0, 180.0, -90.0]
+    with pytest.raises(ValueError, match="no experiment 5"):
+        demo_scenario(load_scenario().data, experiment=5)
+    with pytest.raises(ValueError, match="relative_deg as one number"):
+        demo_scenario(load_scenario().data, experiment=2)
+
+
+def test_to_toml_refuses_what_it_cannot_write() -> None:
+    with pytest.raises(ValueError, match="must be a table"):
+        to_toml({"x": 1})
+    with pytest.raises(ValueError, match="cannot write"):
+        to_toml({"x": {"y": float("nan")}})
+
+
+def test_demo_json(tmp_path: Path) -> None:
+    process = subprocess.run(
+        [sys.executable, "-m", "bridge", "demo", "--json", "--speed", "6", "--seed", "1"],
+        check=False,
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=ENV,
+        timeout=120,
+    )
+    assert process.returncode == 0, process.stderr
+    stages = json.loads(process.stdout)  # stdout is JSON only
+    assert isinstance(stages, list) and [s["stage"] for s in stages] == [1, 2, 3, 4]
+    for s in stages:
+        assert {"stage", "expected", "observed", "heading_change_deg", "frames_received"} <= set(s)
+        assert s["expected"] == "turn"  # Experiment 1 with forgetting on
+        assert s["observed"] in ("turn", "none", "other")
+        change = s["heading_change_deg"]
+        assert (change is None) == (s["observed"] == "none")
+        assert change is None or -180.0 < change <= 180.0
+        assert isinstance(s["frames_received"], int) and 150 <= s["frames_received"] <= 200
+    assert "stages as in the paper's Table 1" in process.stderr
+
+
+def test_demo_bad_arguments(tmp_path: Path) -> None:
+    bad = subprocess.run(
+        [sys.executable, "-m", "bridge", "demo", "--speed", "0"], check=False, capture_output=True, text=True, env=ENV, timeout=60
+    )
+    assert bad.returncode == 2 and "--speed: expected a positive number" in bad.stderr
+    missing = subprocess.run(
+        [sys.executable, "-m", "bridge", "demo", "--scenario", str(tmp_path / "none.toml")],
+        check=False,
+        capture_output=True,
+        text=True,
+        env=ENV,
+        timeout=60,
+    )
+    assert missing.returncode == 2 and "not found" in missing.stderr and missing.stdout == ""

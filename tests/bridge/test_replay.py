@@ -1,0 +1,95 @@
+"""``neotaxis replay``: frames read from the daemon's log and from recordings, run through any network offline."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from bridge.replay import RecordedFrame, read_frames, replay
+from neotorch.neotaxis import NeotaxisConfig
+
+ROOT = Path(__file__).resolve().parents[2]
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+
+
+def write(path: Path, records: list[Any], tail: str = "") -> Path:
+    path.write_text("".join(json.dumps(r) + "\n" for r in records) + tail)
+    return path
+
+
+def stream(frames: int = 60) -> list[dict[str, Any]]:
+    dark = [{"type": "frame", "seq": k % 256, "robot_ms": 50 * k, "readings": [25, 25, 25, 25]} for k in range(frames)]
+    light = [
+        {"type": "frame", "seq": (frames + k) % 256, "robot_ms": 50 * (frames + k), "readings": [25, 25, 230, 25]}
+        for k in range(15)
+    ]
+    return [{"type": "link", "event": "state"}, *dark, {"type": "counters", "crc_errors": 0}, *light]
+
+
+def test_frames_of_a_daemon_log_and_of_a_recording(tmp_path: Path) -> None:
+    frames, dropped = read_frames(write(tmp_path / "log.jsonl", stream()))
+    assert len(frames) == 75 and dropped == 0
+    assert frames[0] == RecordedFrame(0, 0, (25, 25, 25, 25)) and frames[-1].readings == (25, 25, 230, 25)
+    recording = [{"t": 0.05 * k, "frame_seq": k, "readings": [1, 2, 3], "heading_deg": 0.0} for k in range(3)]
+    frames, dropped = read_frames(write(tmp_path / "rec.jsonl", recording))
+    assert [(f.seq, f.robot_ms) for f in frames] == [(0, 0), (1, 50), (2, 100)]
+
+
+def test_bad_frame_lines_are_dropped_and_counted(tmp_path: Path) -> None:
+    records = [
+        {"type": "frame", "seq": 1, "robot_ms": 0, "readings": [1, 2, 3, 4]},
+        {"type": "frame", "seq": 2, "robot_ms": 50, "readings": [1, 2, 3, 256]},  # not a count
+        {"type": "frame", "seq": 3, "robot_ms": 100, "readings": [1, 2, 3]},  # another sensor count
+        {"type": "frame", "seq": 4, "readings": [1, 2, 3, 4]},  # no time
+        {"type": "frame", "seq": 5, "robot_ms": 150, "readings": "1234"},
+        {"type": "frame", "seq": 6, "robot_ms": 200, "readings": [True, 2, 3, 4]},
+        {"type": "frame", "seq": 7, "robot_ms": 250, "readings": [1.5, 2, 3, 4]},
+        {"type": "frame", "seq": 8, "robot_ms": 300, "readings": [4, 3, 2, 1]},
+    ]
+    frames, dropped = read_frames(write(tmp_path / "log.jsonl", records, tail='{"type": "fra'))
+    assert [f.seq for f in frames] == [1, 8] and dropped == 6
+
+
+def test_a_broken_line_inside_the_file_is_an_error(tmp_path: Path) -> None:
+    path = tmp_path / "log.jsonl"
+    path.write_text('{"type": "frame"}\nnot json\n{"type": "counters"}\n')
+    with pytest.raises(ValueError, match=r"log.jsonl:2: not a JSON object"):
+        read_frames(path)
+
+
+@pytest.mark.parametrize("network", ["som", "tkm", "kmeans", "gas"])
+def test_replay_is_deterministic_and_decides_on_the_new_light(tmp_path: Path, network: str) -> None:
+    frames, _ = read_frames(write(tmp_path / "log.jsonl", stream()))
+    config = NeotaxisConfig(network=network)
+    first, second = replay(frames, config, seed=2), replay(frames, config, seed=2)
+    assert first == second and len(first) == 75
+    assert all(0.0 <= v <= 1.0 for out in first for v in out["novelty"])
+    assert all(out["decision"] == -1 for out in first[40:60])  # the dark is familiar
+    assert any(out["decision"] == 2 for out in first[60:])  # the light on sensor 2 is new
+
+
+def test_replay_command(tmp_path: Path) -> None:
+    path = write(tmp_path / "log.jsonl", stream())
+    done = subprocess.run(
+        [sys.executable, "-m", "bridge", "replay", str(path), "--network", "ng"],
+        check=False,
+        capture_output=True,
+        text=True,
+        env=ENV,
+        timeout=60,
+    )
+    assert done.returncode == 0, done.stderr
+    outputs = [json.loads(line) for line in done.stdout.splitlines()]
+    assert len(outputs) == 75 and all(o["type"] == "frame" for o in outputs)
+    assert "75 frames through gas" in done.stderr
+    empty = write(tmp_path / "empty.jsonl", [{"type": "counters"}])
+    done = subprocess.run(
+        [sys.executable, "-m", "bridge", "replay", str(empty)], check=False, capture_output=True, text=True, env=ENV, timeout=60
+    )
+    assert done.returncode == 2 and "no sensor frames" in done.stderr
