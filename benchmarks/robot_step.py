@@ -155,10 +155,15 @@ def main(argv: Sequence[str] = ()) -> None:
         rows = itertools.cycle([r[:filters].copy() for r in readings])
         label = f"NumPy reference, {filters} filter{'s' if filters > 1 else ''}"
         cases[label, filters] = lambda reference=reference, rows=rows: reference.step(next(rows))
+    # every case twice, interleaved: called with grad mode on, and inside one torch.no_grad() per batch of
+    # calls, as an agent loop runs (the modules then skip entering no_grad themselves)
     plain = {label: case for (label, _), case in cases.items()}
-    grad_on = median_seconds(plain)
-    with torch.no_grad():  # as an agent loop runs: the modules then skip entering no_grad themselves
-        grad_off = median_seconds(plain)
+    timed = median_seconds(
+        {**plain, **{f"{label} (no_grad)": case for label, case in plain.items()}},
+        around={f"{label} (no_grad)": torch.no_grad for label in plain},
+    )
+    grad_on = {label: timed[label] for label in plain}
+    grad_off = {label: timed[f"{label} (no_grad)"] for label in plain}
     print(f"robot_step: LagVector({LENGTH}) + NoveltyFilter(RingSOM({UNITS} units, {LENGTH}-dim), Habituation), "
           f"torch {torch.__version__}, NumPy {np.__version__}, 1 thread")
     print(f"checked against the reference over 3000 steps, float64: same winners, new flags and novelty "
