@@ -10,7 +10,8 @@ and returns what the SCI transmitted. The simulated light world is tied to the c
 * the wheel speeds are read off the motor pins every millisecond of robot time, and the world's
   wheels follow them from that instant.
 
-Robot time is the board's E-clock time since power-on. The firmware's millisecond clock counts its
+Robot time is the board's E-clock time since power-on; it never runs ahead of the front's robot time
+and may lag it on a busy host (each :meth:`Hc11Backend.advance` runs at most 5 ms of it). The firmware's millisecond clock counts its
 1 ms ticks (output compare 4) since reset, which is what a :class:`~bridge.emulator.backend.Truth`
 carries as ``robot_ms`` so that the recorder pairs it with the frame's ``time_ms``.
 
@@ -33,6 +34,8 @@ from sims.world import LightWorld
 
 __all__ = ["Hc11Backend"]
 
+#: robot seconds one call of :meth:`Hc11Backend.advance` runs at most
+MAX_ADVANCE_S = 0.005
 #: E cycles between looks at the motor pins (1 ms)
 WHEEL_POLL_CYCLES = E_CLOCK_HZ // 1000
 TICK_VECTOR = VECTOR_OC[4]
@@ -73,11 +76,16 @@ class Hc11Backend:
         return f"Hc11Backend({self.robot!r}, headroom={self.headroom():.1f})"
 
     def receive(self, data: bytes, t: float) -> None:
-        self._run_until(t)
+        """Host bytes onto the SCI's line at the board's time now (at most ``t``: the board may lag)."""
         self.robot.receive(data)
 
     def advance(self, t: float) -> bytes:
-        self._run_until(t)
+        """Run the board towards ``t``, at most :data:`MAX_ADVANCE_S` per call; the bytes it sent meanwhile.
+
+        A board that fell behind the wall clock (a busy host) catches up in slices, so the front keeps
+        writing the bytes already due between them instead of stalling the line in mid-frame.
+        """
+        self._run_until(min(t, self.robot.seconds + MAX_ADVANCE_S))
         return self.robot.take_output()
 
     def truths(self) -> list[Truth]:
