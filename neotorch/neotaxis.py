@@ -69,6 +69,7 @@ import torch
 from torch import Tensor, nn
 
 from neotorch.clusterer import Clusterer
+from neotorch.grow_when_required import GrowWhenRequired
 from neotorch.habituation import Habituation
 from neotorch.lag_vector import LagVector
 from neotorch.neural_gas import NeuralGas
@@ -119,6 +120,21 @@ class Network:
 TKM_WIDTH = 0.1
 
 
+def grow_when_required(
+    *,
+    units: int,
+    dim: int,
+    filters: int,
+    generator: torch.Generator | None,
+    device: torch.device | str | None,
+    dtype: torch.dtype | None,
+) -> Clusterer:
+    """:class:`~neotorch.GrowWhenRequired` with ``units`` as its capacity and its other settings' defaults."""
+    return GrowWhenRequired(
+        dim, max_units=units, filters=filters, generator=generator, device=device, dtype=dtype
+    )
+
+
 def _networks() -> dict[str, Network]:
     def make(cls: Callable[..., Clusterer], **fixed: Any) -> _Builder:
         def build(**kwargs: Any) -> Clusterer:
@@ -131,6 +147,7 @@ def _networks() -> dict[str, Network]:
         "tkm": Network(make(TemporalKohonenMap, width=TKM_WIDTH), lagged=False),
         "kmeans": Network(make(OnlineKMeans), lagged=True),
         "gas": Network(make(NeuralGas), lagged=True),
+        "gwr": Network(grow_when_required, lagged=True),
     }
 
 
