@@ -97,7 +97,8 @@ class GrowWhenRequired(Clusterer):
     slot the input would take: the free slot where the filter has fewer than two nodes or an insertion is due,
     otherwise ``s``. Such a slot is inactive, and a novelty filter scores it as a fresh unit (``y0``, new).
 
-    Everything runs batched over filters: masks, gathers and scatters, one row of the edge table per step.
+    Everything runs batched over filters (masks, gathers and scatters); a step touches one row of the edge
+    table and the entries of its column that may change, so its cost grows with ``max_units``, not its square.
 
     Args:
         dim: input dimension (6 for the robot's lag vector).
