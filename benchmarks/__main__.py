@@ -10,6 +10,8 @@ BENCHMARKS: dict[str, str] = {
     "robot_step": "the four-filter robot step (LagVector + NoveltyFilter(RingSOM, Habituation)) against NumPy",
     "sims_world": "one sensor sample of B simulated light worlds",
     "grow_when_required": "NoveltyFilter(GrowWhenRequired) at capacity 12, 100, 1000, dim 6, 64, B = 1, 64",
+    "daemon_link": "the bridge daemon at 9600 baud: frames handled per frame carried, processing per frame vs wire time",
+    "table1_sweep": "the whole Table 1 sweep (3 networks x 2 forgetting settings x 20 seeds) as batches, wall time",
 }
 
 
