@@ -7,8 +7,10 @@
 
 1. Starts the emulated robot as a process of its own (``neotaxis emulate --pty --record ...``) in
    Experiment 1's light world, robot time running ``--speed`` times the wall clock (default
-   :data:`DEFAULT_SPEED`: the 43 s of the experiment take about 11 s; the whole demo well under a
-   minute).
+   :data:`DEFAULT_SPEED`: the 43 s of the experiment take about 22 s, the whole demo about 30 s).
+   Faster clocks work too, but the host's delays grow with them in robot time: a wheel command
+   that leaves late makes an open-loop turn long or short, so on a busy machine turns land less
+   well above about 4.
 2. Runs the daemon's loop (:class:`bridge.daemon.Daemon`) against it through the real serial path
    (a pseudo-terminal, protocol v1 at 9600 baud in robot time) until the experiment's end. The
    agent's turning rate is the emulated robot's (from the scenario's wheel base and top speed).
@@ -65,8 +67,10 @@ __all__ = [
     "wrap_deg",
 ]
 
-#: Robot seconds per wall-clock second by default: Experiment 1's 43 s take about 11 s.
-DEFAULT_SPEED = 4.0
+#: Robot seconds per wall-clock second by default: Experiment 1's 43 s take about 22 s.
+DEFAULT_SPEED = 2.0
+#: Robot seconds per wall-clock second with ``--hc11``: the emulated chip runs about 1.5 times real time.
+HC11_SPEED = 1.0
 #: How long the emulated robot may take to start and print its port.
 START_TIMEOUT_S = 60.0
 _BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
@@ -262,12 +266,18 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_agent_flags(parser, default_network=DEFAULT_NETWORK)
     parser.add_argument("--json", action="store_true", help="print only JSON on stdout (the table goes to stderr)")
     parser.add_argument(
-        "--speed", type=float, default=DEFAULT_SPEED, help=f"robot seconds per wall-clock second (default {DEFAULT_SPEED:g})"
+        "--speed",
+        type=float,
+        default=None,
+        help=f"robot seconds per wall-clock second (default {DEFAULT_SPEED:g}; {HC11_SPEED:g} with --hc11)",
     )
     parser.add_argument("--scenario", type=Path, metavar="FILE", help="scenario TOML (default: sims/scenarios/table1.toml)")
     parser.add_argument("--seed", type=int, default=0, help="seeds the emulated world's noise and the filters (0)")
     parser.add_argument("--log", type=Path, metavar="FILE.jsonl", help="also keep the daemon's telemetry")
     parser.add_argument("--record", type=Path, metavar="FILE.jsonl", help="also keep the emulator's ground truth")
+    parser.add_argument(
+        "--hc11", action="store_true", help="the robot is the 68HC11 firmware on the emulated board (emulate --hc11)"
+    )
 
 
 def _first_line(process: subprocess.Popen[str], timeout_s: float) -> str:
@@ -300,6 +310,7 @@ def run_demo(
     progress: IO[str],
     log: Path | None = None,
     record: Path | None = None,
+    hc11: bool = False,
 ) -> list[StageResult]:
     """Run the demo (see the module docstring) and return its stages; ``progress`` gets what happens."""
     from dataclasses import replace
@@ -330,7 +341,7 @@ def run_demo(
         command = [
             sys.executable, "-m", "bridge", "emulate", "--pty", "--scenario", str(scenario_file),
             "--record", str(record), "--speed", f"{speed:g}", "--seed", str(seed),
-        ]  # fmt: skip
+        ] + (["--hc11"] if hc11 else [])  # fmt: skip
         root = str(Path(__file__).resolve().parent.parent)
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
         print(f"neotaxis demo: starting the emulated robot ({' '.join(command[1:])})", file=progress)
@@ -367,6 +378,8 @@ def run_demo(
             finally:
                 _stop(process)
         headings = settled_headings(list(read_records(record)))
+        if hc11:
+            print(firmware_report((Path(folder) / "emulator.stderr").read_text(encoding="utf-8")), file=progress)
     bearings = [float(light.bearing_deg or 0.0) for light in variant.lights]
     timing = layout.timing
     return score(
@@ -388,6 +401,20 @@ def _maybe_open(path: Path | None) -> Iterator[TextIO | None]:
         return
     with path.open("w", encoding="utf-8") as handle:
         yield handle
+
+
+def firmware_report(emulator_stderr: str) -> str:
+    """The ``firmware sha256=<hex> instructions=<n> cycles=<n>`` line (and the headroom) from ``emulate --hc11``.
+
+    >>> text = "neotaxis emulate: firmware sha256=" + "ab" * 32 + " instructions=5 cycles=9 headroom=1.50"
+    >>> print(firmware_report(text))  # doctest: +ELLIPSIS
+    firmware sha256=abab...ab instructions=5 cycles=9
+    neotaxis demo: the emulated 68HC11 ran 1.50 times faster than real time
+    """
+    found = re.search(r"(firmware sha256=[0-9a-f]{64} instructions=\d+ cycles=\d+) headroom=([0-9.]+|inf)", emulator_stderr)
+    if found is None:
+        raise RuntimeError("the emulated 68HC11 did not report its firmware line (emulate --hc11 stderr)")
+    return f"{found.group(1)}\nneotaxis demo: the emulated 68HC11 ran {found.group(2)} times faster than real time"
 
 
 def _drops(counters: dict[str, int]) -> str:
@@ -414,6 +441,8 @@ def run(args: argparse.Namespace) -> int:
     from bridge.config import network_name
     from bridge.serial_port import Disconnected
 
+    if args.speed is None:
+        args.speed = HC11_SPEED if args.hc11 else DEFAULT_SPEED
     if not args.speed > 0:
         print(f"neotaxis demo: --speed: expected a positive number, got {args.speed}", file=sys.stderr)
         return 2
@@ -428,6 +457,7 @@ def run(args: argparse.Namespace) -> int:
             progress=sys.stderr,
             log=args.log,
             record=args.record,
+            hc11=args.hc11,
         )
     except ValueError as error:
         print(f"neotaxis demo: {error}", file=sys.stderr)
