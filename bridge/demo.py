@@ -3,7 +3,12 @@
 ::
 
     neotaxis demo [--json] [--speed N] [--network som|tkm|kmeans|ng] [--forgetting on|off]
-                  [--scenario FILE] [--seed N]
+                  [--scenario FILE] [--seed N] [--hc11]
+
+With ``--hc11`` the robot is the 68HC11 firmware on the emulated board (``neotaxis emulate --hc11``)
+at ``--speed`` :data:`HC11_SPEED` by default, and stderr also gets the line
+``firmware sha256=<hex> instructions=<n> cycles=<n>``: the SHA-256 of the image's data bytes in address
+order, and the instructions and E-clock cycles the emulated chip executed.
 
 1. Starts the emulated robot as a process of its own (``neotaxis emulate --pty --record ...``) in
    Experiment 1's light world, robot time running ``--speed`` times the wall clock (default

@@ -11,8 +11,9 @@ and returns what the SCI transmitted. The simulated light world is tied to the c
   wheels follow them from that instant.
 
 Robot time is the board's E-clock time since power-on; it never runs ahead of the front's robot time
-and may lag it on a busy host (each :meth:`Hc11Backend.advance` runs at most 5 ms of it). The firmware's millisecond clock counts its
-1 ms ticks (output compare 4) since reset, which is what a :class:`~bridge.emulator.backend.Truth`
+and may lag it on a busy host (each :meth:`Hc11Backend.advance` runs at most 20 ms of it, so the
+front keeps writing due bytes while the board catches up). The firmware's millisecond clock counts
+its 1 ms ticks (output compare 4) since reset, which is what a :class:`~bridge.emulator.backend.Truth`
 carries as ``robot_ms`` so that the recorder pairs it with the frame's ``time_ms``.
 
 The headroom (:meth:`Hc11Backend.headroom`) is how many times faster than real time the emulation
@@ -35,7 +36,7 @@ from sims.world import LightWorld
 __all__ = ["Hc11Backend"]
 
 #: robot seconds one call of :meth:`Hc11Backend.advance` runs at most
-MAX_ADVANCE_S = 0.005
+MAX_ADVANCE_S = 0.02
 #: E cycles between looks at the motor pins (1 ms)
 WHEEL_POLL_CYCLES = E_CLOCK_HZ // 1000
 TICK_VECTOR = VECTOR_OC[4]
