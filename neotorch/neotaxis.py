@@ -61,8 +61,8 @@ Example:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, replace
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any, NamedTuple, Protocol
 
 import torch
@@ -98,6 +98,7 @@ class _Builder(Protocol):
         generator: torch.Generator | None,
         device: torch.device | str | None,
         dtype: torch.dtype | None,
+        **options: float,
     ) -> Clusterer: ...
 
 
@@ -106,18 +107,17 @@ class Network:
     """A clustering network the system can use.
 
     Attributes:
-        build: makes the clusterer (keyword arguments ``units, dim, filters, generator, device, dtype``).
+        build: makes the clusterer (keyword arguments ``units, dim, filters, generator, device, dtype``
+            and any of ``tuned``).
         lagged: whether it sees the lag vector (``True``) or the newest reading only (the TKM).
+        tuned: the project's settings of the network's own parameters (``--profile default``); the
+            paper profile uses the class defaults, which are the paper's (learning rate 0.25, the
+            TKM's kernel width 1).
     """
 
     build: _Builder
     lagged: bool
-
-
-#: The TKM's kernel width in reading units. Readings lie in [0, 1], where the paper's width of 1 makes
-#: every unit's kernel nearly the same (exp(-0.5) to 1) and the winner follows the leaky history rather
-#: than the input; at 0.1 a unit's kernel falls to 0.6 one tenth of full scale away.
-TKM_WIDTH = 0.1
+    tuned: Mapping[str, float] = field(default_factory=dict)
 
 
 def grow_when_required(
@@ -136,16 +136,22 @@ def grow_when_required(
 
 
 def _networks() -> dict[str, Network]:
-    def make(cls: Callable[..., Clusterer], **fixed: Any) -> _Builder:
+    def make(cls: Callable[..., Clusterer]) -> _Builder:
         def build(**kwargs: Any) -> Clusterer:
-            return cls(**kwargs, **fixed)
+            return cls(**kwargs)
 
         return build
 
+    # The tuned rates (docs: README "Mechanisms"): a familiar prototype that learns fast is dragged onto
+    # a new input's lag vectors and absorbs them (K-means, which moves the winner only, most of all), so
+    # K-means and the TKM learn slowly. The ring SOM keeps the paper's 0.25: slower, its ring collapses
+    # less but a familiar flash landing on another sensor takes longer to become boring. The TKM's kernel
+    # width is in reading units: readings lie in [0, 1], where the paper's width of 1 makes every unit's
+    # kernel nearly the same (exp(-0.5) to 1) and the winner follows the leaky history, not the input.
     return {
         "som": Network(make(RingSOM), lagged=True),
-        "tkm": Network(make(TemporalKohonenMap, width=TKM_WIDTH), lagged=False),
-        "kmeans": Network(make(OnlineKMeans), lagged=True),
+        "tkm": Network(make(TemporalKohonenMap), lagged=False, tuned={"lr": 0.05, "width": 0.2}),
+        "kmeans": Network(make(OnlineKMeans), lagged=True, tuned={"lr": 0.02}),
         "gas": Network(make(NeuralGas), lagged=True),
         "gwr": Network(grow_when_required, lagged=True),
     }
@@ -170,6 +176,8 @@ class NeotaxisConfig:
 
     Args:
         network: a name in :data:`NETWORKS` (``"som"``, ``"tkm"``, ``"kmeans"``, ``"gas"``).
+        tuned_network: build the network with the project's settings (:attr:`Network.tuned`)
+            rather than its class defaults (the paper's).
         units: units per clustering network (the paper's robot had room for 12).
         lag: lag vector length for the lagged networks (the paper: the reading and the previous five).
         tau: habituation time constant, in cycles (Stanley's ``tau``). 10 keeps a unit that wins
@@ -199,6 +207,7 @@ class NeotaxisConfig:
     """
 
     network: str = "som"
+    tuned_network: bool = True
     units: int = 12
     lag: int = 6
     tau: float = 10.0
@@ -245,6 +254,7 @@ class NeotaxisConfig:
             confirm=1,
             span=1,
             resolution=0.0,
+            tuned_network=False,
             **changes,
         )
 
@@ -350,8 +360,15 @@ class Neotaxis(nn.Module):
         spec = network(config.network)
         filters = batch_size if config.shared_filter else batch_size * sensors
         dim = config.lag if spec.lagged else 1
+        options = dict(spec.tuned) if config.tuned_network else {}
         clusterer = spec.build(
-            units=config.units, dim=dim, filters=filters, generator=generator, device=device, dtype=dtype
+            units=config.units,
+            dim=dim,
+            filters=filters,
+            generator=generator,
+            device=device,
+            dtype=dtype,
+            **options,
         )
         if seeds is not None:
             if len(seeds) != batch_size:
@@ -366,6 +383,7 @@ class Neotaxis(nn.Module):
                     generator=torch.Generator().manual_seed(int(seed)),
                     device=device,
                     dtype=dtype,
+                    **options,
                 )
                 for name, tensor in alone.state_dict().items():
                     state[name][b * per : (b + 1) * per].copy_(tensor)

@@ -1,0 +1,40 @@
+"""Wall time of the whole Table 1 sweep: every network, both forgetting settings, 20 seeds, as batches.
+
+Each network and forgetting setting is one batch of B = 5 runs x 20 seeds = 100 simulated robots
+(400 novelty filters in one tensor), stepped together for the scenario's 43 simulated seconds (860
+frames). Run with ``python -m benchmarks table1_sweep`` (``--threads 2`` for the 2-core figure).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Sequence
+
+import torch
+
+from sims.experiments.scenario import load_scenario
+from sims.experiments.table1 import run_table1
+
+
+def main(argv: Sequence[str]) -> None:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks table1_sweep", description=__doc__)
+    parser.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--profile", default="default", choices=("default", "paper"))
+    args = parser.parse_args(list(argv))
+    torch.set_num_threads(args.threads)
+    scenario = load_scenario()
+    start = time.perf_counter()
+    rows = run_table1(scenario, ["som", "tkm", "kmeans"], ["on", "off"], args.seeds, profile=args.profile)
+    wall = time.perf_counter() - start
+    robots = len(scenario.variants()) * args.seeds
+    print(
+        f"table1 sweep, profile {args.profile}: 3 networks x 2 forgetting settings, {args.seeds} seeds, "
+        f"{robots} robots per batch, {torch.get_num_threads()} threads"
+    )
+    print(f"  wall time {wall:.1f} s for {len(rows)} rows ({wall / 6:.1f} s per batch)")
+
+
+if __name__ == "__main__":
+    main(__import__("sys").argv[1:])
