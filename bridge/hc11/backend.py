@@ -56,7 +56,10 @@ class Hc11Backend:
     """
 
     def __init__(
-        self, world: LightWorld, robot: Hc11Robot | None = None, clock: Callable[[], float] = time.perf_counter
+        self,
+        world: LightWorld,
+        robot: Hc11Robot | None = None,
+        clock: Callable[[], float] = time.perf_counter,
     ) -> None:
         if world.batch_size != 1 or world.sensors != 4:
             raise ValueError(

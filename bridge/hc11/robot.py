@@ -65,7 +65,9 @@ class Hc11Robot:
 
     def take_timed_output(self) -> list[tuple[float, int]]:
         """Like :meth:`take_output`, with the emulated time each byte's stop bit ended."""
-        return [(cycle / E_CLOCK_HZ, byte) for cycle, byte in self.board.sci.take_output(self.board.cpu.cycles)]
+        return [
+            (cycle / E_CLOCK_HZ, byte) for cycle, byte in self.board.sci.take_output(self.board.cpu.cycles)
+        ]
 
     def set_sensors(self, levels: Sequence[float]) -> None:
         """The light sensors' input levels (AN0 = sensor 0, ...) as fractions of the A/D's span."""

@@ -1,0 +1,75 @@
+"""Hc11Backend: the firmware on the board as the emulator front's robot, tied to a simulated light world."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from bridge.emulator.backend import RobotBackend
+from bridge.emulator.simulated import experiment_world
+from bridge.hc11.backend import MAX_ADVANCE_S, Hc11Backend
+from bridge.protocol import Direction, FrameDecoder, Sensors, Wheels, encode_frame
+
+
+def frames_of(data: bytes) -> list[Sensors]:
+    return [
+        f.message
+        for f in FrameDecoder(Direction.ROBOT_TO_HOST).feed(data, 0.0)
+        if isinstance(f.message, Sensors)
+    ]
+
+
+def test_is_a_robot_backend_never_ahead_of_the_front() -> None:
+    backend = Hc11Backend(experiment_world(seed=0))
+    assert isinstance(backend, RobotBackend)
+    backend.advance(0.013)
+    assert backend.robot.seconds == pytest.approx(0.013, abs=1e-5)
+    backend.advance(1.0)  # far ahead: one slice at a time
+    assert backend.robot.seconds == pytest.approx(0.013 + MAX_ADVANCE_S, abs=1e-5)
+    backend.advance(0.001)  # the past: nothing to do
+    assert backend.robot.seconds == pytest.approx(0.013 + MAX_ADVANCE_S, abs=1e-5)
+
+
+def test_samples_are_the_worlds_counts_at_the_firmwares_instants() -> None:
+    world = experiment_world(seed=3)
+    backend = Hc11Backend(world)
+    data = b"".join(backend.advance(k * 0.01) for k in range(1, 40))
+    samples = frames_of(data)
+    truths = backend.truths()
+    assert [s.time_ms for s in samples] == [t.robot_ms for t in truths][: len(samples)]
+    assert [s.time_ms for s in samples][:3] == [50, 100, 150]
+    twin = experiment_world(seed=3)  # the same world sampled at the same instants gives the same counts
+    for sample in samples:
+        twin.step(sample.time_ms / 1000 + 0.0011 - float(twin.time[0]))
+        expected = tuple(int(c) for c in twin.counts()[0].tolist())
+        with torch.no_grad():
+            twin.samples += 1
+        assert sample.readings == pytest.approx(expected, abs=1)
+
+
+def test_wheel_commands_turn_the_simulated_robot() -> None:
+    world = experiment_world(seed=0)
+    backend = Hc11Backend(world)
+    backend.advance(0.01)
+    backend.receive(encode_frame(Wheels(left=-64, right=64), seq=0), 0.01)
+    t = 0.01
+    while t < 0.4:
+        t += 0.01
+        backend.advance(t)
+    assert world.wheels[0].tolist() == pytest.approx([-64 / 127, 64 / 127], abs=1e-3)
+    assert float(world.true_heading[0]) > 0.2  # turned counter-clockwise
+    assert backend.truths()[-1].wheels == pytest.approx((-64 / 127, 64 / 127), abs=1e-3)
+
+
+def test_firmware_line_and_headroom() -> None:
+    backend = Hc11Backend(experiment_world(seed=0), clock=iter([0.0, 0.05]).__next__)
+    backend.advance(0.02)
+    assert backend.headroom() == pytest.approx(0.02 / 0.05)
+    line = backend.firmware_line()
+    assert line.startswith(f"firmware sha256={backend.robot.image.sha256()} instructions=")
+    assert line.endswith(f"cycles={backend.robot.board.cpu.cycles}")
+
+
+def test_rejects_a_world_it_cannot_be() -> None:
+    with pytest.raises(ValueError, match="B = 2"):
+        Hc11Backend(experiment_world(seed=0).__class__([[], []]))
