@@ -23,6 +23,7 @@ import pytest
 import torch
 
 from bridge.checkpoint import load_checkpoint, restore, snapshot
+from bridge.cli import main
 from bridge.telemetry import read_records
 from neotorch.neotaxis import Neotaxis, NeotaxisConfig
 
@@ -254,33 +255,41 @@ def test_sigterm_stops_the_robot_checkpoints_and_a_restart_resumes(tmp_path: Pat
         assert torch.equal(value, after[key]) if isinstance(value, torch.Tensor) else value == after[key], key
 
 
-def test_bad_configuration_is_a_clear_error(tmp_path: Path) -> None:
+def command(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str]:
+    """Run ``neotaxis ARGS`` in this process; its exit status and stderr."""
+    rc = main(list(args))
+    return rc, capsys.readouterr().err
+
+
+def test_bad_configuration_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     config = tmp_path / "bad.toml"
     config.write_text("[system]\nthreshold = 'high'\n")
-    rc, stderr = run_daemon(tmp_path, "--port", "loop://", "--config", str(config))
+    rc, stderr = command(capsys, "run", "--port", "loop://", "--config", str(config))
     assert rc == 2
     assert "system.threshold: expected a number (float), got 'high'" in stderr
     config.write_text("[daemon]\nprot = 'x'\n")
-    rc, stderr = run_daemon(tmp_path, "--config", str(config))
+    rc, stderr = command(capsys, "run", "--config", str(config))
     assert rc == 2 and "daemon.prot: unknown key; valid keys: port," in stderr
+    rc, stderr = command(capsys, "run", "--port", "loop://", "--steps", "0")
+    assert rc == 2 and "--steps: expected a positive number of cycles, got 0" in stderr
 
 
-def test_bad_checkpoint_is_refused_and_left_alone(tmp_path: Path) -> None:
+def test_bad_checkpoint_is_refused_and_left_alone(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     checkpoint = tmp_path / "state.pt"
     checkpoint.write_bytes(b"\x80\x04 this is not a checkpoint")
-    rc, stderr = run_daemon(tmp_path, "--port", "loop://", "--checkpoint", str(checkpoint))
+    rc, stderr = command(capsys, "run", "--port", "loop://", "--checkpoint", str(checkpoint))
     assert rc == 2 and f"checkpoint {str(checkpoint)!r}: damaged or not a checkpoint" in stderr
     assert checkpoint.read_bytes() == b"\x80\x04 this is not a checkpoint"
 
 
-def test_no_robot_on_the_port(tmp_path: Path) -> None:
+def test_no_robot_on_the_port(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     config = tmp_path / "quick.toml"
     config.write_text("[link]\nopen_timeout_s = 0.3\nhandshake_timeout_s = 0.3\n")
-    rc, stderr = run_daemon(tmp_path, "--port", str(tmp_path / "no-such-port"), "--config", str(config))
+    rc, stderr = command(capsys, "run", "--port", str(tmp_path / "no-such-port"), "--config", str(config))
     assert rc == 1 and "no-such-port" in stderr
-    rc, stderr = run_daemon(tmp_path, "--port", "loop://", "--config", str(config))
+    rc, stderr = command(capsys, "run", "--port", "loop://", "--config", str(config))
     assert rc == 1 and "no HELLO from the robot" in stderr
-    rc, stderr = run_daemon(tmp_path, "--steps", "5")
+    rc, stderr = command(capsys, "run", "--steps", "5")
     assert rc == 2 and "no port: give --port URL" in stderr
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from bridge.cli import main
 from bridge.demo import demo_scenario, score, settled_headings, to_toml, wrap_deg
 from sims.experiments.scenario import Scenario, Stage, load_scenario
 
@@ -114,17 +115,9 @@ def test_demo_json(tmp_path: Path) -> None:
     assert "stages as in the paper's Table 1" in process.stderr
 
 
-def test_demo_bad_arguments(tmp_path: Path) -> None:
-    bad = subprocess.run(
-        [sys.executable, "-m", "bridge", "demo", "--speed", "0"], check=False, capture_output=True, text=True, env=ENV, timeout=60
-    )
-    assert bad.returncode == 2 and "--speed: expected a positive number" in bad.stderr
-    missing = subprocess.run(
-        [sys.executable, "-m", "bridge", "demo", "--scenario", str(tmp_path / "none.toml")],
-        check=False,
-        capture_output=True,
-        text=True,
-        env=ENV,
-        timeout=60,
-    )
-    assert missing.returncode == 2 and "not found" in missing.stderr and missing.stdout == ""
+def test_demo_bad_arguments(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["demo", "--speed", "0"]) == 2
+    assert "--speed: expected a positive number" in capsys.readouterr().err
+    assert main(["demo", "--scenario", str(tmp_path / "none.toml")]) == 2
+    out = capsys.readouterr()
+    assert "not found" in out.err and out.out == ""

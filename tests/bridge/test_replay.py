@@ -3,19 +3,14 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
 import pytest
 
+from bridge.cli import main
 from bridge.replay import RecordedFrame, read_frames, replay
 from neotorch.neotaxis import NeotaxisConfig
-
-ROOT = Path(__file__).resolve().parents[2]
-ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
 
 
 def write(path: Path, records: list[Any], tail: str = "") -> Path:
@@ -74,22 +69,16 @@ def test_replay_is_deterministic_and_decides_on_the_new_light(tmp_path: Path, ne
     assert any(out["decision"] == 2 for out in first[60:])  # the light on sensor 2 is new
 
 
-def test_replay_command(tmp_path: Path) -> None:
+def test_replay_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = write(tmp_path / "log.jsonl", stream())
-    done = subprocess.run(
-        [sys.executable, "-m", "bridge", "replay", str(path), "--network", "ng"],
-        check=False,
-        capture_output=True,
-        text=True,
-        env=ENV,
-        timeout=60,
-    )
-    assert done.returncode == 0, done.stderr
-    outputs = [json.loads(line) for line in done.stdout.splitlines()]
+    assert main(["replay", str(path), "--network", "ng"]) == 0
+    out = capsys.readouterr()
+    outputs = [json.loads(line) for line in out.out.splitlines()]
     assert len(outputs) == 75 and all(o["type"] == "frame" for o in outputs)
-    assert "75 frames through gas" in done.stderr
-    empty = write(tmp_path / "empty.jsonl", [{"type": "counters"}])
-    done = subprocess.run(
-        [sys.executable, "-m", "bridge", "replay", str(empty)], check=False, capture_output=True, text=True, env=ENV, timeout=60
-    )
-    assert done.returncode == 2 and "no sensor frames" in done.stderr
+    assert "75 frames through gas" in out.err
+    assert main(["replay", str(write(tmp_path / "empty.jsonl", [{"type": "counters"}]))]) == 2
+    assert "no sensor frames" in capsys.readouterr().err
+    config = tmp_path / "bad.toml"
+    config.write_text("[system]\nunits = 2.5\n")
+    assert main(["replay", str(path), "--config", str(config)]) == 2
+    assert "system.units: expected an integer, got 2.5" in capsys.readouterr().err
