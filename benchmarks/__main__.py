@@ -12,6 +12,7 @@ BENCHMARKS: dict[str, str] = {
     "grow_when_required": "NoveltyFilter(GrowWhenRequired) at capacity 12, 100, 1000, dim 6, 64, B = 1, 64",
     "daemon_link": "the bridge daemon at 9600 baud: frames handled per frame carried, processing per frame vs wire time",
     "table1_sweep": "the whole Table 1 sweep (3 networks x 2 forgetting settings x 20 seeds) as batches, wall time",
+    "hc11_headroom": "the emulated 68HC11 running the firmware: times faster than the real chip, idle to full duplex",
 }
 
 
