@@ -73,8 +73,6 @@ class Hc11Backend:
         self._busy = 0.0
         self._truths: list[Truth] = []
         self._wheels = (0.0, 0.0)
-        self._ticks_at_reset = 0
-        self._resets = 1
 
     def __repr__(self) -> str:
         return f"Hc11Backend({self.robot!r}, headroom={self.headroom():.1f})"
@@ -121,17 +119,13 @@ class Hc11Backend:
 
     def _sample(self, cycle: int) -> Sequence[float]:
         board = self.robot.board
-        resets = sum(board.resets.values())
-        if resets != self._resets:  # the chip reset: its millisecond clock restarted
-            self._resets = resets
-            self._ticks_at_reset = board.interrupts[TICK_VECTOR] - 1
         self._move_to(cycle / E_CLOCK_HZ)
         counts = [int(c) for c in self.world.counts()[0].tolist()]
         with torch.no_grad():
             self.world.samples += 1  # the next sample's noise is a new draw
         self._truths.append(
             Truth(
-                robot_ms=board.interrupts[TICK_VECTOR] - self._ticks_at_reset,
+                robot_ms=board.interrupts[TICK_VECTOR],  # ticks since reset: the firmware's ms clock
                 heading_deg=math.degrees(float(self.world.true_heading[0])),
                 lights=tuple(bool(lit) for lit in self.world.lit()[0].tolist()),
                 wheels=self._wheels,

@@ -77,7 +77,8 @@ class Board:
         timer, sci, adc, motors, cop, option: the peripherals.
         instructions: instructions executed; ``cpu.cycles`` counts E cycles.
         idle_cycles: cycles skipped while the CPU waited in WAI.
-        interrupts: taken interrupts by vector; resets: resets by vector (power-on included).
+        interrupts: interrupts taken since the last reset, by vector; resets: resets by vector
+            (power-on included).
         rom_writes: ignored writes to the EPROM; illegal_opcodes: traps through ``$FFF8``.
     """
 
@@ -129,6 +130,7 @@ class Board:
         cpu.waiting = cpu.stopped = False
         cpu.pc = self._word(vector)
         self.resets[vector] += 1
+        self.interrupts.clear()
         self._next_event = 0
 
     def run_until(self, cycle: int) -> None:

@@ -73,3 +73,17 @@ def test_firmware_line_and_headroom() -> None:
 def test_rejects_a_world_it_cannot_be() -> None:
     with pytest.raises(ValueError, match="B = 2"):
         Hc11Backend(experiment_world(seed=0).__class__([[], []]))
+
+
+def test_a_reset_restarts_the_clock_the_truths_carry() -> None:
+    backend = Hc11Backend(experiment_world(seed=0))
+    backend.advance(0.02)
+    for k in range(1, 13):
+        backend.advance(k * 0.02)
+    backend.robot.board.reset()  # as the COP or the reset pin would
+    data = b"".join(backend.advance(0.24 + k * 0.02) for k in range(1, 10))
+    messages = [f.message for f in FrameDecoder(Direction.ROBOT_TO_HOST).feed(data, 0.0)]
+    assert type(messages[0]).__name__ == "Hello" and getattr(messages[0], "reason", None) == 1
+    times = [m.time_ms for m in messages if isinstance(m, Sensors)]
+    assert times[:2] == [50, 100]
+    assert [t.robot_ms for t in backend.truths()][-len(times) :] == times
