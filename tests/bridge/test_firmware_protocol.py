@@ -296,3 +296,21 @@ def test_full_duplex_burst_loses_nothing_and_the_stack_stays_in_its_section() ->
     assert board.cop.timeouts == 0 and board.cop.services > 1000
     # the deepest byte the stack wrote (SP points at the next free byte) is inside .stack
     assert STACK.start <= lowest_sp[0] + 1 < STACK.stop - 9
+
+
+def test_firmware_idles_in_wai_with_the_stack_pointer_unchanged_after_10000_wakeups() -> None:
+    rig = Rig()
+    board = rig.robot.board
+
+    def settle() -> int:
+        while not board.cpu.waiting:  # finish the interrupt in progress
+            board.run_until(board.cpu.cycles + 1)
+        return int(board.cpu.sp)
+
+    rig.run(0.1)
+    asleep = settle()
+    ticks = board.interrupts[0xFFE2]
+    rig.run(10.0)
+    assert board.interrupts[0xFFE2] - ticks >= 10_000
+    assert settle() == asleep
+    assert board.idle_cycles > 0.8 * board.cpu.cycles
