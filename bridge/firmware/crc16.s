@@ -1,28 +1,41 @@
-; CRC-16/MCRF4XX (init $FFFF, reflected polynomial $8408, no final XOR), bit by bit, table-free.
+; CRC-16/MCRF4XX (init $FFFF, reflected polynomial $8408, no final XOR), a byte at a time from a
+; 512-byte table in EPROM (no RAM): crc = (crc >> 8) ^ T[(crc ^ byte) & $FF].
         .include "regs.inc"
         .section .text
         .globl crc_frame
 
 ; crc_frame: the frame CRC of B bytes at X (B >= 1), with the protocol version byte folded in.
-; Out: D = CRC (A high byte, B low byte). Uses X, crc_left.
+; Out: D = CRC (A high byte, B low byte). Uses X, Y, crc_left.
 crc_frame:
         stab crc_left
         ldd #0xFFFF
-1:      eorb 0,x
+1:      eorb 0,x                ; B = table index
         inx
-        bsr shift8
+        ldy #crc_table
+        aby
+        aby
+        tab                     ; new low byte: old high byte ^ T[index] low byte
+        eorb 1,y
+        ldaa 0,y                ; new high byte: T[index] high byte
         dec crc_left
         bne 1b
         eorb #PROTOCOL_VERSION
-        bra shift8
-
-; eight reflected shifts of the CRC register D
-shift8:
-        .rept 8
-        lsrd
-        bcc 2f
-        eora #0x84
-        eorb #0x08
-2:
-        .endr
+        ldy #crc_table
+        aby
+        aby
+        tab
+        eorb 1,y
+        ldaa 0,y
         rts
+
+; T[n]: the CRC register n after eight reflected shifts, computed by the assembler
+crc_table:
+        .set n, 0
+        .rept 256
+        .set c, n
+        .rept 8
+        .set c, (c >> 1) ^ ((c & 1) * 0x8408)
+        .endr
+        .word c
+        .set n, n + 1
+        .endr
