@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 from test_emulator_process import (
     ENV,
     ROOT,
@@ -61,3 +62,10 @@ def test_hc11_refuses_another_baud_rate() -> None:
         timeout=60,
     )
     assert done.returncode == 2 and "9600" in done.stderr
+
+
+def test_demo_needs_the_firmware_line_from_the_emulator() -> None:
+    from bridge.demo import firmware_report
+
+    with pytest.raises(RuntimeError, match="firmware line"):
+        firmware_report("neotaxis emulate: faults injected {}")
