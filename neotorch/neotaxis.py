@@ -128,10 +128,11 @@ def grow_when_required(
     generator: torch.Generator | None,
     device: torch.device | str | None,
     dtype: torch.dtype | None,
+    **options: Any,
 ) -> Clusterer:
-    """:class:`~neotorch.GrowWhenRequired` with ``units`` as its capacity and its other settings' defaults."""
+    """:class:`~neotorch.GrowWhenRequired`, ``units`` as its capacity; ``options`` are its other settings."""
     return GrowWhenRequired(
-        dim, max_units=units, filters=filters, generator=generator, device=device, dtype=dtype
+        dim, max_units=units, filters=filters, generator=generator, device=device, dtype=dtype, **options
     )
 
 
