@@ -154,10 +154,6 @@ class Board:
                     self.illegal_opcodes += 1
                 self.instructions += 1
 
-    def run_for(self, seconds: float) -> None:
-        """Run ``seconds`` of emulated time."""
-        self.run_until(self.cpu.cycles + round(seconds * E_CLOCK_HZ))
-
     @property
     def seconds(self) -> float:
         """Emulated time: E-clock cycles since power-on in seconds."""

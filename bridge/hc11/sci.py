@@ -97,11 +97,6 @@ class Sci:
         self._output = self._output[len(done) :]
         return done
 
-    @property
-    def line_busy(self) -> bool:
-        """Bytes from the host are still queued on the line."""
-        return bool(self._line)
-
     # -- lazy state ----------------------------------------------------------------------------------------
     def sync(self, now: int) -> None:
         self._sync_receive(now)
