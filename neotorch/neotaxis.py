@@ -16,6 +16,11 @@ The novelty of a sensor (section 3 of the paper, with the rules this project add
   without merging, a never-fired neighbour that wins by a hair of noise (or on an exact tie, by the
   lower index) makes a familiar input look brand new. The price: a habituated unit dragged onto a
   new input's prototype makes that input boring sooner.
+* *Vigilance* (per network; the ring SOM's is 0.25): an input farther than ``vigilance`` from the
+  winner's prototype in some component has no unit standing for it, so it is novel (novelty 1, new)
+  whatever the winner's habituation. A ring SOM that has seen only darkness for a long time
+  collapses onto it (every unit is dragged there as some winner's neighbour); a new light is then
+  won by a habituated dark unit and would pass unnoticed.
 * *Novel*: a sensor is novel in a cycle when its novelty exceeds the boredom ``threshold`` (0.4).
 
 The comparator and its bypass:
@@ -113,11 +118,13 @@ class Network:
         tuned: the project's settings of the network's own parameters (``--profile default``); the
             paper profile uses the class defaults, which are the paper's (learning rate 0.25, the
             TKM's kernel width 1).
+        vigilance: the project's vigilance for this network (see :class:`NeotaxisConfig`).
     """
 
     build: _Builder
     lagged: bool
     tuned: Mapping[str, float] = field(default_factory=dict)
+    vigilance: float = 0.0
 
 
 def grow_when_required(
@@ -150,7 +157,7 @@ def _networks() -> dict[str, Network]:
     # width is in reading units: readings lie in [0, 1], where the paper's width of 1 makes every unit's
     # kernel nearly the same (exp(-0.5) to 1) and the winner follows the leaky history, not the input.
     return {
-        "som": Network(make(RingSOM), lagged=True),
+        "som": Network(make(RingSOM), lagged=True, vigilance=0.25),
         "tkm": Network(make(TemporalKohonenMap), lagged=False, tuned={"lr": 0.05, "width": 0.2}),
         "kmeans": Network(make(OnlineKMeans), lagged=True, tuned={"lr": 0.02}),
         "gas": Network(make(NeuralGas), lagged=True),
@@ -192,11 +199,17 @@ class NeotaxisConfig:
             ``tau`` (Stanley's single equation).
         integrator: ``"exact"`` or ``"euler"`` (see :class:`neotorch.Habituation`).
         forgetting: whether units that do not fire recover (Table 1's "forgetting on").
-        neighbour_stimulus: the stimulus given to the winner's ring neighbours' synapses.
+        neighbour_stimulus: the stimulus given to the winner's ring neighbours' synapses (networks
+            without neighbours, K-means and Neural Gas, ignore it).
         resolution: units whose weights lie within this of the winner's in every component (reading
             units; 3/255 is three 8-bit steps) are its *twins*: the novelty is their lowest efficacy
             and the winner is new only if none has fired (see above). Rule of thumb: two to three
             times the sensor noise. 0 switches merging off (the paper's filter as written).
+        vigilance: an input farther than this from the winner's prototype in some component (reading
+            units) is novel and new whatever the winner's habituation; 0 switches it off, ``None``
+            takes the network's tuned value (:attr:`Network.vigilance`; 0 with the paper profile).
+            Rule of thumb: more than the noise and the transients of a known input, less than the
+            swing of a new light (0.4 at 1 m here).
         threshold: the boredom threshold; novelty at or below it is ignored.
         confirm: novel cycles among the last ``span`` a sensor needs to be a candidate (1: the
             paper's comparator as written; ``>= lag`` keeps a change's transitional lag vectors from
@@ -218,6 +231,7 @@ class NeotaxisConfig:
     forgetting: bool = True
     neighbour_stimulus: float = 0.0
     resolution: float = 3.0 / 255.0
+    vigilance: float | None = None
     threshold: float = 0.4
     confirm: int = 6
     span: int = 16
@@ -255,6 +269,7 @@ class NeotaxisConfig:
             confirm=1,
             span=1,
             resolution=0.0,
+            vigilance=0.0,
             tuned_network=False,
             **changes,
         )
@@ -362,6 +377,8 @@ class Neotaxis(nn.Module):
         filters = batch_size if config.shared_filter else batch_size * sensors
         dim = config.lag if spec.lagged else 1
         options = dict(spec.tuned) if config.tuned_network else {}
+        tuned_vigilance = spec.vigilance if config.tuned_network else 0.0
+        self._vigilance = tuned_vigilance if config.vigilance is None else config.vigilance
         clusterer = spec.build(
             units=config.units,
             dim=dim,
@@ -399,7 +416,10 @@ class Neotaxis(nn.Module):
             device=device,
             dtype=dtype,
         )
-        self.filter = NoveltyFilter(clusterer, habituation, neighbour_stimulus=config.neighbour_stimulus)
+        # the neighbours' stimulus applies to networks with a topology (the rings); K-means has none
+        ringed = bool(clusterer.neighbour_table().any())
+        neighbour_stimulus = config.neighbour_stimulus if ringed else 0.0
+        self.filter = NoveltyFilter(clusterer, habituation, neighbour_stimulus=neighbour_stimulus)
         # the filter's two parts, for reading their state (registered as the filter's submodules only)
         self._parts: tuple[Clusterer, Habituation] = (clusterer, habituation)
         # every sensor keeps its own lag vector, also with a shared filter
@@ -466,7 +486,7 @@ class Neotaxis(nn.Module):
     def _classify(self, inputs: Tensor) -> tuple[Tensor, Tensor, Tensor]:
         """One step of the filter bank; novelty and ``new`` merged over the winner's twins."""
         clusterer, habituation = self._parts
-        if self.config.resolution <= 0:
+        if self.config.resolution <= 0 and self._vigilance <= 0:
             out = self.filter(inputs)
             return out.novelty, out.winner, out.new
         weight, efficacy, fired = (
@@ -477,9 +497,17 @@ class Neotaxis(nn.Module):
         out = self.filter(inputs)
         index = out.winner.reshape(-1, 1, 1).expand(-1, 1, weight.shape[-1])
         apart = (weight - weight.gather(1, index)).abs().amax(-1)
-        twins = (apart <= self.config.resolution) & clusterer.active
-        novelty = torch.where(twins, efficacy, torch.full_like(efficacy, math.inf)).amin(-1)
-        return novelty, out.winner, ~(twins & fired).any(-1)
+        if self.config.resolution > 0:
+            twins = (apart <= self.config.resolution) & clusterer.active
+            novelty = torch.where(twins, efficacy, torch.full_like(efficacy, math.inf)).amin(-1)
+            new = ~(twins & fired).any(-1)
+        else:
+            novelty, new = out.novelty, out.new
+        if self._vigilance > 0:
+            mismatch = (inputs - weight.gather(1, index).squeeze(1)).abs().amax(-1) > self._vigilance
+            novelty = torch.where(mismatch, torch.ones_like(novelty), novelty)
+            new = new | mismatch
+        return novelty, out.winner, new
 
     def _dtype(self) -> torch.dtype:
         """The floating point type the filters hold (follows ``.to(dtype)``)."""

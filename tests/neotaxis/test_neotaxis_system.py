@@ -111,6 +111,19 @@ def test_twins_merge_novelty_and_new() -> None:
         assert (round(float(step.novelty[0, 0]), 6), bool(step.new[0, 0])) == expected
 
 
+def test_vigilance_makes_an_input_far_from_its_winner_novel() -> None:
+    for vigilance, expected in ((0.25, (1.0, True)), (0.0, (0.3, False))):
+        system = kmeans_system(resolution=0.0, vigilance=vigilance)
+        clusterer, habituation = system._parts
+        with torch.no_grad():
+            clusterer.weight.copy_(torch.tensor([[[0.1], [0.95], [0.99]]], dtype=torch.float64))
+            clusterer.fired.fill_(True)
+            habituation.efficacy.copy_(torch.tensor([[0.3, 1.0, 1.0]], dtype=torch.float64))
+        step = system(torch.tensor([[0.5]], dtype=torch.float64))  # 0.4 from unit 0, its nearest
+        assert int(step.winner[0, 0]) == 0
+        assert (round(float(step.novelty[0, 0]), 6), bool(step.new[0, 0])) == expected
+
+
 def test_inactive_robots_are_left_exactly_as_they_were() -> None:
     g = torch.Generator().manual_seed(1)
     system = Neotaxis(3, 4, NeotaxisConfig(network="som"), generator=g, dtype=torch.float64)
