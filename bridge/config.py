@@ -29,10 +29,10 @@ Example:
     Traceback (most recent call last):
     ...
     bridge.config.ConfigError: system.threshold: expected a number (float), got 'high' (str)
-    >>> parse_config('[agent]\\nsettel = 1.0\\n')
+    >>> parse_config('[daemon]\\nchekpoint = "run.pt"\\n')
     Traceback (most recent call last):
     ...
-    bridge.config.ConfigError: agent.settel: unknown key; valid keys: turn_rate_dps, turn_speed, settle, scan_on_novelty, scan_pause
+    bridge.config.ConfigError: daemon.chekpoint: unknown key; valid keys: port, baudrate, log, checkpoint, checkpoint_every, seed
 """
 
 from __future__ import annotations
