@@ -1,33 +1,34 @@
-"""The robot's per-cycle step: four lag vectors and four novelty filters, neotorch against plain NumPy.
+"""Benchmark 1, the robot's per-cycle step: four lag vectors and four novelty filters, beside NumPy and the peers.
 
-Per sensor: ``LagVector(6)`` feeding ``NoveltyFilter(RingSOM(12 units, 6-dim, lr 0.25, radius 1),
-Habituation(tau 3.33, alpha 1.05, recovery_tau 150, forgetting on, exact step))``, the four sensors as one call
-with ``filters=4``. The NumPy reference implements the same filter from the paper's equations (its own ring
-table and habituation coefficients, not neotorch's) and is first checked, in float64, to give the same winners,
-``new`` flags and novelty on a stream of simulated light readings. Timings are in float32, one thread.
+Per sensor: ``LagVector(6)`` feeding the paper's filter (:func:`benchmarks.reference.paper_filter`, 12 units,
+6-dim), the four sensors as one call with ``filters=4``, through the public API with input checks on (the path
+users write), and the same without checks. The NumPy reference implements the same lag vectors and filter from
+the paper's equations and is first checked, in float64, to give the same winners, ``new`` flags and novelty on
+a stream of simulated light readings. The peers (MiniSom ``winner`` + ``update``, River ``KMeans`` and
+``HalfSpaceTrees``) step one sensor's lag vectors, one sample per call. Timings are in float32, one thread,
+every case called with grad mode on and again inside one ``torch.no_grad()`` per batch of calls (as an agent
+loop runs), all interleaved round-robin.
 """
 
 from __future__ import annotations
 
 import argparse
-import itertools
-import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
-import numpy.typing as npt
 import torch
 
-from benchmarks.timing import median_seconds
-from neotorch import Habituation, LagVector, NoveltyFilter, RingSOM
+from benchmarks import peers
+from benchmarks.reference import Array, NumpyFilter, check_same, paper_filter
+from benchmarks.report import Result, Target
+from benchmarks.timing import cycling, median_seconds
+from neotorch import LagVector, NoveltyFilter
 
 SENSORS = 4
 UNITS = 12
 LENGTH = 6
-LR = 0.25
-TAU, ALPHA, RECOVERY_TAU, Y0 = 3.33, 1.05, 150.0, 1.0
+CHECK_STEPS = 3000
 
-Array = npt.NDArray[np.float64]
 
 
 def light_readings(steps: int, seed: int = 0) -> Array:
@@ -44,132 +45,108 @@ def light_readings(steps: int, seed: int = 0) -> Array:
     return np.clip(np.round(out * 255), 0, 255) / 255
 
 
-class NumpyRobotFilter:
-    """The same four-sensor filter in plain NumPy: the reference."""
+class NumpyRobotFilter(NumpyFilter):
+    """The reference filter behind NumPy lag vectors (newest reading first, primed with the first reading)."""
 
     def __init__(self, weight: Array) -> None:
-        self.weight = weight.copy()
-        filters, units, _ = weight.shape
-        apart = np.abs(np.arange(units)[:, None] - np.arange(units)[None, :])
-        ring = np.minimum(apart, units - apart) <= 1
-        self.rates = (LR * ring)[:, :, None].astype(weight.dtype)
-        winner_decay, rest_decay = math.exp(-ALPHA / TAU), math.exp(-ALPHA / RECOVERY_TAU)
-        self.decay = np.full((units, units), rest_decay, dtype=weight.dtype)
-        np.fill_diagonal(self.decay, winner_decay)
-        self.offset = np.full((units, units), Y0 * (1 - rest_decay), dtype=weight.dtype)
-        np.fill_diagonal(self.offset, (Y0 - 1 / ALPHA) * (1 - winner_decay))
-        self.efficacy = np.full((filters, units), Y0, dtype=weight.dtype)
-        self.fired = np.zeros((filters, units), dtype=bool)
-        self.window = np.zeros((filters, LENGTH), dtype=weight.dtype)
+        super().__init__(weight)
+        self.window = np.zeros((weight.shape[0], LENGTH), dtype=weight.dtype)
         self.primed = False
-        self.rows = np.arange(filters)
-
-    def step(self, reading: Array) -> tuple[Array, npt.NDArray[np.intp], npt.NDArray[np.bool_]]:
-        diff, d2 = self.distances(reading)
-        return self.learn(diff, d2.argmin(1))
 
     def distances(self, reading: Array) -> tuple[Array, Array]:
-        """Push ``reading`` into the lag vectors; ``(x - w, ||x - w||^2)`` for every unit."""
+        """Push ``reading`` ``(filters,)`` into the lag vectors; ``(x - w, ||x - w||^2)`` for every unit."""
         if self.primed:
             self.window = np.concatenate((reading[:, None], self.window[:, :-1]), axis=1)
         else:
             self.window = np.repeat(reading[:, None], LENGTH, axis=1)
             self.primed = True
-        diff = self.window[:, None, :] - self.weight
-        return diff, np.einsum("fud,fud->fu", diff, diff)
-
-    def learn(
-        self, diff: Array, winner: npt.NDArray[np.intp]
-    ) -> tuple[Array, npt.NDArray[np.intp], npt.NDArray[np.bool_]]:
-        """Report the winner's novelty and ``new`` flag, then learn and habituate."""
-        novelty = self.efficacy[self.rows, winner]
-        new = ~self.fired[self.rows, winner]
-        self.fired[self.rows, winner] = True
-        self.weight += self.rates[winner] * diff
-        self.efficacy *= self.decay[winner]
-        self.efficacy += self.offset[winner]
-        return novelty, winner, new
+        return super().distances(self.window)
 
 
 class TorchRobotFilter:
-    """The four-sensor filter built from neotorch modules."""
+    """The four-sensor filter built from neotorch modules, stepped through their public calls."""
 
     def __init__(self, filters: int, dtype: torch.dtype, *, validate: bool) -> None:
-        generator = torch.Generator().manual_seed(0)
         self.lag = LagVector(LENGTH, filters, dtype=dtype)
-        self.filter = NoveltyFilter(
-            RingSOM(UNITS, LENGTH, LR, radius=1, filters=filters, generator=generator, dtype=dtype),
-            Habituation(UNITS, tau=TAU, alpha=ALPHA, recovery_tau=RECOVERY_TAU, filters=filters, dtype=dtype),
-        )
+        self.filter: NoveltyFilter = paper_filter(UNITS, LENGTH, filters, dtype)
         self.validate = validate
 
-    def step(self, reading: torch.Tensor) -> object:
-        return self.filter(self.lag(reading, validate=self.validate), validate=self.validate)
+    def step(self, reading: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        return tuple(self.filter(self.lag(reading, validate=self.validate), validate=self.validate))
 
 
-def check_same_filter(steps: int = 3000) -> int:
-    """Raise SystemExit unless neotorch and the reference agree step by step, in float64.
-
-    Ring neighbours converge onto the winner's prototype, so some distances tie to within rounding, and the
-    two implementations sum the six squared differences in different orders. Where the winners differ only
-    between units whose reference distances agree to 1e-12 relative, the reference follows neotorch's choice;
-    returns how many such ties there were.
-    """
-    readings = light_readings(steps, seed=1)
+def check_same_filter(steps: int = CHECK_STEPS) -> int:
+    """Raise SystemExit unless neotorch and the reference agree step by step, in float64; returns the ties
+    decided by rounding (see :func:`benchmarks.reference.check_same`)."""
     ours = TorchRobotFilter(SENSORS, torch.float64, validate=True)
     reference = NumpyRobotFilter(ours.filter.clusterer.weight.numpy())
-    ties = 0
-    for t, reading in enumerate(readings):
-        result = ours.step(torch.from_numpy(reading))
-        assert isinstance(result, tuple)
-        diff, d2 = reference.distances(reading)
-        winner = result[1].numpy()
-        own = d2.argmin(1)
-        rows = reference.rows
-        tied = np.isclose(d2[rows, winner], d2[rows, own], rtol=1e-12, atol=0)
-        if not np.all(tied):
-            raise SystemExit(f"robot_step: neotorch and the NumPy reference choose different winners at step {t}")
-        ties += int(np.sum(winner != own))
-        novelty, _, new = reference.learn(diff, winner)
-        if not (np.array_equal(result[2].numpy(), new) and np.allclose(result[0].numpy(), novelty, rtol=0, atol=1e-12)):
-            raise SystemExit(f"robot_step: neotorch and the NumPy reference disagree at step {t}")
-    return ties
+    return check_same("robot_step", ours.step, reference, light_readings(steps, seed=1))
 
 
-def main(argv: Sequence[str] = ()) -> None:
-    """Check against the reference, then print the timing table (no flags of its own)."""
-    argparse.ArgumentParser(prog="python -m benchmarks robot_step", description=__doc__).parse_args(list(argv))
+def run(quick: bool = False) -> Result:
+    """Check against the reference, then time every case; the table is per call and per sample."""
     torch.set_num_threads(1)
-    ties = check_same_filter()
+    ties = check_same_filter(1000 if quick else CHECK_STEPS)
     readings = light_readings(4096, seed=2).astype(np.float32)
-    cases = {}
+    cases: dict[str, Callable[[], object]] = {}
+    samples: dict[str, int] = {}
     for filters in (SENSORS, 1):
+        plural = "s" if filters > 1 else ""
         stream = [torch.from_numpy(r[:filters].copy()) for r in readings]
         for validate in (True, False):
             model = TorchRobotFilter(filters, torch.float32, validate=validate)
-            inputs = itertools.cycle(stream)
-            label = f"neotorch, {filters} filter{'s' if filters > 1 else ''}, validate={validate}"
-            cases[label, filters] = lambda model=model, inputs=inputs: model.step(next(inputs))
-        reference = NumpyRobotFilter(TorchRobotFilter(filters, torch.float32, validate=False)
-                                     .filter.clusterer.weight.numpy().astype(np.float32))
-        rows = itertools.cycle([r[:filters].copy() for r in readings])
-        label = f"NumPy reference, {filters} filter{'s' if filters > 1 else ''}"
-        cases[label, filters] = lambda reference=reference, rows=rows: reference.step(next(rows))
-    # every case twice, interleaved: called with grad mode on, and inside one torch.no_grad() per batch of
-    # calls, as an agent loop runs (the modules then skip entering no_grad themselves)
-    plain = {label: case for (label, _), case in cases.items()}
+            label = f"neotorch, {filters} filter{plural}, {'checked' if validate else 'bare (validate=False)'}"
+            cases[label] = cycling(model.step, stream)
+            samples[label] = filters
+        weight = TorchRobotFilter(filters, torch.float32, validate=False).filter.clusterer.weight.numpy()
+        label = f"NumPy reference, {filters} filter{plural}"
+        cases[label] = cycling(NumpyRobotFilter(weight).step, [r[:filters].copy() for r in readings])
+        samples[label] = filters
+    lags = np.stack([np.roll(readings[:, 0], k) for k in range(LENGTH)], axis=1)  # one sensor's lag vectors
+    peer_cases = {
+        "MiniSom 1x12 winner + update": peers.minisom_step(UNITS, lags.astype(np.float64)),
+        "River KMeans(12) learn_one + predict_one": peers.river_kmeans_step(UNITS, lags),
+        "River HalfSpaceTrees score_one + learn_one": peers.river_half_space_trees_step(lags),
+    }
+    calls, rounds = (200, 7) if quick else (500, 21)
     timed = median_seconds(
-        {**plain, **{f"{label} (no_grad)": case for label, case in plain.items()}},
-        around={f"{label} (no_grad)": torch.no_grad for label in plain},
+        {**cases, **{f"{label} (no_grad)": case for label, case in cases.items()}, **peer_cases},
+        calls=calls, rounds=rounds, warmup=200,
+        around={f"{label} (no_grad)": torch.no_grad for label in cases},
+    )  # fmt: skip
+    result = Result(
+        "robot_step",
+        f"LagVector({LENGTH}) + NoveltyFilter(RingSOM({UNITS} units, {LENGTH}-dim), Habituation), float32",
+        ["case", "us / call", "us / sample", "no_grad: us / call", "no_grad: us / sample"],
     )
-    grad_on = {label: timed[label] for label in plain}
-    grad_off = {label: timed[f"{label} (no_grad)"] for label in plain}
-    print(f"robot_step: LagVector({LENGTH}) + NoveltyFilter(RingSOM({UNITS} units, {LENGTH}-dim), Habituation), "
-          f"torch {torch.__version__}, NumPy {np.__version__}, 1 thread")
-    print(f"checked against the reference over 3000 steps, float64: same winners, new flags and novelty "
-          f"({ties} winners decided by rounding between tied units)")
-    print("microseconds, medians of round-robin rounds; called with grad mode on, and inside one torch.no_grad()")
-    print(f"{'case':<40} {'per call':>9} {'per sample':>11} {'no_grad: call':>14} {'per sample':>11}")
-    for label, filters in cases:
-        on, off = grad_on[label] * 1e6, grad_off[label] * 1e6
-        print(f"{label:<40} {on:>9.2f} {on / filters:>11.2f} {off:>14.2f} {off / filters:>11.2f}")
+    for label, case_samples in samples.items():
+        on, off = timed[label] * 1e6, timed[f"{label} (no_grad)"] * 1e6
+        result.rows.append([label, on, on / case_samples, off, off / case_samples])
+    for label in peer_cases:
+        result.rows.append([label, timed[label] * 1e6, timed[label] * 1e6, "", ""])
+    fastest = min(peer_cases, key=timed.__getitem__)
+    ours = timed[f"neotorch, {SENSORS} filters, checked"] / SENSORS
+    result.notes += [
+        "torch threads 1; NumPy and the peers single-threaded (elementwise and pure-Python code)",
+        (f"checked against the NumPy reference over {1000 if quick else CHECK_STEPS} steps in float64: same winners, "
+        f"new flags and novelty ({ties} winners decided by rounding between tied units)"),
+        (f"medians of {rounds} round-robin rounds of {calls} calls; 'no_grad': the calls run inside one "
+        "torch.no_grad() per batch of calls"),
+        f"fastest peer: {fastest}, {timed[fastest] * 1e6:.1f} us / sample",
+    ]
+    result.targets.append(Target(f"neotorch {SENSORS}-filter step (checked, public API) per sample / fastest peer",
+                                 ours / timed[fastest], 0.5, aim=0.3))  # fmt: skip
+    return result
+
+
+def main(argv: Sequence[str] = ()) -> None:
+    """Print the table (``--quick``: fewer rounds)."""
+    parser = argparse.ArgumentParser(prog="python -m benchmarks robot_step", description=__doc__)
+    parser.add_argument("--quick", action="store_true")
+    print(run(parser.parse_args(list(argv)).quick).text())
+
+
+if __name__ == "__main__":
+    import sys
+
+    main(sys.argv[1:])

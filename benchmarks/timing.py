@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import contextlib
+import itertools
 import statistics
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from contextlib import AbstractContextManager
+from typing import TypeVar
+
+T = TypeVar("T")
 
 
 def median_seconds(
@@ -41,3 +45,9 @@ def median_seconds(
         for name in cases:
             samples[name].append(batch(name, calls) / calls)
     return {name: statistics.median(values) for name, values in samples.items()}
+
+
+def cycling(step: Callable[[T], object], items: Iterable[T]) -> Callable[[], object]:
+    """A case for :func:`median_seconds`: each call steps on the next of ``items``, round and round."""
+    inputs = itertools.cycle(items)
+    return lambda: step(next(inputs))

@@ -246,6 +246,11 @@ class Clusterer(nn.Module):
         return score.argmin(1)
 
 
+#: the size ``units * dim`` from which a :class:`PrototypeClusterer` moves only the rows that learn (measured in
+#: ``benchmarks/large_filters.py``: at 12 x 6 the full update is cheaper, at 100 x 64 the sparse one)
+SPARSE_FROM = 2048
+
+
 class PrototypeClusterer(Clusterer):
     r"""Competitive learning with a rate table indexed by the winner (ring SOM, online K-means, TKM).
 
@@ -259,6 +264,13 @@ class PrototypeClusterer(Clusterer):
     choose the winner and the direction of the move differently (the Temporal Kohonen Map does) and keep the
     table, which also gives :meth:`neighbour_table` and :meth:`neighbours`.
 
+    **Sparse update.** Where every winner moves the same number of units, few of many (``4 * moved <= units``),
+    and the filter is large (``units * dim >= SPARSE_FROM``), :meth:`_move` updates only the rows that move:
+    it gathers them, applies the same ``addcmul`` to them, and writes them back. The rows that move get the same
+    bits as from the full update, and the others are left exactly as they were (the full update adds
+    ``0 * (x - w)``, which changes no finite weight), so the two paths give identical weights; at 1000 x 512 the
+    sparse one skips a multiply-add over the whole table.
+
     Args:
         units, dim, filters, generator, device, dtype: as for :class:`Clusterer`.
         neighbourhood: ``(units, units)`` bool, ``[k, i]`` True where unit ``i`` learns when ``k`` wins
@@ -268,6 +280,9 @@ class PrototypeClusterer(Clusterer):
 
     _rates: Tensor
     _neighbours: Tensor
+    _moving: Tensor
+    _first_row: Tensor
+    _moving_rates: Tensor
 
     def __init__(
         self,
@@ -292,6 +307,15 @@ class PrototypeClusterer(Clusterer):
         eye = torch.eye(units, dtype=torch.bool, device=self.weight.device)
         self.register_buffer("_neighbours", learns & ~eye, persistent=False)
         self.register_buffer("_rates", self._rate_table(), persistent=False)
+        moved = learns.sum(1)
+        self._sparse = units * dim >= SPARSE_FROM and bool((moved == moved[0]).all()) and 4 * int(moved[0]) <= units
+        # for the sparse update (empty without it): the units each winner moves (units, moved), the first row
+        # of each filter in weight viewed as (filters * units, dim), and the moved units' rates (units, moved, 1)
+        moving = learns.nonzero()[:, 1].view(units, -1) if self._sparse else learns.new_empty(units, 0).long()
+        self.register_buffer("_moving", moving, persistent=False)
+        first_row = torch.arange(filters, device=self.weight.device).mul_(units).unsqueeze(1)
+        self.register_buffer("_first_row", first_row, persistent=False)
+        self.register_buffer("_moving_rates", self._moving_rate_table(), persistent=False)
 
     def _rate_table(self) -> Tensor:
         """``(units, units, 1)``: ``lr`` where a unit learns with the winner (row), in ``weight``'s dtype."""
@@ -302,7 +326,12 @@ class PrototypeClusterer(Clusterer):
         # the rates are derived: recompute them in the new dtype rather than round the old ones
         super()._apply(fn, recurse)  # type: ignore[no-untyped-call]  # torch leaves _apply unannotated
         self._rates = self._rate_table()
+        self._moving_rates = self._moving_rate_table()
         return self
+
+    def _moving_rate_table(self) -> Tensor:
+        """``(units, moved, 1)``: the rates of the units each winner moves (sparse update), from ``_rates``."""
+        return self._rates.squeeze(2).gather(1, self._moving).unsqueeze(2)
 
     def neighbour_table(self) -> Tensor:
         return self._neighbours
@@ -314,8 +343,22 @@ class PrototypeClusterer(Clusterer):
         diff, d2 = squared_distances(x, self.weight)
         winner = self._best(d2, largest=False)
         if self.training:
-            self.weight.addcmul_(self._rates.index_select(0, winner), diff)
+            self._move(winner, diff)
         return winner, self._no_units
+
+    def _move(self, winner: Tensor, direction: Tensor) -> None:
+        """``w_i += R[k, i] * direction_i`` in place for each filter's winner ``k`` (``direction``: like ``weight``).
+
+        Only the rows that move are touched where the sparse update applies (see the class docstring).
+        """
+        if not self._sparse:
+            self.weight.addcmul_(self._rates.index_select(0, winner), direction)
+            return
+        rows = self._moving.index_select(0, winner).add_(self._first_row).view(-1)
+        rates = self._moving_rates.index_select(0, winner).view(-1, 1)
+        weight = self.weight.view(-1, self.dim)
+        moved = torch.addcmul(weight.index_select(0, rows), rates, direction.reshape(-1, self.dim).index_select(0, rows))
+        weight.index_copy_(0, rows, moved)
 
     def _winner(self, x: Tensor) -> Tensor:
         return self._best(squared_distances(x, self.weight)[1], largest=False)

@@ -115,7 +115,7 @@ class TemporalKohonenMap(PrototypeClusterer):
         diff, kernel = self._kernel(x)
         winner = self._best(self.activity.mul_(self.gamma).add_(kernel), largest=True)
         self.trace.mul_(self.gamma).add_(diff)
-        self.weight.addcmul_(self._rates.index_select(0, winner), self.trace)
+        self._move(winner, self.trace)
         return winner, self._no_units
 
     def _winner(self, x: Tensor) -> Tensor:
