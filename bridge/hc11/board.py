@@ -103,10 +103,13 @@ class Board:
         ]
         # the ones with events or interrupts; the others are synced when their registers are touched
         self._active: list[Peripheral] = [self.timer, self.sci, self.cop]
-        self._registers: dict[int, tuple[Peripheral, Reader | None, Writer | None]] = {}
+        # an access to these may change an interrupt or the next event; COPRST only moves the COP's
+        # deadline later, and the A/D and the ports raise no interrupts
+        eventful = (self.timer, self.sci, self.option)
+        self._registers: dict[int, tuple[Peripheral, Reader | None, Writer | None, bool]] = {}
         for peripheral in self._peripherals:
             for offset, (read, write) in peripheral.registers().items():
-                self._registers[offset] = (peripheral, read, write)
+                self._registers[offset] = (peripheral, read, write, peripheral in eventful)
         self.cpu.on_read(REGISTER_BASE, REGISTER_END, self._read_register)
         self.cpu.on_write(REGISTER_BASE, REGISTER_END, self._write_register)
         self.cpu.on_write(EPROM_START, 0xFFFF, self._write_eprom)
@@ -213,24 +216,31 @@ class Board:
     # -- memory hooks ---------------------------------------------------------------------------------------
     def _read_register(self, address: int) -> int:
         entry = self._registers.get(address - REGISTER_BASE)
-        if entry is None or entry[1] is None:
+        if entry is None:
             return int(self.cpu.mem[address])
-        peripheral, read = entry[0], entry[1]
+        peripheral, read, _, eventful = entry
+        if read is None:
+            return int(self.cpu.mem[address])
         now = self.cpu.cycles
         peripheral.sync(now)
-        self._next_event = 0
+        if eventful:
+            self._next_event = 0
         return int(read(now))
 
     def _write_register(self, address: int, value: int) -> None:
         entry = self._registers.get(address - REGISTER_BASE)
-        if entry is None or entry[2] is None:
+        if entry is None:
             self.cpu.mem[address] = value
             return
-        peripheral, write = entry[0], entry[2]
+        peripheral, _, write, eventful = entry
+        if write is None:
+            self.cpu.mem[address] = value
+            return
         now = self.cpu.cycles
         peripheral.sync(now)
         write(now, value)
-        self._next_event = 0
+        if eventful:
+            self._next_event = 0
 
     def _write_eprom(self, address: int, value: int) -> None:
         self.rom_writes += 1
