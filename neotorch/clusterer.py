@@ -177,6 +177,14 @@ class Clusterer(nn.Module):
 
     def _step(self, x: Tensor) -> ClusterStep:
         """:meth:`step` without the input checks and the no-grad context (for callers that provide both)."""
+        winner, new, reinitialised = self._advance(x)
+        return ClusterStep(winner, new, self.neighbours(winner), reinitialised)
+
+    def _advance(self, x: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """:meth:`_step` without looking up the neighbours: ``(winner, new, reinitialised)``.
+
+        For callers that tabulate what they need of the topology per winner (a novelty filter of fixed topology).
+        """
         winner, reinitialised = self._learn(x)
         index = winner.unsqueeze(1)
         new = self.fired.gather(1, index).squeeze(1).logical_not_()
@@ -184,7 +192,24 @@ class Clusterer(nn.Module):
             if self.grows:
                 self.fired.logical_and_(reinitialised.logical_not())
             self.fired.scatter_(1, index, True)
-        return ClusterStep(winner, new, self.neighbours(winner), reinitialised)
+        return winner, new, reinitialised
+
+    def _learn_sequence(self, xs: Tensor) -> tuple[Tensor, Tensor]:
+        """Training steps over ``xs`` ``(T, filters, dim)`` of a clusterer of fixed size: ``(winner, new)``, ``(T, filters)``.
+
+        The same results and final state as ``T`` calls of :meth:`_advance`, with fewer ops: the weights learn
+        step by step (:meth:`_learn`), while the ``fired`` bookkeeping, which depends only on the winners, is
+        done once for the stream. A winner is new at step ``t`` when it had not fired before the stream and
+        ``t`` is its first win in the stream. Requires ``self.training`` and ``not self.grows``.
+        """
+        winner = torch.stack([self._learn(x)[0] for x in xs])
+        steps = len(xs)
+        by_filter = winner.t()
+        when = torch.arange(steps, device=winner.device).expand_as(by_filter)
+        first = torch.full_like(self.fired, steps, dtype=torch.long).scatter_reduce_(1, by_filter, when, "amin")
+        new = first.gather(1, by_filter).eq_(when).logical_and_(self.fired.gather(1, by_filter).logical_not_())
+        self.fired.logical_or_(first < steps)
+        return winner, new.t().contiguous()
 
     @without_grad
     def winner(self, x: Tensor, *, validate: bool = True) -> Tensor:

@@ -213,6 +213,23 @@ class Habituation(nn.Module):
             self.efficacy.clamp_(0.0, self.y0)
         return self.efficacy
 
+    def advance_sequence(self, decay: Tensor, offset: Tensor, *, clamp: bool) -> Tensor:
+        """:meth:`advance` for ``T`` steps in a row, from ``(T, filters, units)`` coefficients; returns the efficacy
+        *before* each step, ``(T, filters, units)``, and leaves ``efficacy`` after the last.
+
+        The same arithmetic as ``T`` calls of :meth:`advance`, one multiply-add (and the clamp) per step, written
+        into one history tensor.
+        """
+        history = self.efficacy.new_empty((len(decay) + 1, *self.efficacy.shape))
+        history[0].copy_(self.efficacy)
+        states = history.unbind(0)
+        for before, after, m, q in zip(states, states[1:], decay.unbind(0), offset.unbind(0), strict=False):
+            torch.addcmul(q, before, m, out=after)
+            if clamp:
+                after.clamp_(0.0, self.y0)
+        self.efficacy.copy_(states[-1])
+        return history[:-1]
+
     def extra_repr(self) -> str:
         recovery = "" if self.recovery_tau is None else f", recovery_tau={self.recovery_tau}"
         return (

@@ -13,6 +13,9 @@ from neotorch._validation import check_input, check_non_negative
 from neotorch.clusterer import Clusterer
 from neotorch.habituation import Habituation
 
+#: elements per ``(chunk, filters, units)`` table in :meth:`NoveltyFilter.forward_sequence` (bounds its memory)
+SEQUENCE_CHUNK = 1 << 20
+
 
 class NoveltyResult(NamedTuple):
     """What a :class:`NoveltyFilter` reports for one input (or, from ``forward_sequence``, stacked over time).
@@ -138,6 +141,8 @@ class NoveltyFilter(nn.Module):
         """:meth:`forward` over a recorded stream ``xs`` ``(T, filters, dim)``; results stacked to ``(T, filters)``.
 
         Exactly the same results and final state as ``T`` calls of :meth:`forward`; the input is checked once.
+        In training, with a clusterer of fixed size, the clusterer runs over a chunk of the stream and then the
+        synapses do (neither reads the other's state): the same arithmetic in about half the ops per step.
         """
         clusterer = self.clusterer
         if validate:
@@ -147,8 +152,7 @@ class NoveltyFilter(nn.Module):
                 raise ValueError(f"NoveltyFilter sequence: expected a tensor of shape {expected}, got {got}")
             shape = (xs.shape[0], clusterer.filters, clusterer.dim)
             check_input("NoveltyFilter sequence", xs, shape, "(T, filters, dim)", clusterer.weight)
-        results = [self._step(x) for x in xs]
-        if not results:
+        if len(xs) == 0:
             filters = clusterer.filters
             efficacy = self.habituation.efficacy
             return NoveltyResult(
@@ -156,7 +160,25 @@ class NoveltyFilter(nn.Module):
                 torch.empty(0, filters, dtype=torch.long, device=efficacy.device),
                 torch.empty(0, filters, dtype=torch.bool, device=efficacy.device),
             )
-        return NoveltyResult(*(torch.stack(column) for column in zip(*results, strict=True)))
+        if not self.training or clusterer.grows:
+            results = [self._step(x) for x in xs]
+            return NoveltyResult(*(torch.stack(column) for column in zip(*results, strict=True)))
+        # fixed topology, training: the clusterer and the synapses do not read each other's state, so each runs
+        # over a chunk of the stream in turn (the same arithmetic as step by step, in fewer ops per step); the
+        # chunk bounds the (chunk, filters, units) coefficient tables to about SEQUENCE_CHUNK elements each
+        chunk = max(1, SEQUENCE_CHUNK // (clusterer.filters * clusterer.units))
+        parts = [self._learn_sequence(xs[start : start + chunk]) for start in range(0, len(xs), chunk)]
+        return NoveltyResult(*(torch.cat(column) for column in zip(*parts, strict=True)))
+
+    def _learn_sequence(self, xs: Tensor) -> NoveltyResult:
+        """Training steps of a filter of fixed topology over ``xs`` ``(T, filters, dim)``, results ``(T, filters)``."""
+        winner, new = self.clusterer._learn_sequence(xs)
+        steps, filters = winner.shape
+        flat = winner.view(-1)
+        decay = self._decay_table.index_select(0, flat).view(steps, filters, -1)
+        offset = self._offset_table.index_select(0, flat).view(steps, filters, -1)
+        before = self.habituation.advance_sequence(decay, offset, clamp=self._clamp)
+        return NoveltyResult(before.gather(2, winner.unsqueeze(2)).squeeze(2), winner, new)
 
     def reset_state(self) -> None:
         """Restore every synapse to ``y0`` and the clusterer's running state (``fired`` and the like)."""
@@ -166,22 +188,22 @@ class NoveltyFilter(nn.Module):
     def _step(self, x: Tensor) -> NoveltyResult:
         if not self.training:
             return self._score(x)
-        step = self.clusterer._step(x)
         habituation = self.habituation
         efficacy = habituation.efficacy
-        if self.clusterer.grows:  # a (re)initialised unit starts afresh, before it is read and habituates
-            efficacy.masked_fill_(step.reinitialised, habituation.y0)
-        novelty = efficacy.gather(1, step.winner.unsqueeze(1)).squeeze(1)
-        if self.clusterer.grows:
-            stimulus = step.neighbours.to(efficacy.dtype).mul_(self.neighbour_stimulus)
-            stimulus.scatter_(1, step.winner.unsqueeze(1), 1.0)
-            habituation.advance(*habituation.coefficients(stimulus), clamp=self._clamp)
-        else:
+        if not self.clusterer.grows:  # the neighbours are in the tables: no per-step look-up
+            winner, new, _ = self.clusterer._advance(x)
+            novelty = efficacy.gather(1, winner.unsqueeze(1)).squeeze(1)
             habituation.advance(
-                self._decay_table.index_select(0, step.winner),
-                self._offset_table.index_select(0, step.winner),
-                clamp=self._clamp,
+                self._decay_table.index_select(0, winner), self._offset_table.index_select(0, winner), clamp=self._clamp
             )
+            return NoveltyResult(novelty, winner, new)
+        step = self.clusterer._step(x)
+        # a (re)initialised unit starts afresh, before it is read and habituates
+        efficacy.masked_fill_(step.reinitialised, habituation.y0)
+        novelty = efficacy.gather(1, step.winner.unsqueeze(1)).squeeze(1)
+        stimulus = step.neighbours.to(efficacy.dtype).mul_(self.neighbour_stimulus)
+        stimulus.scatter_(1, step.winner.unsqueeze(1), 1.0)
+        habituation.advance(*habituation.coefficients(stimulus), clamp=self._clamp)
         return NoveltyResult(novelty, step.winner, step.new)
 
     def _score(self, x: Tensor) -> NoveltyResult:

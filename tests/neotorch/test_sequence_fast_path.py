@@ -1,0 +1,50 @@
+"""forward_sequence's chunked path (clusterer over a chunk, then the synapses) equals forward step by step, bit for bit."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from neotorch import Clusterer, Habituation, NoveltyFilter, OnlineKMeans, RingSOM, TemporalKohonenMap
+from neotorch import novelty_filter as module
+
+
+def build(kind: str, dtype: torch.dtype, *, alpha: float) -> NoveltyFilter:
+    generator = torch.Generator().manual_seed(4)
+    clusterer: Clusterer
+    if kind == "som":
+        clusterer = RingSOM(8, 3, filters=5, generator=generator, dtype=dtype)
+    elif kind == "kmeans":
+        clusterer = OnlineKMeans(8, 3, filters=5, generator=generator, dtype=dtype)
+    else:
+        clusterer = TemporalKohonenMap(8, 3, filters=5, generator=generator, dtype=dtype)
+    habituation = Habituation(8, tau=2.0, alpha=alpha, recovery_tau=30.0, filters=5, dtype=dtype)
+    return NoveltyFilter(clusterer, habituation, neighbour_stimulus=0.0 if kind == "kmeans" else 0.4)
+
+
+@pytest.mark.parametrize("kind", ["som", "kmeans", "tkm"])
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+@pytest.mark.parametrize("alpha", [1.05, 0.5])  # 0.5: the resting level is negative, the clamp acts
+def test_chunked_sequence_equals_steps(
+    kind: str, dtype: torch.dtype, alpha: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(module, "SEQUENCE_CHUNK", 5 * 8 * 7)  # chunks of 7 steps: 61 steps in 9 chunks
+    stepped, chunked = build(kind, dtype, alpha=alpha), build(kind, dtype, alpha=alpha)
+    warm = torch.rand(6, 5, 3, generator=torch.Generator().manual_seed(1), dtype=dtype)
+    for x in warm:  # some units have fired before the stream
+        stepped(x), chunked(x)
+    xs = torch.rand(61, 5, 3, generator=torch.Generator().manual_seed(2), dtype=dtype)
+    one_by_one = [stepped(x) for x in xs]
+    sequence = chunked.forward_sequence(xs)
+    for field in range(3):
+        assert torch.equal(sequence[field], torch.stack([r[field] for r in one_by_one]))
+    assert bool(sequence.new.any()) and not bool(sequence.new.all())
+    for (name, a), (_, b) in zip(stepped.named_buffers(), chunked.named_buffers(), strict=True):
+        assert torch.equal(a, b), name
+
+
+def test_eval_sequence_changes_nothing() -> None:
+    nf = build("som", torch.float64, alpha=1.05).eval()
+    before = {name: b.clone() for name, b in nf.named_buffers()}
+    nf.forward_sequence(torch.rand(20, 5, 3, dtype=torch.float64))
+    assert all(torch.equal(before[name], b) for name, b in nf.named_buffers())
