@@ -62,7 +62,8 @@ class Rig:
         for at, byte in self.robot.take_timed_output():
             self.received.extend((at, frame) for frame in self.decoder.feed(bytes([byte]), now=at))
 
-    def messages(self, kind: type[Message] | tuple[type[Message], ...] = object) -> list[Message]:  # type: ignore[assignment]
+    def messages(self, kind: type = object) -> list[Message]:
+        """The messages received so far (of the class ``kind``), oldest first."""
         return [frame.message for _, frame in self.received if isinstance(frame.message, kind)]
 
     def sensors(self) -> list[Sensors]:
