@@ -7,6 +7,9 @@ import math
 import torch
 from torch import Tensor
 
+#: inputs of at most this many elements are checked for finiteness in Python (cheaper than a torch reduction)
+SMALL_INPUT = 64
+
 
 def check_input(
     name: str, value: object, shape: tuple[int, ...], axes: str, like: Tensor, *, minimum: float | None = None
@@ -49,9 +52,11 @@ def check_input(
     if value.device != like.device:
         raise ValueError(f"{name}: expected a tensor on {like.device}, got one on {value.device}")
     # one reduction: a NaN or an infinity makes the sum non-finite (so do values whose sum overflows, which
-    # would overflow the squared distances too)
+    # would overflow the squared distances too); a small input (a robot's readings) is summed in Python, one
+    # op instead of a reduction and a read-back
     plain = value.detach() if value.requires_grad else value
-    if not math.isfinite(float(torch.sum(plain))):
+    total = sum(plain.reshape(-1).tolist()) if plain.numel() <= SMALL_INPUT else float(torch.sum(plain))
+    if not math.isfinite(total):
         raise ValueError(f"{name}: expected finite values, got NaN or infinite values (or a sum that overflows)")
     if minimum is not None and float(torch.min(plain)) < minimum:
         raise ValueError(f"{name}: expected values >= {minimum}, got {float(torch.min(plain))}")

@@ -138,6 +138,8 @@ class Clusterer(nn.Module):
     fired: Tensor
     active: Tensor
     _no_units: Tensor
+    _first_slot: Tensor
+    _all_true: Tensor
 
     def __init__(
         self,
@@ -161,6 +163,11 @@ class Clusterer(nn.Module):
         self.register_buffer(
             "_no_units", torch.zeros(filters, units, dtype=torch.bool, device=device), persistent=False
         )
+        # slots: a unit's flat index in a (filters, units) table, filter * units + unit (see _advance)
+        self.register_buffer(
+            "_first_slot", torch.arange(filters, device=device).mul_(units), persistent=False
+        )
+        self.register_buffer("_all_true", torch.ones(filters, dtype=torch.bool, device=device), persistent=False)
 
     # ----------------------------------------------------------------------------------------- public API
 
@@ -177,22 +184,25 @@ class Clusterer(nn.Module):
 
     def _step(self, x: Tensor) -> ClusterStep:
         """:meth:`step` without the input checks and the no-grad context (for callers that provide both)."""
-        winner, new, reinitialised = self._advance(x)
+        winner, _, new, reinitialised = self._advance(x)
         return ClusterStep(winner, new, self.neighbours(winner), reinitialised)
 
-    def _advance(self, x: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-        """:meth:`_step` without looking up the neighbours: ``(winner, new, reinitialised)``.
+    def _advance(self, x: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """:meth:`_step` without looking up the neighbours: ``(winner, slot, new, reinitialised)``.
 
-        For callers that tabulate what they need of the topology per winner (a novelty filter of fixed topology).
+        ``slot`` ``(filters,)`` is each winner's flat index into a ``(filters, units)`` table
+        (``filter * units + winner``), for ``take``/``put_``, which cost fewer ops than ``gather``/``scatter_``
+        along a dimension; a novelty filter of fixed topology reads its synapses with it, and tabulates the
+        topology per winner instead of looking up the neighbours.
         """
         winner, reinitialised = self._learn(x)
-        index = winner.unsqueeze(1)
-        new = self.fired.gather(1, index).squeeze(1).logical_not_()
+        slot = winner + self._first_slot
+        new = self.fired.take(slot).logical_not_()
         if self.training:
             if self.grows:
                 self.fired.logical_and_(reinitialised.logical_not())
-            self.fired.scatter_(1, index, True)
-        return winner, new, reinitialised
+            self.fired.put_(slot, self._all_true)
+        return winner, slot, new, reinitialised
 
     def _learn_sequence(self, xs: Tensor) -> tuple[Tensor, Tensor]:
         """Training steps over ``xs`` ``(T, filters, dim)`` of a clusterer of fixed size: ``(winner, new)``, ``(T, filters)``.
@@ -306,7 +316,6 @@ class PrototypeClusterer(Clusterer):
     _rates: Tensor
     _neighbours: Tensor
     _moving: Tensor
-    _first_row: Tensor
     _moving_rates: Tensor
 
     def __init__(
@@ -334,12 +343,10 @@ class PrototypeClusterer(Clusterer):
         self.register_buffer("_rates", self._rate_table(), persistent=False)
         moved = learns.sum(1)
         self._sparse = units * dim >= SPARSE_FROM and bool((moved == moved[0]).all()) and 4 * int(moved[0]) <= units
-        # for the sparse update (empty without it): the units each winner moves (units, moved), the first row
-        # of each filter in weight viewed as (filters * units, dim), and the moved units' rates (units, moved, 1)
+        # for the sparse update (empty without it): the units each winner moves (units, moved) and their rates
+        # (units, moved, 1)
         moving = learns.nonzero()[:, 1].view(units, -1) if self._sparse else learns.new_empty(units, 0).long()
         self.register_buffer("_moving", moving, persistent=False)
-        first_row = torch.arange(filters, device=self.weight.device).mul_(units).unsqueeze(1)
-        self.register_buffer("_first_row", first_row, persistent=False)
         self.register_buffer("_moving_rates", self._moving_rate_table(), persistent=False)
 
     def _rate_table(self) -> Tensor:
@@ -379,7 +386,7 @@ class PrototypeClusterer(Clusterer):
         if not self._sparse:
             self.weight.addcmul_(self._rates.index_select(0, winner), direction)
             return
-        rows = self._moving.index_select(0, winner).add_(self._first_row).view(-1)
+        rows = self._moving.index_select(0, winner).add_(self._first_slot.unsqueeze(1)).view(-1)
         rates = self._moving_rates.index_select(0, winner).view(-1, 1)
         weight = self.weight.view(-1, self.dim)
         moved = torch.addcmul(weight.index_select(0, rows), rates, direction.reshape(-1, self.dim).index_select(0, rows))

@@ -191,8 +191,8 @@ class NoveltyFilter(nn.Module):
         habituation = self.habituation
         efficacy = habituation.efficacy
         if not self.clusterer.grows:  # the neighbours are in the tables: no per-step look-up
-            winner, new, _ = self.clusterer._advance(x)
-            novelty = efficacy.gather(1, winner.unsqueeze(1)).squeeze(1)
+            winner, slot, new, _ = self.clusterer._advance(x)
+            novelty = efficacy.take(slot)
             habituation.advance(
                 self._decay_table.index_select(0, winner), self._offset_table.index_select(0, winner), clamp=self._clamp
             )
