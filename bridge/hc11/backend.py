@@ -78,7 +78,8 @@ class Hc11Backend:
         return f"Hc11Backend({self.robot!r}, headroom={self.headroom():.1f})"
 
     def receive(self, data: bytes, t: float) -> None:
-        """Host bytes onto the SCI's line at the board's time now (at most ``t``: the board may lag)."""
+        """Host bytes onto the SCI's line at ``t``, or (a board that lags) at most one slice later than now."""
+        self._run_until(min(t, self.robot.seconds + MAX_ADVANCE_S))
         self.robot.receive(data)
 
     def advance(self, t: float) -> bytes:

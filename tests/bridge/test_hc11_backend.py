@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from bridge.emulator.backend import RobotBackend
-from bridge.emulator.simulated import experiment_world
+from bridge.emulator.simulated import SimulatedRobot, experiment_world
 from bridge.hc11.backend import MAX_ADVANCE_S, Hc11Backend
 from bridge.protocol import Direction, FrameDecoder, Sensors, Wheels, encode_frame
 
@@ -87,3 +87,22 @@ def test_a_reset_restarts_the_clock_the_truths_carry() -> None:
     times = [m.time_ms for m in messages if isinstance(m, Sensors)]
     assert times[:2] == [50, 100]
     assert [t.robot_ms for t in backend.truths()][-len(times) :] == times
+
+
+def test_firmware_and_python_robot_send_the_same_samples_in_the_same_world() -> None:
+    def run(backend: RobotBackend) -> list[Sensors]:
+        out, seq = b"", 0
+        for k in range(1, 301):
+            t = k * 0.01
+            if k % 5 == 2:  # mid-period, so both have applied it by the next sampling instant
+                command = Wheels(left=30, right=-30) if k < 150 else Wheels(left=0, right=0)
+                backend.receive(encode_frame(command, seq), t)
+                seq += 1
+            out += backend.advance(t)
+        return frames_of(out)
+
+    python = run(SimulatedRobot(experiment_world(seed=5)))
+    firmware = run(Hc11Backend(experiment_world(seed=5)))
+    assert len(firmware) >= 58
+    assert firmware == python[: len(firmware)]
+    assert len({s.readings for s in firmware}) > 10  # the robot turned: the readings changed
