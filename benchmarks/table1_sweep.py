@@ -2,7 +2,9 @@
 
 Each network and forgetting setting is one batch of B = 5 runs x 20 seeds = 100 simulated robots
 (400 novelty filters in one tensor), stepped together for the scenario's 43 simulated seconds (860
-frames). Run with ``python -m benchmarks table1_sweep`` (``--threads 2`` for the 2-core figure).
+frames). Run with ``python -m benchmarks table1_sweep``. The tensors are small (400 x 12 x 6), so
+intra-op threads only add overhead: one thread is the default, as in ``neotaxis experiment``; on a busy
+machine two threads were several times slower (``--threads 2``).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from sims.experiments.table1 import run_table1
 
 def main(argv: Sequence[str]) -> None:
     parser = argparse.ArgumentParser(prog="python -m benchmarks table1_sweep", description=__doc__)
-    parser.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--profile", default="default", choices=("default", "paper"))
     args = parser.parse_args(list(argv))

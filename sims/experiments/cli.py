@@ -20,6 +20,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import torch
+
 from neotorch.neotaxis import NETWORKS, network
 from sims.experiments.runner import PROFILES, progress, split_overrides
 from sims.experiments.scenario import load_scenario
@@ -58,7 +60,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the chosen experiment; returns the exit code (2 for bad settings)."""
+    """Run the chosen experiment; returns the exit code (2 for bad settings).
+
+    Runs with one torch thread: the batches are small tensors, for which intra-op threads only add
+    overhead (on a busy 2-core machine two threads made the Table 1 sweep several times slower).
+    """
+    torch.set_num_threads(1)
     text = sys.stderr if args.json else sys.stdout
     try:
         if args.seeds < 1:

@@ -96,7 +96,7 @@ def plot_batch(batch: Batch, directory: Path, *, seed: int = 0, threshold: float
         placement = f", {variant.placement}" if variant.placement else ""
         ax.set_ylabel(f"exp {variant.experiment}{placement}", fontsize=8)
         ax.set_ylim(-0.02, 1.12)
-    axes[0, 0].legend(loc="upper right", fontsize=7, ncol=4)
+    axes[0, 0].legend(loc="center right", fontsize=7, ncol=4)
     axes[-1, 0].set_xlabel("robot time (s); red: comparator-driven turns; dashed: boredom threshold")
     fig.suptitle(
         f"novelty per sensor, {batch.network}, forgetting {batch.forgetting}, seed {seed}", fontsize=9
