@@ -6,9 +6,11 @@ import contextlib
 import itertools
 import statistics
 import time
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import AbstractContextManager
 from typing import TypeVar
+
+import torch
 
 T = TypeVar("T")
 
@@ -51,3 +53,14 @@ def cycling(step: Callable[[T], object], items: Iterable[T]) -> Callable[[], obj
     """A case for :func:`median_seconds`: each call steps on the next of ``items``, round and round."""
     inputs = itertools.cycle(items)
     return lambda: step(next(inputs))
+
+
+@contextlib.contextmanager
+def threads(count: int) -> Iterator[None]:
+    """Run the block with ``count`` torch threads (intra-op), restoring the setting after it."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(count)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
