@@ -25,6 +25,9 @@ order, and the instructions and E-clock cycles the emulated chip executed.
    within ``timing.tolerance_deg`` of the light switched at that event, ``other`` if it ends anywhere
    else, and without one the stage is ``none``.
 
+The lights' timing: the lead-in is moved half a sample period off the robot's sampling grid
+(:func:`demo_scenario`), so that no flash edge coincides with a sample.
+
 The lights' layout. The emulated world keeps each light where the scenario puts it (it does not move
 lights with the robot, as the simulator's Table 1 runs do), so the demo lays Experiment 1 out as a
 lab would: each light switched on stands ``relative_deg`` further round from the light before it
@@ -159,13 +162,18 @@ def demo_scenario(data: dict[str, Any], experiment: int = 1) -> dict[str, Any]:
     """The scenario data with ``experiment`` only and its lights laid out as the demo's world holds them.
 
     Each light switched on stands ``relative_deg`` further round from the light switched on before
-    it (the first from the starting heading); see the module docstring.
+    it (the first from the starting heading); see the module docstring. The lead-in is moved to half
+    a sample period after a sampling instant (3.0 s becomes 3.025 s at 20 Hz), so that the lights'
+    switch-ons and flash edges fall between the robot's samples, never on them: a flash edge at a
+    sampling instant is decided by rounding (see :mod:`sims.lights`), and the emulated robot's clock
+    rounds differently from sample to sample, which would make a regular flash look irregular.
 
     >>> stages = [{"light": "A", "relative_deg": 90.0}, {"light": "B", "relative_deg": 90.0},
     ...           {"light": "A", "switch": "off"}]
-    >>> out = demo_scenario({"world": {}, "experiment": [{"number": 1, "stages": stages}]})
-    >>> [stage.get("relative_deg") for stage in out["experiment"][0]["stages"]]
-    [90.0, 180.0, None]
+    >>> data = {"world": {"sample_period": 0.05}, "timing": {"lead_in": 3.0}, "experiment": [{"number": 1, "stages": stages}]}
+    >>> out = demo_scenario(data)
+    >>> [stage.get("relative_deg") for stage in out["experiment"][0]["stages"]], out["timing"]["lead_in"]
+    ([90.0, 180.0, None], 3.025)
 
     Raises:
         ValueError: the scenario has no such experiment, or a light's ``relative_deg`` is not one number.
@@ -187,7 +195,12 @@ def demo_scenario(data: dict[str, Any], experiment: int = 1) -> dict[str, Any]:
             bearing = wrap_deg(bearing + float(relative))
             stage["relative_deg"] = bearing
         stages.append(stage)
-    return {**{k: v for k, v in data.items() if k != "experiment"}, "experiment": [{**chosen[0], "stages": stages}]}
+    timing = dict(data.get("timing", {}))
+    period = float(data.get("world", {}).get("sample_period", 0.0))
+    if period > 0 and "lead_in" in timing:
+        timing["lead_in"] = round((math.floor(float(timing["lead_in"]) / period + 1e-9) + 0.5) * period, 9)
+    rest = {k: v for k, v in data.items() if k not in ("experiment", "timing")}
+    return {**rest, "timing": timing, "experiment": [{**chosen[0], "stages": stages}]}
 
 
 def settled_headings(records: Sequence[dict[str, Any]]) -> dict[int, float]:
