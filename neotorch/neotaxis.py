@@ -256,7 +256,9 @@ class NeotaxisConfig:
         ``tau = 0.1`` read as the rate of a discrete (Euler) update: a time constant of 10 cycles;
         ``alpha = 0.5`` (its resting level is negative; the efficacy is clamped at 0); the same
         equation for recovery (no separate recovery rate); ``beta = 0.1`` read as the stimulus given to
-        the winner's ring neighbours; threshold 0.4; the comparator as written (``confirm = 1``).
+        the winner's ring neighbours; threshold 0.4; the comparator as written (``confirm = span =
+        1``: the first novel cycle decides); no twin merging and no vigilance; the networks at their
+        class defaults (learning rate 0.25, the TKM's kernel width 1).
         """
         return replace(
             cls(),

@@ -25,7 +25,7 @@ from torch import Tensor
 
 from neotorch.agent import Agent, AgentConfig
 from neotorch.neotaxis import Neotaxis, NeotaxisConfig
-from sims.experiments.scenario import Scenario
+from sims.experiments.scenario import Scenario, parse_value
 from sims.lights import LightSpec
 from sims.sim_robot import SimRobot
 
@@ -43,11 +43,12 @@ class Settings:
     agent: AgentConfig
 
 
-def _typed(cls: type, key: str, text: Any) -> Any:
-    names = {f.name: f for f in fields(cls)}
+def _setting(cls: type, key: str, value: Any) -> Any:
+    """``value``, once ``key`` is known to name a field of the settings class ``cls``."""
+    names = [f.name for f in fields(cls)]
     if key not in names:
         raise ValueError(f"no setting {key!r} in {cls.__name__}; valid: {', '.join(names)}")
-    return text
+    return value
 
 
 def split_overrides(overrides: Sequence[str]) -> tuple[list[str], dict[str, Any], dict[str, Any]]:
@@ -56,16 +57,14 @@ def split_overrides(overrides: Sequence[str]) -> tuple[list[str], dict[str, Any]
     >>> split_overrides(["world.noise_lsb=2", "system.confirm=3", "agent.settle=0.5"])
     (['world.noise_lsb=2'], {'confirm': 3}, {'settle': 0.5})
     """
-    from sims.experiments.scenario import _parse_value
-
     scenario, system, agent = [], {}, {}
     for override in overrides:
         key, _, text = override.partition("=")
         head, _, rest = key.strip().partition(".")
         if head == "system":
-            system[rest] = _typed(NeotaxisConfig, rest, _parse_value(text.strip()))
+            system[rest] = _setting(NeotaxisConfig, rest, parse_value(text.strip()))
         elif head == "agent":
-            agent[rest] = _typed(AgentConfig, rest, _parse_value(text.strip()))
+            agent[rest] = _setting(AgentConfig, rest, parse_value(text.strip()))
         else:
             scenario.append(override)
     return scenario, system, agent

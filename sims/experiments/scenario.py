@@ -57,6 +57,7 @@ __all__ = [
     "Variant",
     "apply_overrides",
     "load_scenario",
+    "parse_value",
     "scenario_path",
 ]
 
@@ -76,7 +77,12 @@ def scenario_path(name: str) -> Path:
     return path
 
 
-def _parse_value(text: str) -> Any:
+def parse_value(text: str) -> Any:
+    """A TOML value (``2``, ``0.5``, ``true``, ``[1, 2]``, ``"x"``), or the text itself (a bare string).
+
+    >>> parse_value("0.5"), parse_value("false"), parse_value("som")
+    (0.5, False, 'som')
+    """
     try:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
@@ -117,7 +123,7 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str,
             else:
                 raise TypeError(f"override {override!r}: {where} is a value, not a table")
             if last:
-                node[index] = _parse_value(text.strip())
+                node[index] = parse_value(text.strip())
             else:
                 node = node[index]
     return result

@@ -53,7 +53,7 @@ class Batch:
     recording: Recording
 
 
-def _rows(batch: Batch, scenario: Scenario, seeds: int) -> list[Row]:
+def _rows(batch: Batch, scenario: Scenario) -> list[Row]:
     rec = batch.recording
     turns = turns_of(rec.time, rec.turn != 0, rec.turn_done, rec.offsets)
     window = float(scenario.timing["window"])
@@ -132,7 +132,7 @@ def run_table1(
             batch = Batch(network, forgetting, runs, recording)
             if on_batch is not None:
                 on_batch(batch)
-            rows.extend(_rows(batch, scenario, seeds))
+            rows.extend(_rows(batch, scenario))
     order = {"on": 0, "off": 1}
     rows.sort(
         key=lambda r: (
