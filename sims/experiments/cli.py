@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +25,7 @@ import torch
 
 from neotorch.neotaxis import NETWORKS, network
 from sims.experiments.runner import PROFILES, progress, split_overrides
-from sims.experiments.scenario import load_scenario
+from sims.experiments.scenario import Scenario, load_scenario
 
 __all__ = ["configure", "run"]
 
@@ -87,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(
     args: argparse.Namespace,
-    scenario: Any,
+    scenario: Scenario,
     networks: list[str],
     forgettings: list[str],
     system: dict[str, Any],
@@ -97,15 +98,9 @@ def _run(
     if args.which == "table1":
         from sims.experiments.table1 import Batch, format_rows, run_table1
 
-        frames = round(max(v.end for v in scenario.variants()) / float(scenario.world["sample_period"]))
-        bar = progress(frames * len(networks) * len(forgettings), "table1")
-        done = [0]
-
-        def frame(k: int) -> None:
-            bar(done[0] + k)
+        frame = _sweep_bar(scenario, len(networks) * len(forgettings), "table1")
 
         def batch(b: Batch) -> None:
-            done[0] += frames
             if args.plot is not None:
                 from sims.experiments.plots import plot_batch
 
@@ -144,11 +139,18 @@ def _run(
         )
         print(format_patterns(pattern_rows), file=text)
         return [row.to_dict() for row in pattern_rows]
-    from sims.experiments.scan import format_scan, run_scan
+    from sims.experiments.scan import format_scan, run_scan, scan_scenario
     from sims.experiments.table1 import format_rows
 
     counts, fragile_rows = run_scan(
-        scenario, networks, forgettings, args.seeds, profile=args.profile, system=system, agent=agent
+        scenario,
+        networks,
+        forgettings,
+        args.seeds,
+        profile=args.profile,
+        system=system,
+        agent=agent,
+        on_frame=_sweep_bar(scan_scenario(scenario), 2 * len(networks) * len(forgettings), "scan"),
     )
     print(format_scan(counts), file=text)
     print("Table 1's fragile rows with scan_on_novelty:", file=text)
@@ -157,6 +159,21 @@ def _run(
         "already_seen": [c.to_dict() for c in counts],
         "fragile_rows": [r.to_dict() for r in fragile_rows],
     }
+
+
+def _sweep_bar(scenario: Scenario, batches: int, label: str) -> Callable[[int], None]:
+    """A progress callback over ``batches`` batches, fed with each batch's frame count (which restarts)."""
+    frames = round(max(v.end for v in scenario.variants()) / float(scenario.world["sample_period"]))
+    bar = progress(frames * batches, label)
+    state = {"batch": 0, "last": 0}
+
+    def on_frame(k: int) -> None:
+        if k < state["last"]:
+            state["batch"] += 1
+        state["last"] = k
+        bar(min(state["batch"] * frames + k, frames * batches))
+
+    return on_frame
 
 
 def settings_threshold(profile: str, system: dict[str, Any]) -> float:

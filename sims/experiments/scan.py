@@ -21,7 +21,7 @@ from sims.experiments.scenario import Scenario, Variant, apply_overrides
 from sims.experiments.scoring import Turn, turns_of
 from sims.experiments.table1 import Batch, Row, run_table1
 
-__all__ = ["ScanRow", "already_seen", "format_scan", "fragile", "run_scan"]
+__all__ = ["ScanRow", "already_seen", "format_scan", "fragile", "run_scan", "scan_scenario"]
 
 
 @dataclass(frozen=True)
@@ -73,6 +73,12 @@ def fragile(rows: Sequence[Row]) -> list[Row]:
     ]
 
 
+def scan_scenario(scenario: Scenario) -> Scenario:
+    """The scenario with stages of ``timing.scan_stage`` seconds, so that a scan fits in a stage."""
+    stage = scenario.timing["scan_stage"]
+    return Scenario(apply_overrides(scenario.data, [f"timing.stage={stage}"]), scenario.source)
+
+
 def run_scan(
     scenario: Scenario,
     networks: Sequence[str],
@@ -88,9 +94,7 @@ def run_scan(
 
     Both run with stages of ``timing.scan_stage`` seconds.
     """
-    scenario = Scenario(
-        apply_overrides(scenario.data, [f"timing.stage={scenario.timing['scan_stage']}"]), scenario.source
-    )
+    scenario = scan_scenario(scenario)
     tolerance = float(scenario.timing["tolerance_deg"])
     counts: list[ScanRow] = []
     scanned_rows: list[Row] = []

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -98,3 +100,42 @@ def test_bad_settings_exit_2_with_a_message(capsys: pytest.CaptureFixture[str]) 
     assert "no key 'nosie' in world" in capsys.readouterr().err
     assert main(["experiment", "table1", "--set", "system.tua=1"]) == 2
     assert "no setting 'tua' in NeotaxisConfig" in capsys.readouterr().err
+
+
+def test_plot_writes_the_trajectory_and_novelty_figures(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = main(
+        [
+            "experiment",
+            "table1",
+            "--network",
+            "kmeans",
+            "--forgetting",
+            "on",
+            "--seeds",
+            "1",
+            "--plot",
+            str(tmp_path),
+            *SHORT,
+        ]
+    )
+    assert code == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["novelty_kmeans_on.png", "trajectory_kmeans_on.png"]
+    assert all(p.stat().st_size > 10_000 for p in tmp_path.iterdir())
+    assert "Table 1, profile default" in capsys.readouterr().out  # without --json the table is on stdout
+
+
+def test_progress_bar_only_on_a_terminal(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sims.experiments.runner import progress
+
+    progress(10, "sweep")(5)
+    assert capsys.readouterr().err == ""  # stderr is not a terminal under pytest
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    bar = progress(10, "sweep")
+    bar(5)
+    bar(10)
+    err = capsys.readouterr().err
+    assert "sweep [###############...............] 5/10" in err and err.endswith("10/10\n")
