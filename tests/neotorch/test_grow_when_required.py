@@ -10,6 +10,8 @@ from typing import Any
 
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from torch import Tensor
 
 from neotorch import GrowWhenRequired, Habituation, NoveltyFilter
@@ -319,3 +321,40 @@ def test_the_readme_example_runs_and_says_what_it_claims() -> None:
     namespace: dict[str, Any] = {}
     exec(compile(example, "README.md", "exec"), namespace)  # noqa: S102  (our own README, on purpose)
     assert namespace["gwr"].active.sum(1).tolist() == [2, 2, 10, 2]
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    st.integers(min_value=0, max_value=2**31 - 1),
+    st.integers(min_value=1, max_value=3),
+    st.integers(min_value=2, max_value=7),
+    st.integers(min_value=1, max_value=6),
+    st.floats(min_value=0.3, max_value=1.0),
+    st.floats(min_value=0.05, max_value=1.0),
+)
+def test_the_graph_stays_consistent(
+    seed: int, dim: int, max_units: int, max_age: int, activity_threshold: float, firing_threshold: float
+) -> None:
+    gwr = GrowWhenRequired(dim, max_units=max_units, max_age=max_age, activity_threshold=activity_threshold,
+                           firing_threshold=firing_threshold, filters=3, dtype=F64)
+    xs = torch.rand(40, 3, dim, generator=torch.Generator().manual_seed(seed), dtype=F64)
+    for t, x in enumerate(xs):
+        predicted = gwr.winner(x)
+        was_active = gwr.active.clone()
+        step = gwr.step(x)
+        assert torch.equal(step.winner, predicted)
+        # a new slot was free before the step, holds a node after it, and is the winner
+        assert not (step.reinitialised & was_active).any() and bool(gwr.active[step.reinitialised].all())
+        took_free_slot = ~was_active.gather(1, step.winner[:, None])[:, 0]
+        assert torch.equal(step.reinitialised.any(1), took_free_slot) and bool(step.new[took_free_slot].all())
+        edges = gwr.edge_age >= 0
+        assert torch.equal(gwr.edge_age, gwr.edge_age.transpose(1, 2))
+        assert bool((gwr.edge_age.diagonal(dim1=1, dim2=2) == -1).all())
+        assert bool((gwr.edge_age <= max_age).all())
+        assert not (edges & ~(gwr.active[:, :, None] & gwr.active[:, None, :])).any()  # edges join nodes
+        if t >= 1:  # from the second input on, every node has an edge
+            assert torch.equal(edges.any(2), gwr.active)
+        assert not (gwr.fired & ~gwr.active).any()
+        assert bool(((gwr.firing >= 0) & (gwr.firing <= 1)).all())
+        assert torch.equal(step.neighbours, edges[torch.arange(3), step.winner])
+    assert bool((gwr.active.sum(1) >= 2).all())  # an edge always joins the best two: never fewer nodes
