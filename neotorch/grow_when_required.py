@@ -97,8 +97,8 @@ class GrowWhenRequired(Clusterer):
     slot the input would take: the free slot where the filter has fewer than two nodes or an insertion is due,
     otherwise ``s``. Such a slot is inactive, and a novelty filter scores it as a fresh unit (``y0``, new).
 
-    :meth:`~neotorch.Clusterer.reset_state` forgets which nodes have fired and keeps the network (nodes, edges,
-    counters); :meth:`reset_parameters` empties it.
+    :meth:`~neotorch.Clusterer.reset_state` forgets which nodes have fired and keeps the network (nodes,
+    edges, counters); :meth:`reset_parameters` empties it.
 
     Everything runs batched over filters (masks, gathers and scatters); a step touches one row of the edge
     table and the entries of its column that may change, so its cost grows with ``max_units``, not its square.
