@@ -281,9 +281,10 @@ class Clusterer(nn.Module):
         return score.argmin(1)
 
 
-#: the size ``units * dim`` from which a :class:`PrototypeClusterer` moves only the rows that learn (measured in
-#: ``benchmarks/large_filters.py``: at 12 x 6 the full update is cheaper, at 100 x 64 the sparse one)
-SPARSE_FROM = 2048
+#: the size ``units * dim`` from which a :class:`PrototypeClusterer` moves only the rows that learn (measured with
+#: ``benchmarks/large_filters.py``: at 12 x 6 and 100 x 64 the full update costs less or the same, at
+#: 1000 x 512 the sparse one costs less)
+SPARSE_FROM = 16384
 
 
 class PrototypeClusterer(Clusterer):
