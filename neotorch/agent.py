@@ -34,7 +34,7 @@ The learned state (the filters, the modes and their deadlines) lives in buffers,
 
 Example:
     >>> import torch
-    >>> from neotorch.neotaxis import Neotaxis, NeotaxisConfig
+    >>> from neotorch.neotaxis import Neotaxis, network, NeotaxisConfig
     >>> from neotorch.robot import SensorFrame
     >>> system = Neotaxis(1, 4, NeotaxisConfig(network="kmeans"), generator=torch.Generator().manual_seed(0))
     >>> agent = Agent(system, torch.tensor([0.0, 90.0, 180.0, 270.0]).deg2rad(),
@@ -58,7 +58,7 @@ from typing import Any, NamedTuple
 import torch
 from torch import Tensor, nn
 
-from neotorch.neotaxis import Neotaxis
+from neotorch.neotaxis import Neotaxis, network
 from neotorch.robot import Robot, SensorFrame
 
 __all__ = ["HOLD", "READY", "TURN", "Agent", "AgentConfig", "AgentStep", "run"]
@@ -77,9 +77,10 @@ class AgentConfig:
         turn_rate_dps: the robot's turning rate in place at wheel command ``turn_speed``, degrees per
             second (a calibration of the robot; the simulated robot's is ``2 * v * u / wheel_base``).
         turn_speed: wheel command for turning, a fraction of full speed in ``(0, 1]``.
-        settle: seconds to hold still after every turn (decisions suspended, filters learning). Rule
-            of thumb: long enough for a known flashing light to become boring on a sensor that has
-            not seen it; 4 s is ten slow-flash periods.
+        settle: seconds to hold still after every turn (decisions suspended, filters learning);
+            ``None`` takes the network's tuned value (:attr:`neotorch.neotaxis.Network.settle`: 4 s,
+            6 s for the TKM). Rule of thumb: long enough for a known flashing light to become boring
+            on a sensor that has not seen it; 4 s is ten slow-flash periods.
         scan_on_novelty: rotate through 360 degrees, pausing every 90, after each comparator turn.
         scan_pause: seconds to pause at each quarter of a scan.
         warmup: seconds to hold still from the first frame before the first decision (every unit is
@@ -88,7 +89,7 @@ class AgentConfig:
 
     turn_rate_dps: float = 180.0
     turn_speed: float = 1.0
-    settle: float = 4.0
+    settle: float | None = None
     scan_on_novelty: bool = False
     scan_pause: float = 1.6
     warmup: float = 1.5
@@ -100,7 +101,7 @@ class AgentConfig:
             )
         if not 0 < self.turn_speed <= 1:
             raise ValueError(f"turn_speed must be in (0, 1], got {self.turn_speed}")
-        if min(self.settle, self.scan_pause, self.warmup) < 0:
+        if min(self.settle or 0.0, self.scan_pause, self.warmup) < 0:
             raise ValueError(
                 f"settle, scan_pause and warmup must be >= 0 s, got {self.settle}, {self.scan_pause}, {self.warmup}"
             )
@@ -184,6 +185,10 @@ class Agent(nn.Module):
             )
         self.system = system
         self.config = config or AgentConfig()
+        #: seconds held still after each turn: the configured value, or the network's tuned one
+        self.settle = (
+            network(system.config.network).settle if self.config.settle is None else self.config.settle
+        )
         device = system.recent_new.device
         b = system.batch_size
         self.register_buffer("bearings", wrap_angle(sensor_bearings.to(device, torch.float64)))
@@ -228,7 +233,7 @@ class Agent(nn.Module):
         turning = self.mode == TURN
         ended = turning & (t >= self.until - _EPSILON)
         turn_done = ended & self.comparator_turn
-        hold_for = torch.where(self.scan_left > 0, cfg.scan_pause, cfg.settle)
+        hold_for = torch.where(self.scan_left > 0, cfg.scan_pause, self.settle)
         self.mode.copy_(torch.where(ended, HOLD, self.mode))
         self.until.copy_(torch.where(ended, t + hold_for, self.until))
         self.comparator_turn.copy_(self.comparator_turn & ~ended)
@@ -271,7 +276,7 @@ class Agent(nn.Module):
     def extra_repr(self) -> str:
         c = self.config
         return (
-            f"turn_rate_dps={c.turn_rate_dps}, settle={c.settle}, scan_on_novelty={c.scan_on_novelty}, "
+            f"turn_rate_dps={c.turn_rate_dps}, settle={self.settle}, scan_on_novelty={c.scan_on_novelty}, "
             f"scan_pause={c.scan_pause}"
         )
 

@@ -119,12 +119,15 @@ class Network:
             paper profile uses the class defaults, which are the paper's (learning rate 0.25, the
             TKM's kernel width 1).
         vigilance: the project's vigilance for this network (see :class:`NeotaxisConfig`).
+        settle: the project's settle period for this network, seconds (see
+            :class:`neotorch.agent.AgentConfig`): how long a robot holds still after a turn.
     """
 
     build: _Builder
     lagged: bool
     tuned: Mapping[str, float] = field(default_factory=dict)
     vigilance: float = 0.0
+    settle: float = 4.0
 
 
 def grow_when_required(
@@ -150,15 +153,16 @@ def _networks() -> dict[str, Network]:
 
         return build
 
-    # The tuned rates (docs: README "Mechanisms"): a familiar prototype that learns fast is dragged onto
-    # a new input's lag vectors and absorbs them (K-means, which moves the winner only, most of all), so
-    # K-means and the TKM learn slowly. The ring SOM keeps the paper's 0.25: slower, its ring collapses
-    # less but a familiar flash landing on another sensor takes longer to become boring. The TKM's kernel
-    # width is in reading units: readings lie in [0, 1], where the paper's width of 1 makes every unit's
-    # kernel nearly the same (exp(-0.5) to 1) and the winner follows the leaky history, not the input.
+    # The tuned settings (README, "Mechanisms"): a familiar prototype that learns fast is dragged onto a
+    # new input's lag vectors and absorbs them (K-means, which moves the winner only, most of all), so
+    # K-means and the TKM learn slowly. The ring SOM keeps the paper's 0.25 and has a vigilance instead.
+    # The TKM's kernel width is in reading units: readings lie in [0, 1], where the paper's width of 1
+    # makes every unit's kernel nearly the same (exp(-0.5) to 1) and the winner follows the leaky history,
+    # not the input. The TKM sees one reading at a time and needs longer to find a known flash boring on a
+    # sensor new to it, hence its longer settle period.
     return {
         "som": Network(make(RingSOM), lagged=True, vigilance=0.25),
-        "tkm": Network(make(TemporalKohonenMap), lagged=False, tuned={"lr": 0.05, "width": 0.2}),
+        "tkm": Network(make(TemporalKohonenMap), lagged=False, tuned={"lr": 0.05, "width": 0.2}, settle=6.0),
         "kmeans": Network(make(OnlineKMeans), lagged=True, tuned={"lr": 0.02}),
         "gas": Network(make(NeuralGas), lagged=True),
         "gwr": Network(grow_when_required, lagged=True),
