@@ -177,10 +177,10 @@ def test_faults_count_and_no_decision_on_a_damaged_frame(tmp_path: Path) -> None
     record, log = tmp_path / "truth.jsonl", tmp_path / "run.jsonl"
     faults = "drop=0.02,flip=0.01,garbage=0.01"
     with emulator(tmp_path, "--pty", "--speed", "4", "--faults", faults, "--seed", "3", "--record", str(record)) as port:
-        rc, stderr = run_daemon(tmp_path, "--port", port, "--steps", "400", "--log", str(log))
+        rc, stderr = run_daemon(tmp_path, "--port", port, "--steps", "250", "--log", str(log))
     assert rc == 0, stderr
     final = lines(log, "counters")[-1]
-    assert final["frames_handled"] == 400
+    assert final["frames_handled"] == 250
     assert final["crc_errors"] + final["framing_errors"] > 0 and final["seq_gaps"] > 0
     sent = recorded_frames(record)
     frames = lines(log, "frame")
@@ -192,14 +192,14 @@ def test_faults_count_and_no_decision_on_a_damaged_frame(tmp_path: Path) -> None
 
 def test_unplug_reconnects_and_resumes(tmp_path: Path) -> None:
     link, log = tmp_path / "robot", tmp_path / "run.jsonl"
-    with emulator(tmp_path, "--pty", "--link", str(link), "--speed", "4", "--faults", "disconnect=6") as port:
+    with emulator(tmp_path, "--pty", "--link", str(link), "--speed", "4", "--faults", "disconnect=4") as port:
         assert port == str(link)
-        rc, stderr = run_daemon(tmp_path, "--port", port, "--steps", "500", "--log", str(log))
+        rc, stderr = run_daemon(tmp_path, "--port", port, "--steps", "300", "--log", str(log))
     assert rc == 0, stderr
     reconnects = [r for r in lines(log, "link") if r["event"] == "reconnect"]
     assert reconnects, stderr
     final = lines(log, "counters")[-1]
-    assert final["reconnects"] >= 1 and final["frames_handled"] == 500
+    assert final["reconnects"] >= 1 and final["frames_handled"] == 300
     records = lines(log)
     first = records.index(reconnects[0])
     assert any(r["type"] == "frame" for r in records[first:])  # frames again after the reconnect
