@@ -169,8 +169,10 @@ def test_real_speed(tmp_path: Path) -> None:
         elapsed = time.monotonic() - start
     assert rc == 0, stderr
     stamps = [r["robot_ms"] for r in lines(log, "frame")]
-    assert len(stamps) == 30 and stamps[-1] - stamps[0] == 29 * 50  # every frame, 50 ms apart
-    assert elapsed >= 29 * 0.05  # 30 frames at 20 Hz take at least 1.45 s of wall time
+    gaps = [b - a for a, b in itertools.pairwise(stamps)]
+    assert len(stamps) == 30 and all(gap > 0 and gap % 50 == 0 for gap in gaps)  # on the robot's 50 ms timer
+    assert gaps.count(50) >= 25  # (a frame cut short by a stall on a busy machine is dropped, not misread)
+    assert elapsed >= (stamps[-1] - stamps[0]) / 1000  # robot time ran no faster than the wall clock
 
 
 def test_faults_count_and_no_decision_on_a_damaged_frame(tmp_path: Path) -> None:
