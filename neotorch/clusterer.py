@@ -197,11 +197,12 @@ class Clusterer(nn.Module):
         """
         winner, reinitialised = self._learn(x)
         slot = winner + self._first_slot
-        new = self.fired.take(slot).logical_not_()
+        fired = self.fired
+        new = fired.take(slot).logical_not_()
         if self.training:
             if self.grows:
-                self.fired.logical_and_(reinitialised.logical_not())
-            self.fired.put_(slot, self._all_true)
+                fired.logical_and_(reinitialised.logical_not())
+            fired.put_(slot, self._all_true)
         return winner, slot, new, reinitialised
 
     def _learn_sequence(self, xs: Tensor) -> tuple[Tensor, Tensor]:

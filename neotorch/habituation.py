@@ -208,10 +208,11 @@ class Habituation(nn.Module):
         :meth:`coefficients` (``clamp=False`` is safe when :meth:`stays_in_range` holds). Returns ``efficacy``
         itself.
         """
-        torch.addcmul(offset, self.efficacy, decay, out=self.efficacy)
+        efficacy = self.efficacy
+        torch.addcmul(offset, efficacy, decay, out=efficacy)
         if clamp:
-            self.efficacy.clamp_(0.0, self.y0)
-        return self.efficacy
+            efficacy.clamp_(0.0, self.y0)
+        return efficacy
 
     def advance_sequence(self, decay: Tensor, offset: Tensor, *, clamp: bool) -> Tensor:
         """:meth:`advance` for ``T`` steps in a row, from ``(T, filters, units)`` coefficients; returns the efficacy

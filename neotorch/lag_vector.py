@@ -67,14 +67,15 @@ class LagVector(nn.Module):
     @without_grad
     def forward(self, reading: Tensor, *, validate: bool = True) -> Tensor:
         """Push ``reading`` ``(filters,)`` in and return the window ``(filters, length)``, newest first."""
+        latest = self.window
         if validate:
-            check_input("LagVector reading", reading, (self.filters,), "(filters,)", self.window)
+            check_input("LagVector reading", reading, (self.filters,), "(filters,)", latest)
         if self.primed:
-            window = torch.cat((reading.unsqueeze(1), self.window[:, :-1]), dim=1)
+            window = torch.cat((reading.unsqueeze(1), latest[:, :-1]), dim=1)
         else:
             window = reading.unsqueeze(1).repeat(1, self.length)
             self.primed = True
-        self.window.copy_(window)
+        latest.copy_(window)
         return window
 
     @without_grad

@@ -188,16 +188,17 @@ class NoveltyFilter(nn.Module):
     def _step(self, x: Tensor) -> NoveltyResult:
         if not self.training:
             return self._score(x)
-        habituation = self.habituation
+        # (modules and buffers read once into locals: each attribute read of one costs about a microsecond)
+        clusterer, habituation = self.clusterer, self.habituation
         efficacy = habituation.efficacy
-        if not self.clusterer.grows:  # the neighbours are in the tables: no per-step look-up
-            winner, slot, new, _ = self.clusterer._advance(x)
+        if not clusterer.grows:  # the neighbours are in the tables: no per-step look-up
+            winner, slot, new, _ = clusterer._advance(x)
             novelty = efficacy.take(slot)
             habituation.advance(
                 self._decay_table.index_select(0, winner), self._offset_table.index_select(0, winner), clamp=self._clamp
             )
             return NoveltyResult(novelty, winner, new)
-        step = self.clusterer._step(x)
+        step = clusterer._step(x)
         # a (re)initialised unit starts afresh, before it is read and habituates
         efficacy.masked_fill_(step.reinitialised, habituation.y0)
         novelty = efficacy.gather(1, step.winner.unsqueeze(1)).squeeze(1)
