@@ -2,7 +2,7 @@
 
 ::
 
-    neotaxis experiment table1 [--network som|tkm|kmeans|gas|all] [--forgetting on|off|both] [--seeds N]
+    neotaxis experiment table1 [--network som|tkm|kmeans|gas|gwr|all] [--forgetting on|off|both] [--seeds N]
                                [--profile paper|default] [--scenario FILE] [--set key=value] [--json] [--plot DIR]
     neotaxis experiment patterns [--json]
     neotaxis experiment scan [--json]
@@ -29,8 +29,8 @@ from sims.experiments.scenario import Scenario, load_scenario
 
 __all__ = ["configure", "run"]
 
-#: The networks of ``--network all`` (Table 1's three).
-TABLE_NETWORKS = ("som", "tkm", "kmeans")
+#: The networks of ``--network all``: Table 1's three, and Grow When Required (the paper's proposed remedy).
+TABLE_NETWORKS = ("som", "tkm", "kmeans", "gwr")
 EXPERIMENTS = ("table1", "patterns", "scan")
 
 
@@ -42,7 +42,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--network",
         default="all",
         choices=[*NETWORKS, "all"],
-        help="clustering network (all: som, tkm and kmeans)",
+        help="clustering network (all: som, tkm, kmeans and gwr)",
     )
     parser.add_argument("--forgetting", default="both", choices=("on", "off", "both"))
     parser.add_argument("--seeds", type=int, default=20, help="seeds per row (default 20)")
