@@ -20,7 +20,12 @@ def _tool(name: str) -> list[str]:
 
 def test_mypy_strict_is_clean() -> None:
     result = subprocess.run(
-        [*_tool("mypy"), "--no-error-summary"], cwd=ROOT, capture_output=True, text=True, timeout=300, check=False
+        [*_tool("mypy"), "--no-error-summary"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
     )
     assert result.returncode == 0, result.stdout + result.stderr
 
