@@ -125,15 +125,16 @@ class PythonFilter:
         """One step of every filter: ``(novelty, winner, new)`` per filter."""
         out = []
         for f, xf in enumerate(x):
-            d2 = [sum((a - b) * (a - b) for a, b in zip(xf, w, strict=True)) for w in self.weight[f]]
+            d2 = self._squared_distances(f, xf)
             out.append(self._learn(f, xf, d2.index(min(d2))))
         return out
 
     def distances(self, x: Array) -> tuple[Any, Array]:
         rows = x.tolist()
-        d2 = [[sum((a - b) * (a - b) for a, b in zip(xf, w, strict=True)) for w in self.weight[f]]
-              for f, xf in enumerate(rows)]  # fmt: skip
-        return rows, np.array(d2)
+        return rows, np.array([self._squared_distances(f, xf) for f, xf in enumerate(rows)])
+
+    def _squared_distances(self, f: int, x: list[float]) -> list[float]:
+        return [sum((a - b) * (a - b) for a, b in zip(x, w, strict=True)) for w in self.weight[f]]
 
     def learn(self, diff: Any, winner: Winners) -> Outcome:
         out = [self._learn(f, diff[f], int(k)) for f, k in enumerate(winner)]

@@ -22,7 +22,7 @@ from benchmarks import peers
 from benchmarks.reference import Array, NumpyFilter, check_same, paper_filter
 from benchmarks.report import Result, Target
 from benchmarks.timing import cycling, median_seconds
-from neotorch import LagVector, NoveltyFilter
+from neotorch import LagVector, NoveltyFilter, NoveltyResult
 
 SENSORS = 4
 UNITS = 12
@@ -71,8 +71,9 @@ class TorchRobotFilter:
         self.filter: NoveltyFilter = paper_filter(UNITS, LENGTH, filters, dtype)
         self.validate = validate
 
-    def step(self, reading: torch.Tensor) -> tuple[torch.Tensor, ...]:
-        return tuple(self.filter(self.lag(reading, validate=self.validate), validate=self.validate))
+    def step(self, reading: torch.Tensor) -> NoveltyResult:
+        result: NoveltyResult = self.filter(self.lag(reading, validate=self.validate), validate=self.validate)
+        return result
 
 
 def check_same_filter(steps: int = CHECK_STEPS) -> int:

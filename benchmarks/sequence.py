@@ -69,7 +69,7 @@ def run(quick: bool = False) -> Result:
         "torch threads 1; the plain-Python loop is single-threaded by nature",
         (f"forward_sequence checked against the plain-Python filter in float64 (B = 1 and 4, "
         f"{2000 if quick else 5000} steps): same winners, new flags and novelty ({ties} rounding ties)"),
-        "no compile step: forward_sequence runs the eager per-step code",
+        "eager torch, no compile step (forward_sequence's chunked path: the clusterer over a chunk, then the synapses)",
     ]
     return result
 
