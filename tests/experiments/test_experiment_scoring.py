@@ -75,7 +75,13 @@ def test_table1_scenario_has_five_runs_and_the_stated_placements() -> None:
             assert variant.stages[2].expected == {"on": outcome, "off": outcome}
     off = runs[(1, None)].stages[3]
     assert (off.switch, off.expected) == ("off", {"on": "turn", "off": "none"})
-    assert runs[(1, None)].lights[0].schedule == ((3.0, 33.0),)
+    lead_in, stage = float(scenario.timing["lead_in"]), float(scenario.timing["stage"])
+    assert runs[(1, None)].lights[0].schedule == ((lead_in, lead_in + 3 * stage),)
+    # every event lies half a sample period off the sampling grid: no edge falls on a sample instant
+    period = float(scenario.world["sample_period"])
+    for variant in runs.values():
+        for event in variant.stages:
+            assert abs(event.time / period % 1.0 - 0.5) < 1e-6
 
 
 def test_overrides_change_values_and_reject_unknown_keys() -> None:
