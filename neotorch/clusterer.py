@@ -100,9 +100,9 @@ class Clusterer(nn.Module):
     clusterer documents another rule; note that units converged onto one prototype tie only to within rounding,
     so which of them wins is then decided by the last bits of the distances. ``validate=False`` skips the input
     checks (shape, dtype, device, finite). The public methods enter ``torch.no_grad()`` only when grad mode is
-    on, so a loop run under one ``torch.no_grad()`` or ``torch.inference_mode()`` saves its cost per call; a
-    caller that has checked the input and turned grad mode off may call the bare :meth:`_step` (as
-    :class:`~neotorch.NoveltyFilter` does).
+    on and an input requires grad (otherwise no op can record a graph, and entering costs microseconds per
+    call); a caller that has checked the input and holds no tensor that requires grad may call the bare
+    :meth:`_step` (as :class:`~neotorch.NoveltyFilter` does).
 
     Buffers (every persistent buffer has the leading ``filters`` dimension):
 
