@@ -61,6 +61,7 @@ def test_constant_stimulus_moves_monotonically_towards_the_clamped_resting_level
     for _ in range(steps):
         y = float(h(torch.full((1, 3), stimulus, dtype=F64))[0, 0])
         assert abs(y - level) <= abs(previous - level) + 1e-12  # never further away
-        assert (y - level) * (previous - level) >= -1e-24  # never past it
+        # never past it, but for rounding: the last bit of y may land one ulp beyond the level
+        assert (y - level) * (previous - level) >= -1e-12 * h.y0 * abs(previous - level)
         previous = y
     assert math.isfinite(previous)
