@@ -1,0 +1,43 @@
+"""``neotaxis demo --hc11``: the daemon drives the 68HC11 firmware on the emulated board through Experiment 1.
+
+The real thing end to end: the emulator process runs the committed firmware image on the instruction-level
+board behind a real pseudo-terminal, the daemon's loop drives it through the serial path, and the stages are
+scored from the emulator's recorded true heading. About a minute of wall time (the board runs locked to the
+wall clock).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+from bridge.firmware import IMAGE
+from bridge.hc11.srecord import load_srecords
+
+ROOT = Path(__file__).resolve().parents[2]
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+
+
+def test_demo_with_the_firmware_in_the_loop_shows_experiment_1(tmp_path: Path) -> None:
+    process = subprocess.run(
+        [sys.executable, "-m", "bridge", "demo", "--hc11", "--json", "--seed", "0"],
+        check=False,
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=ENV,
+        timeout=240,
+    )
+    assert process.returncode == 0, process.stderr
+    stages = json.loads(process.stdout)
+    assert [(s["stage"], s["expected"]) for s in stages] == [(1, "turn"), (2, "turn"), (3, "turn"), (4, "turn")]
+    assert [s["observed"] for s in stages] == ["turn"] * 4, process.stderr
+    assert all(150 <= s["frames_received"] <= 200 for s in stages), stages
+    line = re.search(r"firmware sha256=([0-9a-f]{64}) instructions=(\d+) cycles=(\d+)", process.stderr)
+    assert line is not None, process.stderr
+    assert line.group(1) == load_srecords(IMAGE).sha256()
+    assert int(line.group(3)) > int(line.group(2)) > 0
