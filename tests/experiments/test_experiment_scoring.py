@@ -7,9 +7,18 @@ import math
 import pytest
 import torch
 
-from sims.experiments.scan import already_seen
-from sims.experiments.scenario import Stage, Variant, apply_overrides, load_scenario
+from sims.experiments.patterns import _lights
+from sims.experiments.scan import already_seen, scan_scenario
+from sims.experiments.scenario import (
+    SCENARIOS,
+    Scenario,
+    Stage,
+    Variant,
+    apply_overrides,
+    load_scenario,
+)
 from sims.experiments.scoring import Turn, observe, turns_of
+from sims.lights import LightBank, LightSpec
 
 DEG = math.pi / 180
 
@@ -77,11 +86,33 @@ def test_table1_scenario_has_five_runs_and_the_stated_placements() -> None:
     assert (off.switch, off.expected) == ("off", {"on": "turn", "off": "none"})
     lead_in, stage = float(scenario.timing["lead_in"]), float(scenario.timing["stage"])
     assert runs[(1, None)].lights[0].schedule == ((lead_in, lead_in + 3 * stage),)
-    # every event lies half a sample period off the sampling grid: no edge falls on a sample instant
+
+
+def _light_runs(name: str) -> tuple[Scenario, list[tuple[list[LightSpec], float]]]:
+    """The shipped scenario ``name`` and, per run made from it, its lights and when the run ends."""
+    scenario = load_scenario(name=name)
+    if name == "table1":
+        variants = scenario.variants() + scan_scenario(scenario).variants()
+        return scenario, [(list(variant.lights), variant.end) for variant in variants]
+    if name == "patterns":
+        timing, sequence = scenario.timing, scenario.data["patterns"]["sequence"]
+        end = float(timing["lead_in"]) + len(sequence) * float(timing["segment"])
+        return scenario, [(_lights(scenario), end)]
+    pytest.fail(f"no runs known for the shipped scenario {name!r}: add it to _light_runs")
+
+
+@pytest.mark.parametrize("name", sorted(path.stem for path in SCENARIOS.glob("*.toml")))
+def test_no_light_changes_within_a_quarter_sample_period_of_a_sample_instant(name: str) -> None:
+    # on the sampling grid, float rounding would decide which side of a switch-on or flash edge a
+    # sample is; the shipped lead-ins put every edge half a sample period off the grid
+    scenario, runs = _light_runs(name)
     period = float(scenario.world["sample_period"])
-    for variant in runs.values():
-        for event in variant.stages:
-            assert abs(event.time / period % 1.0 - 0.5) < 1e-6
+    for lights, end in runs:
+        instants = torch.arange(round(end / period) + 1, dtype=torch.float64) * period
+        bank = LightBank([lights] * len(instants))
+        lit = [bank.lit(instants + shift) for shift in (-period / 4, 0.0, period / 4)]
+        assert torch.equal(lit[0], lit[1]) and torch.equal(lit[1], lit[2])
+        assert lit[1].any() and not lit[1].all()  # the lights do switch within the run
 
 
 def test_overrides_change_values_and_reject_unknown_keys() -> None:
