@@ -91,7 +91,7 @@ class SimulatedRobot:
 
     def advance(self, t: float) -> bytes:
         self._run_until(t)
-        return self.link.data_to_send()
+        return self.link.data_to_send(_ms(t))
 
     def truths(self) -> list[Truth]:
         truths, self._truths = self._truths, []

@@ -3,7 +3,8 @@
 :class:`RobotLink` is what a robot does per ``docs/protocol.md``, with no clock and no port of its
 own: the caller passes the bytes that arrived from the host with the robot time they arrived, asks
 which sampling instants are due, supplies the readings for each, and sends whatever
-:meth:`RobotLink.data_to_send` returns. The 68HC11 firmware implements the same behaviour.
+:meth:`RobotLink.data_to_send` returns at the robot time now (the frames its transmitter has taken
+by then). The 68HC11 firmware implements the same behaviour.
 
 Robot time is the robot's free-running millisecond counter since power-on, as an integer that
 does not wrap (the 16-bit wrap happens only on the wire). Power-on is construction: a robot that
@@ -14,7 +15,13 @@ Behaviour, per protocol v1:
 * ``HELLO`` with reason 1 at power-on; ``HELLO`` with reason 0 for every ``HELLO_REQ``, which also
   clears the ``RESET`` flag.
 * A sampling instant every ``sample_period_ms``, the first one period after power-on; one
-  ``SENSORS`` frame per instant, stamped with it, whatever the host does.
+  ``SENSORS`` frame per instant, stamped with it, whatever the host does, as long as the line
+  carries them.
+* One transmitter at the baud rate, one frame at a time, replies (``HELLO``, ``CONFIG_ACK``,
+  ``STATUS``, in the order asked) before the sample. A sample that finds the previous one still
+  waiting for the line takes its place (latest sample wins, counted in ``samples_replaced``, its
+  ``RX_ERROR`` handed on); replies are never dropped. At 10 ms sampling and 9600 baud a four-sensor
+  frame (15.6 ms) cannot follow every instant, so ``time_ms`` steps by 10 or 20 ms, never a backlog.
 * ``WHEELS`` and ``STOP`` applied at once (latest wins, ``-128`` taken as ``-127``), their ``seq``
   echoed as ``cmd_seq``; each feeds the link watchdog.
 * The watchdog: no ``WHEELS`` or ``STOP`` for ``watchdog_ms`` (from power-on, or from the last one)
@@ -36,13 +43,26 @@ Behaviour, per protocol v1:
  Sensors(time_ms=50, cmd_seq=0, flags=2, readings=(10, 20, 30, 40))]
 >>> link.sample_due(now_ms=99) is None
 True
+
+At 10 ms sampling the line sets the pace (a four-sensor frame takes 15.6 ms at 9600 baud):
+
+>>> fast, sent = RobotLink(sensors=4, sample_period_ms=10), bytearray()
+>>> for now in range(96):
+...     while fast.sample_due(now) is not None:
+...         fast.send_sample((1, 2, 3, 4))
+...     sent += fast.data_to_send(now)
+>>> frames = FrameDecoder(Direction.ROBOT_TO_HOST).feed(bytes(sent), now=0.0)
+>>> [f.message.time_ms for f in frames if isinstance(f.message, Sensors)], fast.samples_replaced
+([10, 30, 40, 60, 70, 90], 3)
 """
 
 from __future__ import annotations
 
+import math
+from collections import deque
 from collections.abc import Sequence
 
-from bridge.protocol.codec import FrameDecoder, encode_frame
+from bridge.protocol.codec import FrameDecoder, encode_frame, wire_time
 from bridge.protocol.messages import (
     DEFAULT_SAMPLE_PERIOD_MS,
     DEFAULT_WATCHDOG_MS,
@@ -68,7 +88,15 @@ from bridge.protocol.messages import (
     config_in_range,
 )
 
-__all__ = ["RobotLink"]
+__all__ = ["TAKE_AHEAD_BYTES", "RobotLink"]
+
+TAKE_AHEAD_BYTES = 2
+"""How early the transmitter takes its next frame, in byte times before the line frees.
+
+A UART with a transmit register in front of its shift register asks for the next frame once the
+last byte of the one before is in the register: two byte times before that byte has left the line
+(the 68HC11 firmware's ``tx_kick``, when ``tx_left`` reaches 0).
+"""
 
 
 def _saturated(count: int) -> int:
@@ -85,7 +113,10 @@ class RobotLink:
         sample_period_ms: the initial sampling period, 10 to 1000 ms (default 50 ms, 20 Hz).
         watchdog_ms: the initial watchdog time, 0 (off) or 50 to 10000 ms (default 500 ms: ten
             missed commands at 20 Hz, short enough that a robot whose host died stops within a body length).
-        baudrate: the line's baud rate, for the receiver's frame timeout.
+        baudrate: the line's baud rate, for the receiver's frame timeout and the transmitter's pace.
+
+    Attributes:
+        samples_replaced: samples that gave way to a newer one while waiting for the line.
 
     Raises:
         ValueError: an argument is out of its range.
@@ -115,6 +146,8 @@ class RobotLink:
         self.sample_period_ms = sample_period_ms
         self.watchdog_ms = watchdog_ms
         self.decoder = FrameDecoder(Direction.HOST_TO_ROBOT, baudrate)
+        self.baudrate = baudrate
+        self.samples_replaced = 0
         self.wheels: tuple[int, int] = (0, 0)
         self.cmd_seq = 0
         self.watchdog_tripped = False
@@ -125,6 +158,10 @@ class RobotLink:
         self._drops_reported = 0
         self._seq = 0
         self._outbox = bytearray()
+        self._replies: deque[RobotMessage] = deque()
+        self._sample: Sensors | None = None
+        self._clock_ms = 0.0
+        self._line_free_ms = 0.0
         self._send(
             Hello(PROTOCOL_VERSION, firmware_id, sensors, sample_period_ms, watchdog_ms, HelloReason.RESET)
         )
@@ -150,6 +187,7 @@ class RobotLink:
     def receive(self, data: bytes, now_ms: int) -> None:
         """Handle the host bytes ``data`` that arrived at robot time ``now_ms``."""
         self._run_watchdog(now_ms)
+        self._transmit(now_ms)
         for frame in self.decoder.feed(data, now_ms / 1000):
             self._handle(frame.seq, frame.message, now_ms)
 
@@ -175,12 +213,25 @@ class RobotLink:
             raise ValueError(f"RobotLink.send_sample: expected {self.sensors} readings, got {len(readings)}")
         at = self._last_sample_ms + self.sample_period_ms
         self._run_watchdog(at)
-        self._send(Sensors(at & 0xFFFF, self.cmd_seq, int(self.flags), tuple(readings)))
+        self._transmit(at)
+        flags = self.flags
+        if self._sample is not None:  # still waiting for the line: the newer sample takes its place
+            flags |= Flags(self._sample.flags) & Flags.RX_ERROR
+            self.samples_replaced += 1
+        self._sample = Sensors(at & 0xFFFF, self.cmd_seq, int(flags), tuple(readings))
         self._drops_reported = self.decoder.counters.drops()
         self._last_sample_ms = at
+        self._transmit(at)
 
-    def data_to_send(self) -> bytes:
-        """The bytes to transmit to the host, in order; each call returns what was queued since the last."""
+    def data_to_send(self, now_ms: int | None = None) -> bytes:
+        """The bytes to transmit to the host, in order; each call returns what was taken since the last.
+
+        Args:
+            now_ms: the robot time now: the frames the transmitter has taken by then, one frame
+                at a time at the baud rate. ``None``: every frame queued, as if the line took them
+                back to back (for a caller that does not pace the line).
+        """
+        self._transmit(now_ms if now_ms is not None else math.inf)
         data = bytes(self._outbox)
         self._outbox.clear()
         return data
@@ -198,8 +249,34 @@ class RobotLink:
         )
 
     def _send(self, message: RobotMessage) -> None:
-        self._outbox += encode_frame(message, self._seq)
-        self._seq = (self._seq + 1) % 256
+        self._replies.append(message)
+        self._transmit(self._clock_ms)
+
+    def _transmit(self, now_ms: float) -> None:
+        """Hand the transmitter every frame it takes by ``now_ms``: replies first, then the sample.
+
+        The transmitter takes the next frame once the last byte of the one before is in the
+        UART, ``TAKE_AHEAD_BYTES`` byte times before the line frees; a frame is numbered when taken.
+        """
+        byte_ms = 1000 * wire_time(1, self.baudrate)
+        while True:
+            taken = max(self._line_free_ms - TAKE_AHEAD_BYTES * byte_ms, self._clock_ms)
+            if taken > now_ms:
+                break
+            message: RobotMessage
+            if self._replies:
+                message = self._replies.popleft()
+            elif self._sample is not None:
+                message, self._sample = self._sample, None
+            else:
+                break
+            frame = encode_frame(message, self._seq)
+            self._seq = (self._seq + 1) % 256
+            self._outbox += frame
+            self._line_free_ms = max(self._line_free_ms, taken) + len(frame) * byte_ms
+            self._clock_ms = taken
+        if math.isfinite(now_ms):
+            self._clock_ms = max(self._clock_ms, now_ms)
 
     def _run_watchdog(self, now_ms: int) -> None:
         if (
