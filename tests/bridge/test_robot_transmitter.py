@@ -107,7 +107,7 @@ def test_a_replaced_sample_hands_its_rx_error_on() -> None:
     link = RobotLink(sensors=4, sample_period_ms=PERIOD_MS)
 
     def noise(now: int) -> None:
-        if now == 22:  # sample 20 waits; this drop is reported in 30, which replaces it
+        if now == 15:  # reported in sample 20, which waits behind 10 and gives way to 30
             link.receive(b"\x00\x05\x01\x02\x00", now_ms=now)
 
     sensors = [m for m in messages_of(drive(link, 35, noise)) if isinstance(m, Sensors)]
@@ -146,5 +146,6 @@ def test_firmware_and_python_robot_follow_the_same_rule_at_10_ms() -> None:
     firmware = run_at_10_ms(Hc11Backend(experiment_world(seed=5)), 1.5)
     for times in (python, firmware):
         assert_paced_by_the_line(times, PERIOD_MS)
+        assert {b - a for a, b in itertools.pairwise(times)} == {10, 20}
     assert abs(len(python) - len(firmware)) <= 1  # both at the line's rate (the phases differ a little)
     assert len(firmware) >= 1400 / SENSORS_MS
