@@ -217,59 +217,62 @@ class Agent(nn.Module):
     @torch.no_grad()
     def step(self, frame: SensorFrame) -> AgentStep:
         """One cycle: classify the frame, act on a decision or carry on turning or holding."""
+        # each buffer is read once (module attribute look-ups cost as much as a small kernel at B = 1)
+        mode, until, direction, scan_left, comparator_turn, last_time = (
+            self.mode, self.until, self.direction, self.scan_left, self.comparator_turn, self.last_time
+        )  # fmt: skip
         b = self.system.batch_size
-        t = frame.timestamp.to(self.until.device, torch.float64)
+        t = frame.timestamp.to(until.device, torch.float64)
         if t.shape != (b,):
             raise ValueError(f"frame timestamp must have shape ({b},), got {tuple(t.shape)}")
         cfg = self.config
-        interval = torch.nan_to_num(t - self.last_time, nan=0.0)
-        first = self.last_time.isnan()
-        self.last_time.copy_(t)
+        interval = torch.nan_to_num(t - last_time, nan=0.0)
+        first = last_time.isnan()
+        last_time.copy_(t)
         # a robot starts by holding still for the warm-up: its filters learn the surroundings
-        self.mode.copy_(torch.where(first, HOLD, self.mode))
-        self.until.copy_(torch.where(first, t + cfg.warmup, self.until))
+        mode.masked_fill_(first, HOLD)
+        until.copy_(torch.where(first, t + cfg.warmup, until))
 
-        # turns that end at this frame
-        turning = self.mode == TURN
-        ended = turning & (t >= self.until - _EPSILON)
-        turn_done = ended & self.comparator_turn
-        hold_for = torch.where(self.scan_left > 0, cfg.scan_pause, self.settle)
-        self.mode.copy_(torch.where(ended, HOLD, self.mode))
-        self.until.copy_(torch.where(ended, t + hold_for, self.until))
-        self.comparator_turn.copy_(self.comparator_turn & ~ended)
-
-        # holds that end at this frame: the next quarter of a scan, or READY
-        holding = (self.mode == HOLD) & ~ended & (t >= self.until - _EPSILON)
-        quarter = holding & (self.scan_left > 0)
-        self.scan_left.copy_(self.scan_left - quarter.long())
-        self.mode.copy_(torch.where(holding & ~quarter, READY, self.mode))
-        self._start_turn(quarter, torch.full_like(t, math.pi / 2), t)
+        # turns and holds that end at this frame (a robot that ends a turn now holds, it has not held)
+        due = t >= until - _EPSILON
+        ended = (mode == TURN) & due
+        holding = (mode == HOLD) & due
+        turn_done = ended & comparator_turn
+        # most frames end nothing: the mode changes below are then skipped (they would change nothing)
+        if bool((ended | holding).any()):
+            scanning = scan_left > 0
+            hold_for = torch.where(scanning, cfg.scan_pause, self.settle)
+            mode.masked_fill_(ended, HOLD)
+            until.copy_(torch.where(ended, t + hold_for, until))
+            comparator_turn.masked_fill_(ended, False)
+            # holds that end at this frame: the next quarter of a scan, or READY
+            quarter = holding & scanning
+            scan_left.sub_(quarter.long())
+            mode.masked_fill_(holding & ~quarter, READY)
+            self._start_turn(quarter, torch.full_like(t, math.pi / 2), t)
 
         # the filters see the frames of robots standing still; decisions count only when READY
-        standing = self.mode != TURN
-        out = self.system(frame.readings, active=standing)
-        ready = self.mode == READY
-        decision = torch.where(ready, out.decision, torch.full_like(out.decision, -1))
+        out = self.system(frame.readings, active=mode != TURN)
+        decision = out.decision.masked_fill(mode != READY, -1)
         angle = self.bearings[decision.clamp(min=0)]
         moves = (decision >= 0) & (angle != 0)
-        self._start_turn(moves, angle, t)
-        self.comparator_turn.copy_(self.comparator_turn | moves)
-        if cfg.scan_on_novelty:
-            self.scan_left.copy_(torch.where(moves, 4, self.scan_left))
+        if bool(moves.any()):
+            self._start_turn(moves, angle, t)
+            comparator_turn.logical_or_(moves)
+            if cfg.scan_on_novelty:
+                scan_left.masked_fill_(moves, 4)
 
         # wheels: full turning speed, scaled down on the last frame of a turn
-        remaining = (self.until - t).clamp(min=0.0)
+        remaining = (until - t).clamp(min=0.0)
         fraction = torch.where(interval > 0, (remaining / interval.clamp(min=1e-9)).clamp(max=1.0), 1.0)
-        speed = cfg.turn_speed * fraction * (self.mode == TURN).to(torch.float64) * self.direction
+        speed = cfg.turn_speed * fraction * (mode == TURN).to(torch.float64) * direction
         wheels = torch.stack([-speed, speed], -1).to(frame.readings.dtype)
-        turn = torch.where(moves, angle, torch.zeros_like(angle))
-        return AgentStep(
-            wheels, decision, turn, turn_done, self.mode.clone(), out.novelty, out.winner, out.new
-        )
+        turn = angle.masked_fill(~moves, 0.0)
+        return AgentStep(wheels, decision, turn, turn_done, mode.clone(), out.novelty, out.winner, out.new)
 
     def _start_turn(self, which: Tensor, angle: Tensor, t: Tensor) -> None:
         duration = angle.abs() / self.turn_rate
-        self.mode.copy_(torch.where(which, TURN, self.mode))
+        self.mode.masked_fill_(which, TURN)
         self.until.copy_(torch.where(which, t + duration, self.until))
         self.direction.copy_(torch.where(which, torch.sign(angle), self.direction))
 

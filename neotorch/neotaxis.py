@@ -482,11 +482,14 @@ class Neotaxis(nn.Module):
         self.recent_new.copy_(recent_new)
         evidence = recent_novel.sum(-1)
         candidate = novel & (evidence >= self.config.confirm)
-        decision = comparator(
-            novelty, candidate, recent_new.any(-1), readings.to(novelty.dtype), bypass=self.config.bypass
-        )
-        if active is not None:
-            decision = torch.where(active, decision, torch.full_like(decision, -1))
+        if bool(candidate.any()):
+            decision = comparator(
+                novelty, candidate, recent_new.any(-1), readings.to(novelty.dtype), bypass=self.config.bypass
+            )
+            if active is not None:
+                decision.masked_fill_(~active, -1)
+        else:  # most cycles have no candidate: the comparator would choose none
+            decision = torch.full((b,), -1, dtype=torch.long, device=novelty.device)
         return NeotaxisStep(novelty, winner, new, evidence, decision)
 
     def _classify(self, inputs: Tensor) -> tuple[Tensor, Tensor, Tensor]:
@@ -502,23 +505,24 @@ class Neotaxis(nn.Module):
         )
         out = self.filter(inputs)
         index = out.winner.reshape(-1, 1, 1).expand(-1, 1, weight.shape[-1])
-        apart = (weight - weight.gather(1, index)).abs().amax(-1)
+        prototype = weight.gather(1, index)
         if self.config.resolution > 0:
-            twins = (apart <= self.config.resolution) & clusterer.active
-            novelty = torch.where(twins, efficacy, torch.full_like(efficacy, math.inf)).amin(-1)
+            twins = (weight - prototype).abs().amax(-1) <= self.config.resolution
+            if clusterer.grows:  # a network of fixed size has every slot active
+                twins &= clusterer.active
+            novelty = efficacy.masked_fill(~twins, math.inf).amin(-1)
             new = ~(twins & fired).any(-1)
         else:
             novelty, new = out.novelty, out.new
         if self._vigilance > 0:
-            mismatch = (inputs - weight.gather(1, index).squeeze(1)).abs().amax(-1) > self._vigilance
-            novelty = torch.where(mismatch, torch.ones_like(novelty), novelty)
+            mismatch = (inputs - prototype.squeeze(1)).abs().amax(-1) > self._vigilance
+            novelty = novelty.masked_fill(mismatch, 1.0)
             new = new | mismatch
         return novelty, out.winner, new
 
     def _dtype(self) -> torch.dtype:
-        """The floating point type the filters hold (follows ``.to(dtype)``)."""
-        floats = [t.dtype for t in self.filter.buffers() if t.is_floating_point()]
-        return floats[0] if floats else torch.get_default_dtype()
+        """The floating point type the filters hold (follows ``.to(dtype)``): their synapses' efficacy's."""
+        return self._parts[1].efficacy.dtype
 
     def _state(self) -> list[tuple[Tensor, int]]:
         """Every persistent buffer of the filters and lag vectors, with how many rows one robot owns."""
@@ -541,12 +545,17 @@ class Neotaxis(nn.Module):
                 state.append((tensor, per))
         return state
 
-    def _snapshot(self) -> list[Tensor]:
-        return [tensor.clone() for tensor, _ in self._state()]
+    def _snapshot(self) -> list[tuple[Tensor, int, Tensor]]:
+        """:meth:`_state` with a copy of every buffer (the buffers are changed in place, never replaced)."""
+        return [(tensor, per, tensor.clone()) for tensor, per in self._state()]
 
-    def _restore(self, saved: list[Tensor], active: Tensor) -> None:
-        for (tensor, per), old in zip(self._state(), saved, strict=True):
-            mask = active.repeat_interleave(per).reshape((-1,) + (1,) * (tensor.dim() - 1))
+    def _restore(self, saved: list[tuple[Tensor, int, Tensor]], active: Tensor) -> None:
+        """Put back the rows of the robots not ``active`` from a :meth:`_snapshot`."""
+        rows: dict[int, Tensor] = {}  # the mask over a buffer's rows, by rows per robot
+        for tensor, per, old in saved:
+            if per not in rows:
+                rows[per] = active.repeat_interleave(per)
+            mask = rows[per].reshape((-1,) + (1,) * (tensor.dim() - 1))
             tensor.copy_(torch.where(mask, tensor, old))
 
     def extra_repr(self) -> str:
