@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import os
-import select
 import signal
 import subprocess
 import sys
@@ -21,49 +19,15 @@ from typing import Any
 
 import pytest
 import torch
+from processes import ENV, ROOT, emulator
 
 from bridge.checkpoint import load_checkpoint, restore, snapshot
 from bridge.cli import main
 from bridge.telemetry import read_records
 from neotorch.neotaxis import Neotaxis, NeotaxisConfig
 
-ROOT = Path(__file__).resolve().parents[2]
-ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
-START_TIMEOUT_S = 60.0
 RUN_TIMEOUT_S = 90.0
 COUNTER_KEYS = ("crc_errors", "framing_errors", "oversize", "unknown_type", "seq_gaps", "reconnects", "robot_flags")
-
-
-def stop(process: subprocess.Popen[str], how: int = signal.SIGTERM) -> int:
-    if process.poll() is None:
-        process.send_signal(how)
-    try:
-        return process.wait(15)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        return process.wait()
-
-
-@contextmanager
-def emulator(tmp_path: Path, *args: str) -> Iterator[str]:
-    """Start ``neotaxis emulate ARGS``; yield the port it printed."""
-    with (tmp_path / "emulator.stderr").open("w") as stderr:
-        process = subprocess.Popen(
-            [sys.executable, "-m", "bridge", "emulate", *args],
-            stdout=subprocess.PIPE,
-            stderr=stderr,
-            text=True,
-            cwd=ROOT,
-            env=ENV,
-        )
-        try:
-            assert process.stdout is not None
-            ready, _, _ = select.select([process.stdout], [], [], START_TIMEOUT_S)
-            line = process.stdout.readline().strip() if ready else ""
-            assert line, f"the emulator printed no port (rc {process.poll()}): {(tmp_path / 'emulator.stderr').read_text()}"
-            yield line
-        finally:
-            stop(process)
 
 
 @contextmanager
@@ -137,7 +101,7 @@ def check_telemetry(log: Path, frames: int) -> dict[str, Any]:
 
 def test_end_to_end_over_a_pty(tmp_path: Path) -> None:
     record, log, checkpoint = tmp_path / "truth.jsonl", tmp_path / "run.jsonl", tmp_path / "state.pt"
-    with emulator(tmp_path, "--pty", "--speed", "4", "--record", str(record)) as port:
+    with emulator(tmp_path, "--pty", "--speed", "4", "--record", str(record)) as (port, _):
         rc, stderr = run_daemon(
             tmp_path, "--port", port, "--steps", "300", "--log", str(log), "--checkpoint", str(checkpoint)
         )
@@ -154,7 +118,7 @@ def test_end_to_end_over_a_pty(tmp_path: Path) -> None:
 
 def test_end_to_end_over_loopback_tcp(tmp_path: Path) -> None:
     log = tmp_path / "run.jsonl"
-    with emulator(tmp_path, "--tcp", "127.0.0.1:0", "--speed", "4") as url:
+    with emulator(tmp_path, "--tcp", "127.0.0.1:0", "--speed", "4") as (url, _):
         assert url.startswith("socket://127.0.0.1:")
         rc, stderr = run_daemon(tmp_path, "--port", url, "--steps", "120", "--log", str(log), "--network", "som")
     assert rc == 0, stderr
@@ -163,7 +127,7 @@ def test_end_to_end_over_loopback_tcp(tmp_path: Path) -> None:
 
 def test_real_speed(tmp_path: Path) -> None:
     log = tmp_path / "run.jsonl"
-    with emulator(tmp_path, "--pty", "--speed", "1") as port:
+    with emulator(tmp_path, "--pty", "--speed", "1") as (port, _):
         start = time.monotonic()
         rc, stderr = run_daemon(tmp_path, "--port", port, "--steps", "30", "--log", str(log))
         elapsed = time.monotonic() - start
@@ -178,7 +142,7 @@ def test_real_speed(tmp_path: Path) -> None:
 def test_faults_count_and_no_decision_on_a_damaged_frame(tmp_path: Path) -> None:
     record, log = tmp_path / "truth.jsonl", tmp_path / "run.jsonl"
     faults = "drop=0.02,flip=0.01,garbage=0.01"
-    with emulator(tmp_path, "--pty", "--speed", "4", "--faults", faults, "--seed", "3", "--record", str(record)) as port:
+    with emulator(tmp_path, "--pty", "--speed", "4", "--faults", faults, "--seed", "3", "--record", str(record)) as (port, _):
         rc, stderr = run_daemon(tmp_path, "--port", port, "--steps", "250", "--log", str(log))
     assert rc == 0, stderr
     final = lines(log, "counters")[-1]
@@ -194,7 +158,7 @@ def test_faults_count_and_no_decision_on_a_damaged_frame(tmp_path: Path) -> None
 
 def test_unplug_reconnects_and_resumes(tmp_path: Path) -> None:
     link, log = tmp_path / "robot", tmp_path / "run.jsonl"
-    with emulator(tmp_path, "--pty", "--link", str(link), "--speed", "4", "--faults", "disconnect=4") as port:
+    with emulator(tmp_path, "--pty", "--link", str(link), "--speed", "4", "--faults", "disconnect=4") as (port, _):
         assert port == str(link)
         rc, stderr = run_daemon(tmp_path, "--port", port, "--steps", "300", "--log", str(log))
     assert rc == 0, stderr
@@ -211,7 +175,7 @@ def test_sigkill_mid_drive_the_robot_stops_within_the_watchdog_time(tmp_path: Pa
     record, config = tmp_path / "truth.jsonl", tmp_path / "slow.toml"
     # slow turns (a quarter turn takes 2.4 s of robot time), so that the daemon is easily caught mid-turn
     config.write_text("[agent]\nturn_speed = 0.2\nturn_rate_dps = 38.2\n")
-    with emulator(tmp_path, "--pty", "--speed", "2", "--record", str(record)) as port:
+    with emulator(tmp_path, "--pty", "--speed", "2", "--record", str(record)) as (port, _):
         with daemon(tmp_path, "--port", port, "--config", str(config)) as process:
             wait_for(lambda: any(any(r["wheels"]) for r in lines(record)), "the daemon to turn the robot")
             process.send_signal(signal.SIGKILL)
@@ -230,7 +194,7 @@ def test_sigkill_mid_drive_the_robot_stops_within_the_watchdog_time(tmp_path: Pa
 
 def test_sigterm_stops_the_robot_checkpoints_and_a_restart_resumes(tmp_path: Path) -> None:
     record, log, checkpoint = tmp_path / "truth.jsonl", tmp_path / "run.jsonl", tmp_path / "state.pt"
-    with emulator(tmp_path, "--pty", "--speed", "4", "--record", str(record)) as port:
+    with emulator(tmp_path, "--pty", "--speed", "4", "--record", str(record)) as (port, _):
         with daemon(tmp_path, "--port", port, "--log", str(log), "--checkpoint", str(checkpoint)) as process:
             wait_for(lambda: len(lines(log, "frame")) >= 150, "150 frames")
             process.send_signal(signal.SIGTERM)

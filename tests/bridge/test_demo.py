@@ -3,20 +3,17 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import tomllib
 from pathlib import Path
 
 import pytest
+from processes import ENV
 
 from bridge.cli import main
 from bridge.demo import demo_scenario, score, settled_headings, to_toml, wrap_deg
 from sims.experiments.scenario import Scenario, Stage, load_scenario
-
-ROOT = Path(__file__).resolve().parents[2]
-ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
 
 
 def stage(number: int, light: int, time: float, on: str = "turn", off: str = "turn") -> Stage:

@@ -9,65 +9,20 @@ from __future__ import annotations
 
 import itertools
 import json
-import os
-import select
 import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import pytest
 import torch
+from processes import ENV, ROOT, emulator, first_line, stop_process
 
 from bridge.serial_robot import Reconnect, SerialRobot
 
-ROOT = Path(__file__).resolve().parents[2]
-ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
-START_TIMEOUT_S = 60.0
 PERIOD = 0.05
-
-
-def stop_process(process: subprocess.Popen[str]) -> int:
-    if process.poll() is None:
-        process.terminate()
-    try:
-        return process.wait(10)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        return process.wait()
-
-
-def first_line(process: subprocess.Popen[str], what: str) -> str:
-    assert process.stdout is not None
-    ready, _, _ = select.select([process.stdout], [], [], START_TIMEOUT_S)
-    if not ready:
-        raise AssertionError(f"{what} printed nothing within {START_TIMEOUT_S} s")
-    line = process.stdout.readline().strip()
-    if not line:
-        raise AssertionError(f"{what} exited (rc {process.poll()}) before printing its first line")
-    return line
-
-
-@contextmanager
-def emulator(tmp_path: Path, *args: str) -> Iterator[tuple[str, subprocess.Popen[str]]]:
-    """Start ``neotaxis emulate ARGS``; yield the URL it printed and the process."""
-    with (tmp_path / "emulator.stderr").open("w") as stderr:
-        process = subprocess.Popen(
-            [sys.executable, "-m", "bridge", "emulate", *args],
-            stdout=subprocess.PIPE,
-            stderr=stderr,
-            text=True,
-            cwd=ROOT,
-            env=ENV,
-        )
-        try:
-            yield first_line(process, "the emulator"), process
-        finally:
-            stop_process(process)
 
 
 def records(path: Path) -> list[dict[str, Any]]:

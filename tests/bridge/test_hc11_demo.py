@@ -9,17 +9,15 @@ wall clock).
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
 import sys
 from pathlib import Path
 
+from processes import ENV
+
 from bridge.firmware import IMAGE
 from bridge.hc11.srecord import load_srecords
-
-ROOT = Path(__file__).resolve().parents[2]
-ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
 
 
 def test_demo_with_the_firmware_in_the_loop_shows_experiment_1(tmp_path: Path) -> None:

@@ -10,15 +10,8 @@ import time
 from pathlib import Path
 
 import pytest
-from test_emulator_process import (
-    ENV,
-    ROOT,
-    assert_evenly_spaced,
-    emulator,
-    read_frames,
-    records,
-    stop_process,
-)
+from processes import ENV, ROOT, emulator, stop_process
+from test_emulator_process import assert_evenly_spaced, read_frames, records
 
 from bridge.firmware import IMAGE
 from bridge.hc11.srecord import load_srecords

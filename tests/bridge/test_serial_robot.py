@@ -9,23 +9,19 @@ from __future__ import annotations
 
 import itertools
 import math
-import os
 import subprocess
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
-from pathlib import Path
 
 import pytest
 import torch
+from processes import ENV, ROOT
 
 from bridge.emulator import PtyEnd
 from bridge.protocol.host_link import Handshake, LinkChange, LinkState, RobotReset
 from bridge.serial_port import Disconnected
 from bridge.serial_robot import Reconnect, SerialRobot
-
-ROOT = Path(__file__).resolve().parents[2]
-ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
 
 ROBOT = """
 import sys
