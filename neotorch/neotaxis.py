@@ -503,7 +503,15 @@ class Neotaxis(nn.Module):
             habituation.efficacy.clone(),
             clusterer.fired.clone(),
         )
+        active = clusterer.active.clone() if clusterer.grows else None
         out = self.filter(inputs)
+        if active is not None:
+            # a slot that became active in this step holds the node just put there, not what the slot held
+            # before (a deleted node's prototype and synapse): compare with the new node, fresh and unfired
+            fresh = clusterer.active & ~active
+            weight = torch.where(fresh.unsqueeze(-1), clusterer.weight, weight)
+            efficacy.masked_fill_(fresh, habituation.y0)
+            fired.masked_fill_(fresh, False)
         index = out.winner.reshape(-1, 1, 1).expand(-1, 1, weight.shape[-1])
         prototype = weight.gather(1, index)
         if self.config.resolution > 0:

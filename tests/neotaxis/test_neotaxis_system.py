@@ -111,6 +111,23 @@ def test_twins_merge_novelty_and_new() -> None:
         assert (round(float(step.novelty[0, 0]), 6), bool(step.new[0, 0])) == expected
 
 
+def test_a_node_put_into_a_reused_slot_is_new_not_the_slots_old_occupant() -> None:
+    """Twin merging reads the node a step puts into a free slot, not the node deleted from it earlier."""
+    system = Neotaxis(1, 1, NeotaxisConfig(network="gwr", units=3, lag=1), dtype=torch.float64)
+    gwr, habituation = system._parts
+    with torch.no_grad():  # nodes 0 and 2, habituated; slot 1 last held a node at 0.5 that had fired
+        gwr.weight.copy_(torch.tensor([[[0.1], [0.5], [0.9]]], dtype=torch.float64))
+        gwr.active.copy_(torch.tensor([[True, False, True]]))
+        gwr.firing.fill_(0.05)
+        gwr.edge_age[0, 0, 2] = gwr.edge_age[0, 2, 0] = 0
+        gwr.fired.copy_(torch.tensor([[True, True, True]]))
+        habituation.efficacy.copy_(torch.tensor([[0.2, 0.2, 0.2]], dtype=torch.float64))
+    step = system(torch.tensor([[0.5]], dtype=torch.float64))  # far from 0.1 and 0.9: a node goes into slot 1
+    assert int(step.winner[0, 0]) == 1 and bool(gwr.active[0, 1])
+    assert float(gwr.weight[0, 1, 0]) == pytest.approx(0.3)  # halfway between node 0 and the input
+    assert (float(step.novelty[0, 0]), bool(step.new[0, 0])) == (1.0, True)
+
+
 def test_vigilance_makes_an_input_far_from_its_winner_novel() -> None:
     for vigilance, expected in ((0.25, (1.0, True)), (0.0, (0.3, False))):
         system = kmeans_system(resolution=0.0, vigilance=vigilance)
