@@ -128,7 +128,8 @@ def open_with_backoff(
     """Open ``url``, trying again with :class:`Backoff` delays until it opens.
 
     Args:
-        give_up_after_s: stop trying after this long (``None``: never give up).
+        give_up_after_s: keep trying for this long (``None``: never give up): the last wait is cut
+            short so that the last try falls at the limit; 0 tries once.
 
     Raises:
         Disconnected: the port did not open within ``give_up_after_s``.
@@ -140,8 +141,11 @@ def open_with_backoff(
             port = SerialPort(url, baudrate, timeout=timeout)
         except Disconnected:
             delay = backoff.next_delay()
-            if give_up_after_s is not None and clock() + delay - start > give_up_after_s:
-                raise
+            if give_up_after_s is not None:
+                left = start + give_up_after_s - clock()
+                if left <= 0:
+                    raise
+                delay = min(delay, left)
             sleep(delay)
         else:
             backoff.reset()

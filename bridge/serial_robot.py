@@ -63,7 +63,10 @@ def wheel_command(fraction: float) -> int:
 
 @dataclass(frozen=True)
 class Reconnect:
-    """The port was closed and reopened at host time ``at``, because of ``reason``."""
+    """The port went away at host time ``at``, because of ``reason``, and is being opened again.
+
+    One event per outage, however many tries (and :meth:`SerialRobot.read` calls) the reopening takes.
+    """
 
     at: float
     reason: str
@@ -83,7 +86,9 @@ class SerialRobot:
             (default: the robot's sensors evenly spaced, sensor 0 forwards).
         handshake_timeout_s: how long opening waits for the robot's ``HELLO`` (default 3 s).
         open_timeout_s: how long opening keeps trying a port that will not open (default 10 s).
-        reconnect_timeout_s: how long a reconnect keeps trying (``None``: until it works).
+        reconnect_timeout_s: how long a reconnect keeps trying before :class:`Disconnected` is raised
+            (``None``: until it works). A :meth:`read` with a timeout stops trying when its time is up
+            (``TimeoutError``) and the next call goes on.
         read_timeout_s: how long the port waits for bytes in one read (default 20 ms).
         stale_periods, down_after_s: host-side liveness (see :class:`~bridge.protocol.host_link.HostLink`).
         backoff: delays between tries to open the port.
@@ -126,6 +131,7 @@ class SerialRobot:
         self._flag_counts = {Flags.RX_ERROR: 0, Flags.OVERRUN: 0}
         self._previous_flags = Flags(0)
         self._sensors = 0  # known from the first HELLO
+        self._down_since: float | None = None  # host time the port went away, until it is open again
         self._port = open_with_backoff(
             url,
             baudrate,
@@ -143,7 +149,7 @@ class SerialRobot:
                     f"{url}: no HELLO from the robot within {handshake_timeout_s} s "
                     f"(is it a protocol-v1 robot at {baudrate} baud? receiver counters: {self.link.counters})"
                 )
-            self._pump()
+            self._pump(deadline)
         if sensor_bearings is None:
             sensor_bearings = [2 * math.pi * k / self._sensors for k in range(self._sensors)]
         if len(sensor_bearings) != self._sensors:
@@ -179,18 +185,20 @@ class SerialRobot:
     def read(self, timeout_s: float | None = None) -> SensorFrame:
         """The robot's next sensor frame: readings ``(1, sensors)`` as counts / 255, timestamp ``(1,)`` in s.
 
-        Waits as long as it takes (reconnecting on the way), or ``timeout_s`` if given.
+        Waits as long as it takes (reconnecting on the way), or ``timeout_s`` if given: the timeout
+        bounds a reconnect too, so a caller with housekeeping to do gets control back while the port
+        is gone (the next call goes on reopening it).
 
         Raises:
             TimeoutError: no frame within ``timeout_s``.
+            Disconnected: the port went away and did not open again within ``reconnect_timeout_s``.
         """
         deadline = None if timeout_s is None else self._clock() + timeout_s
         while not self._samples:
             if deadline is not None and self._clock() >= deadline:
-                raise TimeoutError(
-                    f"{self.url}: no sensor frame within {timeout_s} s (link {self.link.state.value})"
-                )
-            self._pump()
+                state = "port gone, reopening" if self._down_since is not None else f"link {self.link.state.value}"
+                raise TimeoutError(f"{self.url}: no sensor frame within {timeout_s} s ({state})")
+            self._pump(deadline)
         sample = self._samples.popleft()
         self.last_sample = sample
         readings = torch.tensor([sample.readings], dtype=self.dtype) / FULL_SCALE
@@ -240,6 +248,10 @@ class SerialRobot:
         }
 
     def _command(self, message: Wheels | Stop, *, reconnect: bool = True) -> None:
+        if self._down_since is not None:
+            if not reconnect:
+                return  # no port to say it on
+            self._reopen(None)
         self.link.send(message)
         try:
             self._port.write(self.link.data_to_send())
@@ -251,8 +263,14 @@ class SerialRobot:
         self.link.connect(self._clock())
         self._port.write(self.link.data_to_send())
 
-    def _pump(self) -> None:
-        """Read what has arrived (or wait a read timeout), and handle the link's events."""
+    def _pump(self, deadline: float | None = None) -> None:
+        """Read what has arrived (or wait a read timeout), and handle the link's events.
+
+        With the port gone, go on reopening it instead, until ``deadline`` (host time) if given.
+        """
+        if self._down_since is not None:
+            self._reopen(deadline)
+            return
         try:
             data = self._port.read()
             now = self._clock()
@@ -261,12 +279,12 @@ class SerialRobot:
             if outgoing:
                 self._port.write(outgoing)
         except Disconnected as error:
-            self._reconnect(str(error))
+            self._reconnect(str(error), deadline)
             return
         for event in events:
-            self._handle(event)
+            self._handle(event, deadline)
 
-    def _handle(self, event: LinkEvent) -> None:
+    def _handle(self, event: LinkEvent, deadline: float | None) -> None:
         if isinstance(event, Sample):
             self._sample(event)
             return
@@ -278,7 +296,7 @@ class SerialRobot:
         elif isinstance(event, RequestFailed) and isinstance(event.request, HelloRequest):
             self.link.request(HelloRequest(), self._clock())  # keep asking until the robot answers
         elif isinstance(event, LinkChange) and event.state is LinkState.DOWN:
-            self._reconnect(f"link down: no valid frame for {self.link.down_after_s} s")
+            self._reconnect(f"link down: no valid frame for {self.link.down_after_s} s", deadline)
 
     def _sample(self, sample: Sample) -> None:
         if not self._sensors:
@@ -294,22 +312,45 @@ class SerialRobot:
         self._previous_flags = sample.flags
         self._samples.append(sample)
 
-    def _reconnect(self, reason: str) -> None:
+    def _reconnect(self, reason: str, deadline: float | None = None) -> None:
+        """The port went away: close it, count and report the outage, and open it again."""
         self._port.close()
         self._counts["reconnects"] += 1
         self._events.append(Reconnect(self._clock(), reason))
-        while True:
-            self._port = open_with_backoff(
-                self.url,
-                self.baudrate,
-                timeout=self.read_timeout_s,
-                give_up_after_s=self.reconnect_timeout_s,
-                backoff=self._backoff,
-                clock=self._clock,
-            )
+        self._down_since = self._clock()
+        self._reopen(deadline)
+
+    def _reopen(self, deadline: float | None) -> None:
+        """Open the port again and restart the link, until it works or ``deadline`` (host time) passes.
+
+        Raises:
+            Disconnected: ``reconnect_timeout_s`` has passed since the port went away.
+        """
+        while self._down_since is not None:
+            now = self._clock()
+            ends = [] if deadline is None else [deadline]
+            if self.reconnect_timeout_s is not None:
+                ends.append(self._down_since + self.reconnect_timeout_s)
+            give_up = max(0.0, min(ends) - now) if ends else None
+            try:
+                self._port = open_with_backoff(
+                    self.url,
+                    self.baudrate,
+                    timeout=self.read_timeout_s,
+                    give_up_after_s=give_up,
+                    backoff=self._backoff,
+                    clock=self._clock,
+                )
+            except Disconnected:
+                if deadline is None or (
+                    self.reconnect_timeout_s is not None
+                    and self._clock() >= self._down_since + self.reconnect_timeout_s
+                ):
+                    raise
+                return  # the caller's time is up; the next call goes on
             try:
                 self._start_link()
             except Disconnected:
                 self._port.close()  # gone again at once: try again
             else:
-                return
+                self._down_since = None

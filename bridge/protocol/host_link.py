@@ -250,7 +250,13 @@ class HostLink:
         return self.stale_periods * period_ms / 1000
 
     def connect(self, now: float) -> None:
-        """Start over on a freshly opened port: ``STOP`` first, then a ``HELLO_REQ``."""
+        """Start over on a freshly opened port: ``STOP`` first, then a ``HELLO_REQ``.
+
+        On a port reopened after an outage, silence counts from ``now``: the robot has ``down_after_s``
+        to be heard on the new port before the link is down again.
+        """
+        if self._last_frame_at is not None:
+            self._last_frame_at = now
         self.decoder.reset()
         self._seq = 0
         self._outbox.clear()
@@ -291,7 +297,7 @@ class HostLink:
         """The events of time passing until host time ``now``: liveness changes, request retries."""
         events: list[LinkEvent] = []
         self.decoder.feed(b"", now)
-        if self._last_frame_at is not None:
+        if self._last_frame_at is not None and self.state is not LinkState.DOWN:  # down stays down until a frame
             silent = now - self._last_frame_at
             if silent >= self.down_after_s:
                 self._change(LinkState.DOWN, now, events)

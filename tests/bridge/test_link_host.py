@@ -131,6 +131,16 @@ def test_liveness_changes_once_each_and_rejoins(caplog: pytest.LogCaptureFixture
     ]
 
 
+def test_on_a_port_reopened_after_an_outage_silence_counts_from_the_reopening() -> None:
+    host, robot = HostLink(stale_periods=3, down_after_s=1.0), Robot()
+    host.connect(now=0.0)
+    host.receive(robot.frame(HELLO) + robot.sensors(50), now=0.05)
+    host.connect(now=30.0)  # the port was gone for half a minute, without a tick in between
+    changes = of_type(host.tick(30.5), LinkChange)
+    assert changes == [LinkChange(LinkState.STALE, LinkState.UP, 30.5)]  # not down: the new port is 0.5 s old
+    assert of_type(host.tick(31.0), LinkChange) == [LinkChange(LinkState.DOWN, LinkState.STALE, 31.0)]
+
+
 def test_stale_follows_the_robots_sample_period() -> None:
     host, robot = HostLink(), Robot()
     host.receive(robot.frame(Hello(1, 0x0100, 4, 200, 500, 0)), now=0.0)

@@ -11,8 +11,10 @@ import itertools
 import math
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 
 import pytest
 import torch
@@ -20,7 +22,7 @@ from processes import ENV, ROOT
 
 from bridge.emulator import PtyEnd
 from bridge.protocol.host_link import Handshake, LinkChange, LinkState, RobotReset
-from bridge.serial_port import Disconnected
+from bridge.serial_port import Backoff, Disconnected
 from bridge.serial_robot import Reconnect, SerialRobot
 
 ROBOT = """
@@ -107,6 +109,34 @@ def test_a_silent_robot_goes_stale_then_down_and_the_port_is_reopened() -> None:
     states = [e.state for e in events if isinstance(e, LinkChange)]
     assert states[-2:] == [LinkState.STALE, LinkState.DOWN]
     assert [e.reason for e in events if isinstance(e, Reconnect)] == ["link down: no valid frame for 1.0 s"]
+
+
+def test_a_read_returns_at_its_timeout_while_the_port_is_gone_and_a_later_read_reconnects(tmp_path: Path) -> None:
+    link = tmp_path / "robot"
+    backoff = Backoff(initial_s=0.05, max_s=0.2)
+    with scripted_robot() as first:
+        link.symlink_to(first)
+        robot = SerialRobot(str(link), read_timeout_s=0.01, reconnect_timeout_s=10.0, backoff=backoff)
+        robot.read(timeout_s=5.0)
+    try:  # the robot's process and its pty are gone, and so is the link to it: unplugged
+        link.unlink()
+        with pytest.raises(TimeoutError):
+            while True:  # frames that arrived before the port went away come first
+                robot.read(timeout_s=0.5)
+        start = time.monotonic()
+        with pytest.raises(TimeoutError, match=r"no sensor frame within 0.5 s \(port gone, reopening\)"):
+            robot.read(timeout_s=0.5)
+        assert time.monotonic() - start < 1.5  # not the 10 s a reconnect may take
+        with scripted_robot() as second:
+            link.symlink_to(second)
+            frame = robot.read(timeout_s=5.0)
+            assert torch.equal(frame.readings, torch.tensor([[0.0, 128 / 255, 1.0]]))
+            events = robot.pop_events()
+            assert robot.counters()["reconnects"] == 1, [e for e in events if isinstance(e, Reconnect)]
+            assert len([e for e in events if isinstance(e, Reconnect)]) == 1  # one outage, however many reads
+            assert any(isinstance(e, Handshake) for e in events)
+    finally:
+        robot.close()
 
 
 def test_drive_checks_its_input() -> None:

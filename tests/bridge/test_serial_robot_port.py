@@ -110,7 +110,7 @@ def test_open_with_backoff_waits_longer_each_time_and_gives_up() -> None:
             sleep=sleep,
             clock=lambda: now[0],
         )
-    assert sleeps == [0.1, 0.2, 0.4]  # a fourth wait (0.4) would pass 1 s
+    assert sleeps == pytest.approx([0.1, 0.2, 0.4, 0.3])  # the fourth wait is cut to end at 1 s: a last try there
 
 
 def test_open_with_backoff_opens_when_the_port_comes_back(pty_pair: tuple[int, str], tmp_path: Path) -> None:
