@@ -6,6 +6,7 @@ import pytest
 import torch
 from torch import Tensor
 
+from neotorch import GrowWhenRequired
 from neotorch.neotaxis import Neotaxis, NeotaxisConfig, comparator
 
 
@@ -115,6 +116,7 @@ def test_a_node_put_into_a_reused_slot_is_new_not_the_slots_old_occupant() -> No
     """Twin merging reads the node a step puts into a free slot, not the node deleted from it earlier."""
     system = Neotaxis(1, 1, NeotaxisConfig(network="gwr", units=3, lag=1), dtype=torch.float64)
     gwr, habituation = system._parts
+    assert isinstance(gwr, GrowWhenRequired)
     with torch.no_grad():  # nodes 0 and 2, habituated; slot 1 last held a node at 0.5 that had fired
         gwr.weight.copy_(torch.tensor([[[0.1], [0.5], [0.9]]], dtype=torch.float64))
         gwr.active.copy_(torch.tensor([[True, False, True]]))
