@@ -25,7 +25,7 @@ from sims.experiments.runner import settings
 from sims.experiments.scenario import Scenario
 from sims.lights import LightSpec, pattern_durations
 
-__all__ = ["PatternRow", "format_patterns", "run_patterns"]
+__all__ = ["PatternRow", "format_patterns", "pattern_lights", "run_patterns"]
 
 
 @dataclass(frozen=True)
@@ -58,7 +58,12 @@ def _segments(scenario: Scenario) -> list[tuple[str, float, bool | None]]:
     return result
 
 
-def _lights(scenario: Scenario) -> list[LightSpec]:
+def pattern_lights(scenario: Scenario) -> list[LightSpec]:
+    """The pattern scenario's lights: one patterned light per code, on during that code's segments.
+
+    Every light is at bearing 0, facing the front sensor of a robot that stands still (the experiment drives
+    the system only: the front sensor's decisions are its calls of "novel").
+    """
     spec, world = scenario.data["patterns"], scenario.world
     segment = float(scenario.timing["segment"])
     lights = []
@@ -94,7 +99,7 @@ def run_patterns(
 ) -> list[PatternRow]:
     """The pattern table for ``networks``, ``seeds`` seeds per network and jitter setting."""
     segments = _segments(scenario)
-    lights = _lights(scenario)
+    lights = pattern_lights(scenario)
     window = float(scenario.timing["window"])
     duration = segments[-1][1] + float(scenario.timing["segment"])
     forgetting = bool(scenario.timing["forgetting"])

@@ -11,7 +11,7 @@ import itertools
 import random
 
 import pytest
-from test_protocol_codec import ACCEPTED, DROPPED  # the vectors, read from docs/protocol.md
+from vectors import ACCEPTED, DROPPED  # read from docs/protocol.md
 
 from bridge.firmware import STACK
 from bridge.hc11.robot import Hc11Robot

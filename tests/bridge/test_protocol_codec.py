@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import ast
-from pathlib import Path
-
 import pytest
+from vectors import ACCEPTED, ACCEPTED_IDS, DROPPED
 
 from bridge import protocol
 from bridge.protocol import (
@@ -26,42 +24,6 @@ from bridge.protocol import (
 )
 from bridge.protocol.crc import crc16_mcrf4xx
 
-DOC = Path(__file__).resolve().parents[2] / "docs" / "protocol.md"
-DIRECTIONS = {d.value: d for d in Direction}
-
-
-def doc_table(heading: str) -> list[list[str]]:
-    """The rows of the first table under ``heading`` in the protocol document, cells stripped of backticks."""
-    text = DOC.read_text(encoding="utf-8")
-    section = text[text.index(heading) :]
-    rows = []
-    for line in section.splitlines()[1:]:
-        if line.startswith("#"):
-            break
-        if line.startswith("|") and not line.startswith("| ---"):
-            rows.append([cell.strip().strip("`") for cell in line.strip().strip("|").split(" | ")])
-    return rows[1:]
-
-
-def parse_message(text: str) -> Message:
-    """A message from its constructor text, ``Name(field=literal, ...)``, without ``eval``."""
-    call = ast.parse(text, mode="eval").body
-    if not isinstance(call, ast.Call) or not isinstance(call.func, ast.Name) or call.args:
-        raise ValueError(f"expected Name(field=value, ...), got {text!r}")
-    cls = getattr(protocol, call.func.id)
-    message: Message = cls(**{str(kw.arg): ast.literal_eval(kw.value) for kw in call.keywords})
-    return message
-
-
-ACCEPTED = [
-    (parse_message(m), int(seq), bytes.fromhex(wire))
-    for m, seq, wire in doc_table("### Frames a receiver accepts")
-]
-DROPPED = [
-    (case, DIRECTIONS[d], bytes.fromhex(wire), counter)
-    for case, d, wire, counter in doc_table("### Frames a receiver drops")
-]
-
 
 def decoder_for(message: Message) -> FrameDecoder:
     return FrameDecoder(message.DIRECTION)
@@ -74,7 +36,7 @@ def test_vectors_cover_every_message_type() -> None:
 
 
 @pytest.mark.parametrize(
-    ("message", "seq", "wire"), ACCEPTED, ids=[m for m, _, _ in doc_table("### Frames a receiver accepts")]
+    ("message", "seq", "wire"), ACCEPTED, ids=ACCEPTED_IDS
 )
 def test_vector_encodes(message: Message, seq: int, wire: bytes) -> None:
     assert encode_frame(message, seq) == wire

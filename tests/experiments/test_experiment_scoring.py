@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from sims.experiments.patterns import _lights
+from sims.experiments.patterns import pattern_lights
 from sims.experiments.scan import already_seen, scan_scenario
 from sims.experiments.scenario import (
     SCENARIOS,
@@ -97,7 +97,7 @@ def _light_runs(name: str) -> tuple[Scenario, list[tuple[list[LightSpec], float]
     if name == "patterns":
         timing, sequence = scenario.timing, scenario.data["patterns"]["sequence"]
         end = float(timing["lead_in"]) + len(sequence) * float(timing["segment"])
-        return scenario, [(_lights(scenario), end)]
+        return scenario, [(pattern_lights(scenario), end)]
     pytest.fail(f"no runs known for the shipped scenario {name!r}: add it to _light_runs")
 
 
