@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Self
 
 import torch
 from torch import Tensor, nn
@@ -79,6 +80,8 @@ class LightWorld(nn.Module):
             origin facing +x.
         device: where the state lives.
         dtype: floating dtype of the readings :meth:`sense` returns (state is always float64).
+            ``world.to(dtype)`` (or ``.float()``, ``.half()``, ``.double()``) sets it too and leaves the
+            state in float64; ``world.to(device)`` moves everything.
 
     Example:
         >>> import torch
@@ -159,6 +162,19 @@ class LightWorld(nn.Module):
         self.register_buffer(
             "_jitter_index", torch.zeros(1, dtype=torch.int64, device=device), persistent=False
         )
+
+    def _apply(self, fn: Callable[[Tensor], Tensor], recurse: bool = True) -> Self:
+        # a floating dtype change (.to(dtype), .float(), .half(), .double()) is the readings' dtype: the
+        # pose, the clock and the lights stay float64 and only follow a change of device
+        device = self.time.device
+        wide, narrow = (fn(torch.zeros((), dtype=dtype, device=device)) for dtype in (torch.float64, torch.float32))
+        changed = wide if wide.dtype != torch.float64 else narrow if narrow.dtype != torch.float32 else None
+        if changed is None:
+            super()._apply(fn, recurse)  # type: ignore[no-untyped-call]  # torch leaves _apply unannotated
+        else:
+            self.dtype = changed.dtype
+            super()._apply(lambda t: t.to(device=changed.device), recurse)  # type: ignore[no-untyped-call]
+        return self
 
     @property
     def batch_size(self) -> int:

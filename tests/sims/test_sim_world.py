@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import pytest
 import torch
@@ -128,6 +129,24 @@ def test_same_seed_same_run_bit_for_bit() -> None:
         assert torch.equal(x, y)
     c = run(noisy(worlds[0], [5, 6, 7, 9]))
     assert torch.equal(a[0][:, :3], c[0][:, :3]) and not torch.equal(a[0][:, 3], c[0][:, 3])
+
+
+def test_a_dtype_change_sets_the_readings_dtype_and_keeps_the_state_in_float64() -> None:
+    worlds = [scene(v) for v in range(3)]
+    expected = run(noisy(worlds, [1, 2, 3]).double())  # readings in float64, as built below
+    casts: list[Callable[[LightWorld], LightWorld]] = [
+        lambda w: w.to(torch.float32),
+        lambda w: w.half(),
+        lambda w: w.float().double(),
+    ]
+    for cast in casts:
+        world = cast(noisy(worlds, [1, 2, 3]))
+        assert world.pose.dtype == world.time.dtype == F64
+        assert all(t.dtype == F64 for t in world.lights.state_dict().values() if t.is_floating_point())
+        readings, stamps, poses = run(world)
+        assert readings.dtype == world.dtype
+        assert torch.equal(readings.double(), expected[0].to(world.dtype).double())
+        assert torch.equal(stamps, expected[1]) and torch.equal(poses, expected[2])
 
 
 def test_a_world_in_a_batch_runs_exactly_as_alone() -> None:
