@@ -15,5 +15,8 @@ FIRMWARE_DIR = Path(__file__).resolve().parent
 IMAGE = FIRMWARE_DIR / "neotaxis.s19"
 #: RAM addresses of the ``.stack`` section (``neotaxis.ld``; checked against the link map by the tests)
 STACK = range(0x00D0, 0x0100)
+#: RAM addresses of the variables the tests read and set on the emulated board (``ram.s``; checked against
+#: the link map by the tests)
+RAM_SYMBOLS = {"wdog_ms": 0x0002, "ms": 0x0004, "last_cmd_ms": 0x000E, "flags": 0x0010}
 
-__all__ = ["FIRMWARE_DIR", "IMAGE", "STACK"]
+__all__ = ["FIRMWARE_DIR", "IMAGE", "RAM_SYMBOLS", "STACK"]

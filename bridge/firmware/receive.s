@@ -181,7 +181,7 @@ on_config:
         beq 4f
         cpd #50
         blo 8f
-        cpd #10000
+        cpd #WATCHDOG_MAX_MS
         bhi 8f
 4:      std wdog_ms             ; counted from the last WHEELS or STOP
         bra 7f

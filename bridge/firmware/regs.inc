@@ -51,6 +51,7 @@
         .equ BAUD_9600, 0x30            ; SCP = 13, SCR = 1: 2 MHz / (16 * 13) = 9615 baud
         ; frame timeout: 2 x 35 bytes x 10 bits / 9600 baud = 72.9 ms, rounded up
         .equ FRAME_TIMEOUT_MS, 73
+        .equ WATCHDOG_MAX_MS, 10000     ; the longest watchdog_ms CONFIG accepts
 
 ; protocol v1 (docs/protocol.md)
         .equ PROTOCOL_VERSION, 0x01

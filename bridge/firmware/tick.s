@@ -25,11 +25,17 @@ tick_isr:
         ldd ADR1+2
         std sample_adc+2
         bset *pending #P_SENSORS
-1:      ldd wdog_ms             ; the link watchdog: off (0), tripped already, or not yet due
+1:      ldd ms                  ; the age of the last WHEELS or STOP, held at WATCHDOG_MAX_MS (the longest
+        subd last_cmd_ms        ; watchdog_ms) so that the 16-bit difference never wraps: a watchdog turned
+        cpd #WATCHDOG_MAX_MS    ; on after a long silence then trips at once, whatever the silence was
+        blo 3f
+        ldd ms
+        subd #WATCHDOG_MAX_MS
+        std last_cmd_ms
+        ldd #WATCHDOG_MAX_MS
+3:      ldx wdog_ms             ; the link watchdog: off (0), tripped already, or not yet due
         beq 2f
         brset *flags #F_WATCHDOG 2f
-        ldd ms
-        subd last_cmd_ms
         cpd wdog_ms
         blo 2f
         jsr motors_off          ; no WHEELS or STOP for watchdog_ms

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from bridge.firmware import IMAGE, STACK
+from bridge.firmware import IMAGE, RAM_SYMBOLS, STACK
 from bridge.firmware.build import MAP_NAME, ToolchainMissing, build, missing_tools
 from bridge.hc11.srecord import load_srecords
 
@@ -49,6 +49,14 @@ def test_ram_budget_holds_in_the_map(built: Path) -> None:
     assert ram[2] == STACK and STACK.stop == RAM.stop
     assert sections[".text"].start == EPROM.start and sections[".text"].stop <= EPROM.stop
     assert sections[".vectors"] == VECTORS
+
+
+@needs_toolchain
+def test_ram_symbols_are_where_the_map_puts_them(built: Path) -> None:
+    text = (built.parent / MAP_NAME).read_text()
+    pairs = re.findall(r"^\s+0x([0-9a-f]+)\s+(\w+)$", text, re.MULTILINE)
+    symbols = {name: int(address, 16) for address, name in pairs}
+    assert {name: symbols[name] for name in RAM_SYMBOLS} == RAM_SYMBOLS
 
 
 @needs_toolchain

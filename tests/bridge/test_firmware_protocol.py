@@ -13,7 +13,7 @@ import random
 import pytest
 from vectors import ACCEPTED, DROPPED  # read from docs/protocol.md
 
-from bridge.firmware import STACK
+from bridge.firmware import RAM_SYMBOLS, STACK
 from bridge.hc11.robot import Hc11Robot
 from bridge.protocol import (
     FIRMWARE_HC11,
@@ -234,6 +234,30 @@ def test_link_watchdog_stops_the_motors_within_watchdog_ms() -> None:
     rig.send(Wheels(left=60, right=60))
     rig.run(0.06)
     assert not rig.sensors()[-1].flags & Flags.WATCHDOG and rig.robot.wheels()[0] > 0
+
+
+def test_a_watchdog_turned_on_after_a_long_silence_trips_at_once_as_on_the_python_robot() -> None:
+    """The age of the last command is held at 10 s (the longest watchdog_ms), so its 16 bits never wrap."""
+    rig = Rig()
+    rig.send(Config(key=2, value=0))
+    rig.run(0.05)
+    memory = rig.robot.board.cpu.mem
+
+    def word(name: str) -> int:
+        return (memory[RAM_SYMBOLS[name]] << 8) | memory[RAM_SYMBOLS[name] + 1]
+
+    silent = (word("ms") - 60_000) % 65536  # as if the last command had come 60 s ago
+    memory[RAM_SYMBOLS["last_cmd_ms"] : RAM_SYMBOLS["last_cmd_ms"] + 2] = silent.to_bytes(2, "big")
+    rig.run(0.002)
+    assert (word("ms") - word("last_cmd_ms")) % 65536 == 10_000
+    rig.run(6.0)  # 66 s without a command: a 16-bit age would have wrapped round to 464 ms
+    rig.send(Config(key=2, value=500))
+    rig.run(0.015)  # the CONFIG (10 bytes, 10.4 ms) is in; the next tick trips
+    assert word("wdog_ms") == 500 and memory[RAM_SYMBOLS["flags"]] & Flags.WATCHDOG
+    python = RobotLink(watchdog_ms=0)
+    python.receive(encode_frame(Config(key=2, value=500), 0), now_ms=66_050)
+    python.receive(b"", now_ms=66_051)
+    assert python.watchdog_tripped
 
 
 def test_frame_cut_off_is_a_framing_error_and_the_rest_skipped() -> None:
