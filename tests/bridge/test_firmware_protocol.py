@@ -241,7 +241,7 @@ def test_a_watchdog_turned_on_after_a_long_silence_trips_at_once_as_on_the_pytho
     rig = Rig()
     rig.send(Config(key=2, value=0))
     rig.run(0.05)
-    memory = rig.robot.board.cpu.mem
+    memory: bytearray = rig.robot.board.cpu.mem
 
     def word(name: str) -> int:
         return (memory[RAM_SYMBOLS[name]] << 8) | memory[RAM_SYMBOLS[name] + 1]
