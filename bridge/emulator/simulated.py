@@ -1,9 +1,13 @@
 """The Python robot behind the emulated port: the reference :class:`~bridge.protocol.RobotLink` in a light world.
 
-:class:`SimulatedRobot` is a :class:`~bridge.emulator.backend.RobotBackend`. Wheel commands move the
-simulated robot of a one-world :class:`sims.world.LightWorld` from the robot time they arrive; at
-each of the link's sampling instants the world is moved to that instant and its sensors' 8-bit
-counts go into the ``SENSORS`` frame (the world moves only then and when host bytes arrive). The
+:class:`SimulatedRobot` is a :class:`~bridge.emulator.backend.RobotBackend`. Host bytes come in as
+through a UART: each is received when its stop bit has arrived, one byte time (``10 / baud``) after
+the one before (bytes put on the line while it is busy wait their turn), so a command takes effect
+when its last byte is in, about 9 ms after the host wrote a ``WHEELS`` frame at 9600 baud, as on the
+68HC11 board. Wheel commands move the simulated robot of a one-world :class:`sims.world.LightWorld`
+from that instant; at each of the link's sampling instants the world is moved to that instant and its
+sensors' 8-bit counts go into the ``SENSORS`` frame (the world moves only then and when host bytes
+are received). The
 world's own sampling jitter is not used: this robot samples on its timer, which is the point of
 protocol v1. A watchdog trip stops the simulated wheels at the next sampling instant or command,
 whichever the link sees first.
@@ -28,6 +32,7 @@ from pathlib import Path
 import torch
 
 from bridge.emulator.backend import Truth
+from bridge.emulator.pacing import Pacer
 from bridge.protocol.robot_link import RobotLink
 from sims.world import LightWorld
 
@@ -79,15 +84,14 @@ class SimulatedRobot:
         self.link = link or RobotLink(sensors=world.sensors)
         self._truths: list[Truth] = []
         self._held: tuple[int, int] = (0, 0)
+        self._line = Pacer(self.link.baudrate)  # host bytes on their way in
 
     def __repr__(self) -> str:
         return f"SimulatedRobot(link={self.link!r}, t={float(self.world.time[0]):.3f} s)"
 
     def receive(self, data: bytes, t: float) -> None:
         self._run_until(t)
-        self._move_to(t)  # the wheels held so far drove the robot until now
-        self.link.receive(data, _ms(t))
-        self._hold_wheels()
+        self._line.push(data, t)
 
     def advance(self, t: float) -> bytes:
         self._run_until(t)
@@ -98,6 +102,15 @@ class SimulatedRobot:
         return truths
 
     def _run_until(self, t: float) -> None:
+        """Everything up to robot time ``t`` in order: sampling instants and received host bytes."""
+        while (byte_at := self._line.next_due()) is not None and byte_at <= t:
+            self._sample_until(byte_at)
+            self._move_to(byte_at)  # the wheels held so far drove the robot until now
+            self.link.receive(self._line.pop_due(byte_at), _ms(byte_at))
+            self._hold_wheels()
+        self._sample_until(t)
+
+    def _sample_until(self, t: float) -> None:
         while (at := self.link.sample_due(_ms(t))) is not None:
             self._move_to(at / 1000)
             counts = self.world.counts()[0]

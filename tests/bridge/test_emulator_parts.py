@@ -34,17 +34,23 @@ def test_simulated_robot_is_a_backend_and_samples_on_its_timer() -> None:
 def test_simulated_robot_turns_with_wheels_and_the_watchdog_stops_it() -> None:
     robot = SimulatedRobot(experiment_world(seed=0))
     robot.advance(1.0)
-    robot.receive(encode_frame(Wheels(left=-127, right=127), seq=0), t=1.0)
+    wheels = encode_frame(Wheels(left=-127, right=127), seq=0)
+    robot.receive(wheels, t=1.0)
+    arrived = 1.0 + len(wheels) * 10 / 9600  # the stop bit of the last byte, 9.4 ms later
+    robot.advance(arrived - 0.0005)
+    assert robot.link.wheels == (0, 0)  # a UART: the frame is not in yet
+    robot.advance(arrived)
+    assert robot.link.wheels == (-127, 127)
     robot.advance(1.3)
     truths = robot.truths()
     turn_rate = robot.world.drive.nominal_turn_rate
-    # 0.3 s at full turn rate, within the 2 % wheel noise
-    assert truths[-1].heading_deg == pytest.approx(57.2958 * 0.3 * turn_rate, rel=0.05)
+    # from the frame's arrival to 1.3 s at full turn rate, within the 2 % wheel noise
+    assert truths[-1].heading_deg == pytest.approx(57.2958 * (1.3 - arrived) * turn_rate, rel=0.05)
     assert truths[-1].wheels == (-1.0, 1.0)
-    robot.advance(2.0)  # the watchdog trips at 1.5 s
+    robot.advance(2.0)  # the watchdog trips 500 ms after the command, at 1.509 s
     after = robot.truths()
     stopped = [t for t in after if t.wheels == (0.0, 0.0)]
-    assert stopped[0].robot_ms == 1500  # the watchdog trips at 1.5 s, a sampling instant
+    assert stopped[0].robot_ms == 1550  # the first sampling instant after the trip stops the wheels
     assert stopped[-1].heading_deg == stopped[0].heading_deg
 
 
