@@ -15,8 +15,8 @@ is seen, also those the robot took while turning.
 
 stdout gets one JSON object per frame: ``{"type": "frame", "seq", "robot_ms", "readings", "novelty",
 "decision"}`` (``decision``: the sensor the comparator chose, -1 for none); stderr gets a summary.
-A frame line whose readings are not counts in 0..255 of the stream's sensor count is dropped and
-counted; a file with no usable frame is an error.
+A frame line whose readings are not counts in 0..255 of the stream's sensor count, or whose robot
+time is not a finite number, is dropped and counted; a file with no usable frame is an error.
 
 Example:
     >>> import io, json, tempfile
@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -73,12 +74,15 @@ def _frame(record: dict[str, Any]) -> RecordedFrame | None:
         return None
     if not all(isinstance(r, int) and not isinstance(r, bool) and 0 <= r <= FULL_SCALE for r in readings):
         return None
-    if isinstance(record.get("robot_ms"), int):
-        robot_ms = int(record["robot_ms"])
-    elif isinstance(record.get("t"), int | float) and not isinstance(record.get("t"), bool):
-        robot_ms = round(float(record["t"]) * 1000)
+    robot_ms_field, t = record.get("robot_ms"), record.get("t")
+    if isinstance(robot_ms_field, int) and not isinstance(robot_ms_field, bool):
+        robot_ms = robot_ms_field
+    elif isinstance(t, int) and not isinstance(t, bool):
+        robot_ms = t * 1000
+    elif isinstance(t, float) and math.isfinite(t * 1000):
+        robot_ms = round(t * 1000)
     else:
-        return None
+        return None  # no robot time, or one that is not a finite number (JSON's NaN, Infinity, 1e400)
     seq = record.get("seq", record.get("frame_seq"))
     return RecordedFrame(seq if isinstance(seq, int) else None, robot_ms, tuple(readings))
 

@@ -82,3 +82,20 @@ def test_replay_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     config.write_text("[system]\nunits = 2.5\n")
     assert main(["replay", str(path), "--config", str(config)]) == 2
     assert "system.units: expected an integer, got 2.5" in capsys.readouterr().err
+
+
+def test_a_frame_whose_robot_time_is_not_a_finite_number_is_dropped_and_counted(tmp_path: Path) -> None:
+    path = tmp_path / "log.jsonl"
+    lines = [
+        '{"type": "frame", "seq": 1, "robot_ms": 0, "readings": [1, 2, 3, 4]}',
+        '{"frame_seq": 2, "t": Infinity, "readings": [1, 2, 3, 4]}',
+        '{"frame_seq": 3, "t": NaN, "readings": [1, 2, 3, 4]}',
+        '{"frame_seq": 4, "t": 1e400, "readings": [1, 2, 3, 4]}',
+        '{"type": "frame", "seq": 5, "robot_ms": true, "readings": [1, 2, 3, 4]}',
+        '{"frame_seq": 6, "t": 1' + "0" * 400 + ', "readings": [1, 2, 3, 4]}',  # a whole number of s
+        '{"type": "frame", "seq": 7, "robot_ms": 50, "readings": [1, 2, 3, 4]}',
+    ]
+    path.write_text("\n".join(lines) + "\n")
+    frames, dropped = read_frames(path)
+    assert [f.seq for f in frames] == [1, 6, 7] and dropped == 4
+    assert frames[1].robot_ms == 10**403
