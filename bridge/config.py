@@ -45,8 +45,10 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import torch
+
 from neotorch.agent import AgentConfig
-from neotorch.neotaxis import NeotaxisConfig
+from neotorch.neotaxis import Neotaxis, NeotaxisConfig
 
 __all__ = [
     "DEFAULT_NETWORK",
@@ -55,6 +57,7 @@ __all__ = [
     "ConfigError",
     "DaemonSettings",
     "LinkSettings",
+    "build_system",
     "load_config",
     "network_name",
     "parse_config",
@@ -218,6 +221,29 @@ def load_config(path: str | Path) -> Config:
         return parse_config(text, str(path))
     except ConfigError as error:
         raise ConfigError(f"configuration file {str(path)!r}: {error}") from error
+
+
+def build_system(settings: NeotaxisConfig, sensors: int, seed: int) -> Neotaxis:
+    """The neotaxis system of the ``[system]`` settings for one robot with ``sensors`` sensors, filters
+    drawn from ``seed``.
+
+    Raises:
+        ConfigError: the filters refuse a setting (``tau = nan``), or cannot be built at this size.
+
+    >>> build_system(NeotaxisConfig(network="kmeans"), 4, seed=0).sensors
+    4
+    >>> build_system(NeotaxisConfig(network="kmeans", tau=-1.0), 4, seed=0)
+    Traceback (most recent call last):
+    ...
+    bridge.config.ConfigError: system: tau: expected a finite number > 0, got -1.0
+    """
+    generator = torch.Generator().manual_seed(seed)
+    try:
+        return Neotaxis(1, sensors, settings, generator=generator)
+    except ValueError as error:
+        raise ConfigError(f"system: {error}") from error
+    except RuntimeError as error:  # a size torch cannot allocate (units = 10**12)
+        raise ConfigError(f"system: the filters cannot be built with these settings ({error})") from error
 
 
 def with_overrides(config: Config, **overrides: Any) -> Config:

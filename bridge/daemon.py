@@ -39,12 +39,19 @@ from typing import Any, TextIO
 import torch
 
 from bridge.checkpoint import CheckpointError, CheckpointWriter, load_checkpoint, restore, snapshot
-from bridge.config import DEFAULT_NETWORK, NETWORK_ALIASES, Config, ConfigError, load_config, with_overrides
+from bridge.config import (
+    DEFAULT_NETWORK,
+    NETWORK_ALIASES,
+    Config,
+    ConfigError,
+    build_system,
+    load_config,
+    with_overrides,
+)
 from bridge.protocol.host_link import Handshake, LinkChange, RequestFailed, RobotReset, Sample
 from bridge.serial_robot import Reconnect, RobotEvent, SerialRobot
 from bridge.telemetry import StatusLine, TelemetryLog
 from neotorch.agent import HOLD, READY, TURN, Agent, AgentStep
-from neotorch.neotaxis import Neotaxis
 
 __all__ = ["Daemon", "Shutdown", "build_agent", "configure", "event_record", "open_robot", "run", "shutdown_on_signals"]
 
@@ -77,10 +84,12 @@ def shutdown_on_signals() -> Iterator[None]:
 
 
 def build_agent(config: Config, sensors: int, sensor_bearings: torch.Tensor) -> Agent:
-    """The agent of ``config`` for one robot with ``sensors`` sensors, filters drawn from ``daemon.seed``."""
-    generator = torch.Generator().manual_seed(config.daemon.seed)
-    system = Neotaxis(1, sensors, config.system, generator=generator)
-    return Agent(system, sensor_bearings, config.agent)
+    """The agent of ``config`` for one robot with ``sensors`` sensors, filters drawn from ``daemon.seed``.
+
+    Raises:
+        ConfigError: the filters refuse a ``[system]`` setting.
+    """
+    return Agent(build_system(config.system, sensors, config.daemon.seed), sensor_bearings, config.agent)
 
 
 def open_robot(config: Config) -> SerialRobot:

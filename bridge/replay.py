@@ -49,9 +49,9 @@ from typing import Any
 
 import torch
 
-from bridge.config import ConfigError
+from bridge.config import ConfigError, build_system
 from bridge.telemetry import read_records
-from neotorch.neotaxis import Neotaxis, NeotaxisConfig
+from neotorch.neotaxis import NeotaxisConfig
 
 __all__ = ["RecordedFrame", "configure", "read_frames", "replay", "run"]
 
@@ -114,11 +114,14 @@ def read_frames(path: str | Path) -> tuple[list[RecordedFrame], int]:
 
 
 def replay(frames: Sequence[RecordedFrame], config: NeotaxisConfig, *, seed: int = 0) -> list[dict[str, Any]]:
-    """Run ``frames`` through a fresh system of ``config`` (filters drawn from ``seed``); one output per frame."""
+    """Run ``frames`` through a fresh system of ``config`` (filters drawn from ``seed``); one output per frame.
+
+    Raises:
+        ConfigError: the filters refuse a setting of ``config``.
+    """
     if not frames:
         return []
-    sensors = len(frames[0].readings)
-    system = Neotaxis(1, sensors, config, generator=torch.Generator().manual_seed(seed))
+    system = build_system(config, len(frames[0].readings), seed)
     out = []
     for frame in frames:
         readings = torch.tensor([frame.readings], dtype=torch.get_default_dtype()) / FULL_SCALE
@@ -155,10 +158,10 @@ def run(args: argparse.Namespace) -> int:
         frames, dropped = read_frames(args.file)
         if not frames:
             raise ValueError(f"{args.file}: no sensor frames (records with readings) to replay")
+        outputs = replay(frames, config.system, seed=args.seed)
     except (ConfigError, ValueError) as error:
         print(f"neotaxis replay: {error}", file=sys.stderr)
         return 2
-    outputs = replay(frames, config.system, seed=args.seed)
     for output in outputs:
         sys.stdout.write(json.dumps(output) + "\n")
     sys.stdout.flush()

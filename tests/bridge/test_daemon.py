@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -23,6 +24,8 @@ from processes import ENV, ROOT, emulator
 
 from bridge.checkpoint import load_checkpoint, restore, snapshot
 from bridge.cli import main
+from bridge.config import ConfigError, parse_config
+from bridge.daemon import build_agent
 from bridge.telemetry import read_records
 from neotorch.neotaxis import Neotaxis, NeotaxisConfig
 
@@ -264,3 +267,13 @@ def test_read_records_skips_a_torn_last_line(tmp_path: Path, text: str) -> None:
     path = tmp_path / "log.jsonl"
     path.write_text(json.dumps({"type": "counters", "crc_errors": 0}) + "\n" + text)
     assert [r["type"] for r in read_records(path)] == ["counters"]
+
+
+def test_system_settings_the_filters_refuse_are_a_configuration_error() -> None:
+    bearings = torch.tensor([0.0, 1.5, 3.1, 4.7], dtype=torch.float64)
+    for text, message in [
+        ("[system]\ntau = -1\n", "system: tau: expected a finite number > 0, got -1.0"),
+        ("[system]\nunits = 1000000000000\n", "system: the filters cannot be built with these settings"),
+    ]:
+        with pytest.raises(ConfigError, match=re.escape(message)):
+            build_agent(parse_config(text), 4, bearings)

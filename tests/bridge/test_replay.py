@@ -99,3 +99,21 @@ def test_a_frame_whose_robot_time_is_not_a_finite_number_is_dropped_and_counted(
     frames, dropped = read_frames(path)
     assert [f.seq for f in frames] == [1, 6, 7] and dropped == 4
     assert frames[1].robot_ms == 10**403
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ("tau = nan", "system: tau: expected a finite number > 0, got nan"),
+        ("alpha = -1", "system: alpha: expected a finite number > 0, got -1.0"),
+        ("units = 1000000000000", "system: the filters cannot be built with these settings"),
+    ],
+)
+def test_system_settings_the_filters_refuse_are_a_clear_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], settings: str, message: str
+) -> None:
+    config = tmp_path / "system.toml"
+    config.write_text(f"[system]\n{settings}\n")
+    assert main(["replay", str(write(tmp_path / "log.jsonl", stream(5))), "--config", str(config)]) == 2
+    out = capsys.readouterr()
+    assert out.out == "" and f"neotaxis replay: {message}" in out.err
