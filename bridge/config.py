@@ -16,8 +16,8 @@ Four tables, every key optional; a key left out keeps its default:
 
 Validation: an unknown table or key, or a value of the wrong type, is a :class:`ConfigError` naming
 the key (``system.threshold``) with what was expected and what came, and listing the valid keys. An
-integer is accepted where a float is expected; a boolean is never taken for a number. Values the
-settings themselves refuse (a negative settle time) are reported under the table's name.
+integer is accepted where a float is expected; a boolean is never taken for a number, nor is NaN.
+Values the settings themselves refuse (a negative settle time) are reported under the table's name.
 
 The command line's flags override the file (:func:`with_overrides`).
 
@@ -38,6 +38,7 @@ Example:
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 import types
 import typing
@@ -161,8 +162,8 @@ def _checked(key: str, value: Any, hint: Any) -> Any:
             return value
         if kind is int and isinstance(value, int) and not isinstance(value, bool):
             return value
-        if kind is float and isinstance(value, int | float) and not isinstance(value, bool):
-            return float(value)
+        if kind is float and isinstance(value, int | float) and not isinstance(value, bool) and not math.isnan(value):
+            return float(value)  # NaN is refused: it would pass every range check written as "not below"
         if kind is str and isinstance(value, str):
             return value
     expected = " or ".join(_WHAT.get(kind, kind.__name__) for kind in allowed)

@@ -102,3 +102,14 @@ def test_flags_override_the_file_and_none_leaves_it() -> None:
         with_overrides(config, checkpoint_every=0.0)
     with pytest.raises(TypeError, match="unknown settings"):
         with_overrides(config, speed=2)
+
+
+@pytest.mark.parametrize(
+    "key", ["agent.warmup", "agent.settle", "agent.scan_pause", "system.resolution", "system.vigilance", "link.down_after_s"]
+)
+def test_nan_is_refused_for_every_number(key: str) -> None:
+    # NaN passes every range check written as "not below the lower bound"; a NaN warm-up made the
+    # agent's wheel speeds NaN, and the daemon died at its first command to the robot
+    table, name = key.split(".")
+    with pytest.raises(ConfigError, match=rf"^{table}\.{name}: expected a number \(float\), got nan \(float\)$"):
+        parse_config(f"[{table}]\n{name} = nan\n")
