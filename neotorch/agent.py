@@ -58,6 +58,7 @@ from typing import Any, NamedTuple
 import torch
 from torch import Tensor, nn
 
+from neotorch._validation import check_non_negative
 from neotorch.neotaxis import Neotaxis, network
 from neotorch.robot import Robot, SensorFrame
 
@@ -101,10 +102,10 @@ class AgentConfig:
             )
         if not 0 < self.turn_speed <= 1:
             raise ValueError(f"turn_speed must be in (0, 1], got {self.turn_speed}")
-        if min(self.settle or 0.0, self.scan_pause, self.warmup) < 0:
-            raise ValueError(
-                f"settle, scan_pause and warmup must be >= 0 s, got {self.settle}, {self.scan_pause}, {self.warmup}"
-            )
+        for name in ("settle", "scan_pause", "warmup"):
+            value = getattr(self, name)
+            if value is not None:
+                check_non_negative(f"AgentConfig.{name} (seconds)", value)
 
     @classmethod
     def paper(cls, **changes: Any) -> AgentConfig:

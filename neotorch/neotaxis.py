@@ -73,6 +73,7 @@ from typing import Any, NamedTuple, Protocol
 import torch
 from torch import Tensor, nn
 
+from neotorch._validation import check_non_negative, check_positive
 from neotorch.clusterer import Clusterer
 from neotorch.grow_when_required import GrowWhenRequired
 from neotorch.habituation import Habituation
@@ -252,6 +253,10 @@ class NeotaxisConfig:
             )
         if not 0.0 <= self.threshold < 1.0:
             raise ValueError(f"threshold must be in [0, 1), got {self.threshold}")
+        for name in ("tau", "alpha", *(("recovery_tau",) if self.recovery_tau is not None else ())):
+            check_positive(f"NeotaxisConfig.{name}", getattr(self, name))
+        for name in ("resolution", "neighbour_stimulus", *(("vigilance",) if self.vigilance is not None else ())):
+            check_non_negative(f"NeotaxisConfig.{name}", getattr(self, name))
 
     @classmethod
     def paper(cls, **changes: Any) -> NeotaxisConfig:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import pytest
 import torch
 
 from neotorch.agent import HOLD, READY, TURN, Agent, AgentConfig, run, wrap_angle
@@ -126,17 +127,13 @@ def test_agent_state_dict_resumes_mid_turn() -> None:
 def test_bad_frames_and_settings_raise() -> None:
     agent = agent_for()
     bad = SensorFrame(torch.zeros(1, 4), torch.zeros(2, dtype=torch.float64))
-    for call in (
-        lambda: agent.step(bad),
-        lambda: AgentConfig(turn_rate_dps=0.0),
-        lambda: AgentConfig(settle=-1),
-    ):
-        try:
-            call()
-        except ValueError as error:
-            assert "must" in str(error)
-        else:
-            raise AssertionError("expected a ValueError")
+    with pytest.raises(ValueError, match="must"):
+        agent.step(bad)
+    with pytest.raises(ValueError, match="turn_rate_dps must be a positive number"):
+        AgentConfig(turn_rate_dps=0.0)
+    for name, value in (("settle", -1.0), ("settle", math.nan), ("scan_pause", math.inf), ("warmup", math.nan)):
+        with pytest.raises(ValueError, match=rf"AgentConfig.{name} \(seconds\): expected a finite number >= 0"):
+            AgentConfig(**{name: value})
     try:
         Agent(agent.system, torch.zeros(3))
     except ValueError as error:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 import torch
 from torch import Tensor
@@ -210,6 +212,16 @@ def test_bad_input_raises_clear_errors() -> None:
         NeotaxisConfig(confirm=9, span=8)
     with pytest.raises(ValueError, match="one integer per robot"):
         Neotaxis(2, 4, seeds=[1])
+    for name, value, expected in (
+        ("tau", math.nan, "> 0"),
+        ("alpha", -1.0, "> 0"),
+        ("recovery_tau", 0.0, "> 0"),
+        ("resolution", math.nan, ">= 0"),
+        ("vigilance", math.inf, ">= 0"),
+        ("neighbour_stimulus", -0.1, ">= 0"),
+    ):
+        with pytest.raises(ValueError, match=f"NeotaxisConfig.{name}: expected a finite number {expected}"):
+            NeotaxisConfig(**{name: value})  # type: ignore[arg-type]
 
 
 def test_paper_profile_is_the_papers_constants() -> None:
