@@ -51,11 +51,11 @@ from bridge.config import (
 from bridge.protocol.host_link import Handshake, LinkChange, RequestFailed, RobotReset, Sample
 from bridge.serial_robot import Reconnect, RobotEvent, SerialRobot
 from bridge.telemetry import StatusLine, TelemetryLog
-from neotorch.agent import HOLD, READY, TURN, Agent, AgentStep
+from neotorch.agent import DWELL, HOLD, READY, TURN, Agent, AgentStep
 
 __all__ = ["Daemon", "Shutdown", "build_agent", "configure", "event_record", "open_robot", "run", "shutdown_on_signals"]
 
-MODES = {READY: "ready", TURN: "turn", HOLD: "hold"}
+MODES = {READY: "ready", DWELL: "dwell", TURN: "turn", HOLD: "hold"}
 #: How long one wait for a frame lasts before the daemon does its housekeeping (counters, status).
 WAIT_S = 0.25
 

@@ -7,20 +7,25 @@ turning in place at wheel command ``(-u, u)`` (counter-clockwise; ``(u, -u)`` cl
 On the last frame of a turn the wheel command is scaled down so that the remainder is covered by one
 more frame interval (the last interval seen), which keeps the overshoot well below a sample's worth.
 
-Every robot is in one of three modes, and the rules of each are:
+Every robot is in one of four modes, and the rules of each are:
 
-========  ===============================  ==========================  =====================
+========  ===============================  ==========================  ==========================
 mode      wheels                           filters                     decisions
-========  ===============================  ==========================  =====================
+========  ===============================  ==========================  ==========================
 READY     stopped                          learn from every frame      acted on
+DWELL     stopped                          learn from every frame      none (one is waiting)
 TURN      turning (comparator or scan)     see nothing (blind)         none
 HOLD      stopped                          learn from every frame      none (settle / pause)
-========  ===============================  ==========================  =====================
+========  ===============================  ==========================  ==========================
 
 * A robot starts in HOLD for ``warmup`` seconds from its first frame: its filters learn the
   surroundings before the first decision (every unit is new at first).
 * A comparator-driven turn to sensor bearing ``b`` turns by ``b`` wrapped into ``(-180, 180]`` degrees
   (the shorter way). A decision for a sensor that already faces forwards (``b = 0``) moves nothing.
+* With a ``dwell``, a decision is not acted on at once: the robot keeps still for ``dwell`` seconds
+  (DWELL), its filters watching what was decided on, so that the detecting sensor learns the stimulus
+  before it turns away; then the turn it decided on starts. The turn is reported (``AgentStep.turn``)
+  on the frame it starts, the decision on the frame it was made.
 * After a turn the robot holds still for ``settle`` seconds: the filters learn the stimuli that now
   fall on other sensors (a known light landing on another sensor is new to that sensor's filter) and
   the lag vectors refill with readings taken standing still; then it is READY again.
@@ -62,10 +67,10 @@ from neotorch._validation import check_non_negative
 from neotorch.neotaxis import Neotaxis, network
 from neotorch.robot import Robot, SensorFrame
 
-__all__ = ["HOLD", "READY", "TURN", "Agent", "AgentConfig", "AgentStep", "run"]
+__all__ = ["DWELL", "HOLD", "READY", "TURN", "Agent", "AgentConfig", "AgentStep", "run"]
 
 #: Modes of :class:`Agent` (values of ``AgentStep.mode``).
-READY, TURN, HOLD = 0, 1, 2
+READY, TURN, HOLD, DWELL = 0, 1, 2, 3
 #: Seconds of slack when comparing a timestamp with a deadline (sums of sample periods round).
 _EPSILON = 1e-6
 
@@ -84,6 +89,10 @@ class AgentConfig:
             on a sensor that has not seen it; 4 s is ten slow-flash periods.
         scan_on_novelty: rotate through 360 degrees, pausing every 90, after each comparator turn.
         scan_pause: seconds to pause at each quarter of a scan.
+        dwell: seconds to keep still between a decision and its turn (filters learning, decisions
+            suspended); ``None`` takes the network's tuned value (:attr:`neotorch.neotaxis.Network.dwell`:
+            0, GWR 2 s). Rule of thumb: long enough for the detecting sensor to become bored of the
+            stimulus, short enough that the turn still comes while it is new.
         warmup: seconds to hold still from the first frame before the first decision (every unit is
             new at first, so every sensor is novel until its filter has learned the surroundings).
     """
@@ -94,6 +103,7 @@ class AgentConfig:
     scan_on_novelty: bool = False
     scan_pause: float = 1.6
     warmup: float = 1.5
+    dwell: float | None = None
 
     def __post_init__(self) -> None:
         if not (self.turn_rate_dps > 0 and math.isfinite(self.turn_rate_dps)):
@@ -102,10 +112,10 @@ class AgentConfig:
             )
         if not 0 < self.turn_speed <= 1:
             raise ValueError(f"turn_speed must be in (0, 1], got {self.turn_speed}")
-        for name in ("settle", "scan_pause", "warmup"):
+        for name in ("settle", "scan_pause", "warmup", "dwell"):
             value = getattr(self, name)
             if value is not None:
-                check_non_negative(f"AgentConfig.{name} (seconds)", value)
+                check_non_negative(name, value)
 
     @classmethod
     def paper(cls, **changes: Any) -> AgentConfig:
@@ -162,8 +172,9 @@ class Agent(nn.Module):
 
     Buffers:
         bearings: ``(S,)`` float64, the sensor bearings wrapped into ``(-pi, pi]``.
-        mode: ``(B,)`` long, :data:`READY`, :data:`TURN` or :data:`HOLD`.
-        until: ``(B,)`` float64, robot time at which the current turn or hold ends.
+        mode: ``(B,)`` long, :data:`READY`, :data:`DWELL`, :data:`TURN` or :data:`HOLD`.
+        until: ``(B,)`` float64, robot time at which the current dwell, turn or hold ends.
+        pending: ``(B,)`` float64, radians of the turn decided on, while dwelling.
         direction: ``(B,)`` float64, +1 counter-clockwise, -1 clockwise, for the current turn.
         scan_left: ``(B,)`` long, quarter turns of a scan still to come.
         comparator_turn: ``(B,)`` bool, the current turn is comparator-driven (not a scan rotation).
@@ -173,6 +184,7 @@ class Agent(nn.Module):
     bearings: Tensor
     mode: Tensor
     until: Tensor
+    pending: Tensor
     direction: Tensor
     scan_left: Tensor
     comparator_turn: Tensor
@@ -187,14 +199,16 @@ class Agent(nn.Module):
         self.system = system
         self.config = config or AgentConfig()
         #: seconds held still after each turn: the configured value, or the network's tuned one
-        self.settle = (
-            network(system.config.network).settle if self.config.settle is None else self.config.settle
-        )
+        spec = network(system.config.network)
+        self.settle = spec.settle if self.config.settle is None else self.config.settle
+        #: seconds between a decision and its turn: the configured value, or the network's tuned one
+        self.dwell = spec.dwell if self.config.dwell is None else self.config.dwell
         device = system.recent_new.device
         b = system.batch_size
         self.register_buffer("bearings", wrap_angle(sensor_bearings.to(device, torch.float64)))
         self.register_buffer("mode", torch.full((b,), READY, dtype=torch.long, device=device))
         self.register_buffer("until", torch.zeros(b, dtype=torch.float64, device=device))
+        self.register_buffer("pending", torch.zeros(b, dtype=torch.float64, device=device))
         self.register_buffer("direction", torch.zeros(b, dtype=torch.float64, device=device))
         self.register_buffer("scan_left", torch.zeros(b, dtype=torch.long, device=device))
         self.register_buffer("comparator_turn", torch.zeros(b, dtype=torch.bool, device=device))
@@ -210,6 +224,7 @@ class Agent(nn.Module):
         self.system.reset_state()
         self.mode.fill_(READY)
         self.until.zero_()
+        self.pending.zero_()
         self.direction.zero_()
         self.scan_left.zero_()
         self.comparator_turn.zero_()
@@ -238,6 +253,7 @@ class Agent(nn.Module):
         due = t >= until - _EPSILON
         ended = (mode == TURN) & due
         holding = (mode == HOLD) & due
+        released = (mode == DWELL) & due
         turn_done = ended & comparator_turn
         # most frames end nothing: the mode changes below are then skipped (they would change nothing)
         if bool((ended | holding).any()):
@@ -257,6 +273,12 @@ class Agent(nn.Module):
         decision = out.decision.masked_fill(mode != READY, -1)
         angle = self.bearings[decision.clamp(min=0)]
         moves = (decision >= 0) & (angle != 0)
+        if self.dwell > 0:  # a decision waits while the robot watches; the dwells that end now turn
+            if bool(moves.any()):
+                mode.masked_fill_(moves, DWELL)
+                until.copy_(torch.where(moves, t + self.dwell, until))
+                self.pending.copy_(torch.where(moves, angle, self.pending))
+            moves, angle = released, torch.where(released, self.pending, angle)
         if bool(moves.any()):
             self._start_turn(moves, angle, t)
             comparator_turn.logical_or_(moves)
@@ -280,8 +302,8 @@ class Agent(nn.Module):
     def extra_repr(self) -> str:
         c = self.config
         return (
-            f"turn_rate_dps={c.turn_rate_dps}, settle={self.settle}, scan_on_novelty={c.scan_on_novelty}, "
-            f"scan_pause={c.scan_pause}"
+            f"turn_rate_dps={c.turn_rate_dps}, settle={self.settle}, dwell={self.dwell}, "
+            f"scan_on_novelty={c.scan_on_novelty}, scan_pause={c.scan_pause}"
         )
 
 

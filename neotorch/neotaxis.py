@@ -120,15 +120,23 @@ class Network:
             paper profile uses the class defaults, which are the paper's (learning rate 0.25, the
             TKM's kernel width 1).
         vigilance: the project's vigilance for this network (see :class:`NeotaxisConfig`).
+        units, tau, recovery_tau: the project's network size and habituation time constants for this
+            network (see :class:`NeotaxisConfig`; taken where the configuration leaves them ``None``).
         settle: the project's settle period for this network, seconds (see
             :class:`neotorch.agent.AgentConfig`): how long a robot holds still after a turn.
+        dwell: the project's dwell for this network, seconds (see :class:`neotorch.agent.AgentConfig`):
+            how long a robot keeps watching what it decided on before it turns.
     """
 
     build: _Builder
     lagged: bool
     tuned: Mapping[str, float] = field(default_factory=dict)
     vigilance: float = 0.0
+    units: int = 12
+    tau: float = 10.0
+    recovery_tau: float = 150.0
     settle: float = 4.0
+    dwell: float = 0.0
 
 
 def grow_when_required(
@@ -161,12 +169,24 @@ def _networks() -> dict[str, Network]:
     # makes every unit's kernel nearly the same (exp(-0.5) to 1) and the winner follows the leaky history,
     # not the input. The TKM sees one reading at a time and needs longer to find a known flash boring on a
     # sensor new to it, hence its longer settle period.
+    # GWR (README, "Grow When Required"): a node goes in whenever an input matches none (firing threshold 1),
+    # in up to 50 slots; it habituates fast (tau 3) and keeps watching a stimulus it decided on for 2 s before
+    # turning, so that the detecting sensor knows it; and it forgets slowly (recovery time constant 1000 cycles,
+    # 50 s), so that a second copy on that sensor a stage or two later is still familiar, with forgetting too.
     return {
         "som": Network(make(RingSOM), lagged=True, vigilance=0.25),
         "tkm": Network(make(TemporalKohonenMap), lagged=False, tuned={"lr": 0.05, "width": 0.2}, settle=6.0),
         "kmeans": Network(make(OnlineKMeans), lagged=True, tuned={"lr": 0.02}),
         "gas": Network(make(NeuralGas), lagged=True),
-        "gwr": Network(grow_when_required, lagged=True),
+        "gwr": Network(
+            grow_when_required,
+            lagged=True,
+            tuned={"firing_threshold": 1.0},
+            units=50,
+            tau=3.0,
+            recovery_tau=1000.0,
+            dwell=2.0,
+        ),
     }
 
 
@@ -191,17 +211,20 @@ class NeotaxisConfig:
         network: a name in :data:`NETWORKS` (``"som"``, ``"tkm"``, ``"kmeans"``, ``"gas"``).
         tuned_network: build the network with the project's settings (:attr:`Network.tuned`)
             rather than its class defaults (the paper's).
-        units: units per clustering network (the paper's robot had room for 12).
+        units: units per clustering network (the paper's robot had room for 12; the capacity of a
+            growing one); ``None`` takes the network's (:attr:`Network.units`: 12, GWR 50).
         lag: lag vector length for the lagged networks (the paper: the reading and the previous five).
-        tau: habituation time constant, in cycles (Stanley's ``tau``). 10 keeps a unit that wins
-            every cycle above the threshold for nine cycles (exact step, alpha 1.05): long enough to
-            collect ``confirm`` novel cycles from a new constant stimulus with margin, short enough
-            that a known stimulus landing on another sensor is boring within the settle period.
+        tau: habituation time constant, in cycles (Stanley's ``tau``); ``None`` takes the network's
+            (:attr:`Network.tau`: 10, GWR 3). 10 keeps a unit that wins every cycle above the threshold
+            for nine cycles (exact step, alpha 1.05): long enough to collect ``confirm`` novel cycles
+            from a new constant stimulus with margin, short enough that a known stimulus landing on
+            another sensor is boring within the settle period.
         alpha: Stanley's ``alpha``; the resting level under constant stimulus is ``1 - 1/alpha``.
         recovery_tau: time constant, in cycles, of recovery while a unit does not fire (with
-            forgetting). Much slower than ``tau``, so that a flashing light, whose lag vectors spread
-            over several units that each fire only now and then, does become boring; ``None`` uses
-            ``tau`` (Stanley's single equation).
+            forgetting); ``None`` takes the network's (:attr:`Network.recovery_tau`: 150, GWR 1000);
+            equal to ``tau`` is Stanley's single equation. Much slower than ``tau``, so that a flashing
+            light, whose lag vectors spread over several units that each fire only now and then, does
+            become boring.
         integrator: ``"exact"`` or ``"euler"`` (see :class:`neotorch.Habituation`).
         forgetting: whether units that do not fire recover (Table 1's "forgetting on").
         neighbour_stimulus: the stimulus given to the winner's ring neighbours' synapses (networks
@@ -227,11 +250,11 @@ class NeotaxisConfig:
 
     network: str = "som"
     tuned_network: bool = True
-    units: int = 12
+    units: int | None = None
     lag: int = 6
-    tau: float = 10.0
+    tau: float | None = None
     alpha: float = 1.05
-    recovery_tau: float | None = 150.0
+    recovery_tau: float | None = None
     integrator: str = "exact"
     forgetting: bool = True
     neighbour_stimulus: float = 0.0
@@ -245,7 +268,7 @@ class NeotaxisConfig:
 
     def __post_init__(self) -> None:
         network(self.network)
-        if self.units < 1 or self.lag < 1:
+        if (self.units is not None and self.units < 1) or self.lag < 1:
             raise ValueError(f"units and lag must be >= 1, got units={self.units}, lag={self.lag}")
         if not 1 <= self.confirm <= self.span:
             raise ValueError(
@@ -253,10 +276,11 @@ class NeotaxisConfig:
             )
         if not 0.0 <= self.threshold < 1.0:
             raise ValueError(f"threshold must be in [0, 1), got {self.threshold}")
-        for name in ("tau", "alpha", *(("recovery_tau",) if self.recovery_tau is not None else ())):
-            check_positive(f"NeotaxisConfig.{name}", getattr(self, name))
+        for name in ("tau", "alpha", "recovery_tau"):
+            if getattr(self, name) is not None:
+                check_positive(name, getattr(self, name))
         for name in ("resolution", "neighbour_stimulus", *(("vigilance",) if self.vigilance is not None else ())):
-            check_non_negative(f"NeotaxisConfig.{name}", getattr(self, name))
+            check_non_negative(name, getattr(self, name))
 
     @classmethod
     def paper(cls, **changes: Any) -> NeotaxisConfig:
@@ -264,16 +288,17 @@ class NeotaxisConfig:
 
         ``tau = 0.1`` read as the rate of a discrete (Euler) update: a time constant of 10 cycles;
         ``alpha = 0.5`` (its resting level is negative; the efficacy is clamped at 0); the same
-        equation for recovery (no separate recovery rate); ``beta = 0.1`` read as the stimulus given to
+        equation for recovery (``recovery_tau = tau``, no separate recovery rate); 12 units; ``beta = 0.1`` read as the stimulus given to
         the winner's ring neighbours; threshold 0.4; the comparator as written (``confirm = span =
         1``: the first novel cycle decides); no twin merging and no vigilance; the networks at their
         class defaults (learning rate 0.25, the TKM's kernel width 1).
         """
         return replace(
             cls(),
+            units=12,
             tau=10.0,
             alpha=0.5,
-            recovery_tau=None,
+            recovery_tau=10.0,
             integrator="euler",
             neighbour_stimulus=0.1,
             threshold=0.4,
@@ -348,7 +373,8 @@ class Neotaxis(nn.Module):
     Args:
         batch_size: ``B``, robots (worlds) driven together.
         sensors: ``S``, light sensors per robot.
-        config: a :class:`NeotaxisConfig`.
+        config: a :class:`NeotaxisConfig`; kept as :attr:`config` with the settings it leaves to the
+            network (``None``) filled in with the network's.
         generator: draws the clusterers' initial weights.
         seeds: one integer per robot instead of ``generator``: robot ``b``'s filters are drawn as if
             it were alone, from a generator seeded with ``seeds[b]``, so that its run does not depend
@@ -381,17 +407,21 @@ class Neotaxis(nn.Module):
         super().__init__()
         if batch_size < 1 or sensors < 1:
             raise ValueError(f"batch_size and sensors must be >= 1, got {batch_size} and {sensors}")
-        self.config = config = config or NeotaxisConfig()
+        config = config or NeotaxisConfig()
+        spec = network(config.network)
+        units = spec.units if config.units is None else config.units
+        tau = spec.tau if config.tau is None else config.tau
+        recovery_tau = spec.recovery_tau if config.recovery_tau is None else config.recovery_tau
+        self.config = config = replace(config, units=units, tau=tau, recovery_tau=recovery_tau)
         self.batch_size = batch_size
         self.sensors = sensors
-        spec = network(config.network)
         filters = batch_size if config.shared_filter else batch_size * sensors
         dim = config.lag if spec.lagged else 1
         options = dict(spec.tuned) if config.tuned_network else {}
         tuned_vigilance = spec.vigilance if config.tuned_network else 0.0
         self._vigilance = tuned_vigilance if config.vigilance is None else config.vigilance
         clusterer = spec.build(
-            units=config.units,
+            units=units,
             dim=dim,
             filters=filters,
             generator=generator,
@@ -406,7 +436,7 @@ class Neotaxis(nn.Module):
             state = clusterer.state_dict(keep_vars=True)
             for b, seed in enumerate(seeds):
                 alone = spec.build(
-                    units=config.units,
+                    units=units,
                     dim=dim,
                     filters=per,
                     generator=torch.Generator().manual_seed(int(seed)),
@@ -417,11 +447,11 @@ class Neotaxis(nn.Module):
                 for name, tensor in alone.state_dict().items():
                     state[name][b * per : (b + 1) * per].copy_(tensor)
         habituation = Habituation(
-            config.units,
-            tau=config.tau,
+            units,
+            tau=tau,
             alpha=config.alpha,
             forgetting=config.forgetting,
-            recovery_tau=config.recovery_tau,
+            recovery_tau=recovery_tau,
             integrator=config.integrator,
             filters=filters,
             device=device,
@@ -574,6 +604,7 @@ class Neotaxis(nn.Module):
     def extra_repr(self) -> str:
         c = self.config
         return (
-            f"batch_size={self.batch_size}, sensors={self.sensors}, network={c.network!r}, "
-            f"threshold={c.threshold}, confirm={c.confirm}, bypass={c.bypass}, shared_filter={c.shared_filter}"
+            f"batch_size={self.batch_size}, sensors={self.sensors}, network={c.network!r}, units={c.units}, "
+            f"tau={c.tau}, recovery_tau={c.recovery_tau}, threshold={c.threshold}, confirm={c.confirm}, "
+            f"bypass={c.bypass}, shared_filter={c.shared_filter}"
         )

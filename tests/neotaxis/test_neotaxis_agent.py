@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from neotorch.agent import HOLD, READY, TURN, Agent, AgentConfig, run, wrap_angle
+from neotorch.agent import DWELL, HOLD, READY, TURN, Agent, AgentConfig, run, wrap_angle
 from neotorch.neotaxis import Neotaxis, NeotaxisConfig
 from neotorch.robot import Robot, SensorFrame
 from sims.lights import LightSpec
@@ -72,6 +72,28 @@ def test_the_robot_is_blind_while_turning_and_holds_still_before_deciding() -> N
     assert READY in modes and TURN in modes
 
 
+def test_a_dwell_keeps_the_robot_watching_between_its_decision_and_the_turn() -> None:
+    """The same frames as without a dwell decide at the same frame; the turn starts dwell seconds later."""
+    runs = {}
+    for dwell in (0.0, 0.5):
+        agent = agent_for(turn_rate_dps=90.0, settle=1.0, dwell=dwell)
+        steps = [agent.step(frame([0.1, 0.9 if k >= 40 else 0.1, 0.1, 0.1], 0.05 * k)) for k in range(80)]
+        runs[dwell] = steps, agent
+    (plain, _), (dwelling, agent) = runs[0.0], runs[0.5]
+    decided = [k for k, s in enumerate(plain) if int(s.decision[0]) >= 0]
+    assert decided == [k for k, s in enumerate(dwelling) if int(s.decision[0]) >= 0] == [46]
+    started = [(k, round(float(s.turn[0]), 3)) for k, s in enumerate(dwelling) if s.turn[0] != 0]
+    assert started == [(56, 1.571)]  # 0.5 s = 10 frames after the decision, the turn it decided on
+    assert [int(s.mode[0]) for s in dwelling[46:56]] == [DWELL] * 10
+    assert all(float(s.wheels.abs().max()) == 0.0 for s in dwelling[46:56])  # standing still
+    # the filters learn while dwelling: the detecting sensor's novelty falls frame by frame
+    novelty = [float(s.novelty[0, 1]) for s in dwelling[46:56]]
+    assert novelty == sorted(novelty, reverse=True) and novelty[-1] < novelty[0]
+    assert [k for k, s in enumerate(dwelling) if s.turn_done[0]] == [76]  # 90 degrees at 90 degrees/s
+    assert agent.dwell == 0.5 and "dwell=0.5" in repr(agent)
+    assert agent_for().dwell == 0.0  # K-means's own (GWR's is 2 s)
+
+
 def test_against_a_simulated_robot_the_turn_ends_facing_the_light() -> None:
     lamp = LightSpec(bearing_deg=-90.0, distance=1.0, schedule=((2.5, math.inf),))
     world = LightWorld([[lamp]] * 2, seeds=[0, 1])
@@ -132,7 +154,7 @@ def test_bad_frames_and_settings_raise() -> None:
     with pytest.raises(ValueError, match="turn_rate_dps must be a positive number"):
         AgentConfig(turn_rate_dps=0.0)
     for name, value in (("settle", -1.0), ("settle", math.nan), ("scan_pause", math.inf), ("warmup", math.nan)):
-        with pytest.raises(ValueError, match=rf"AgentConfig.{name} \(seconds\): expected a finite number >= 0"):
+        with pytest.raises(ValueError, match=rf"^{name}: expected a finite number >= 0"):
             AgentConfig(**{name: value})
     try:
         Agent(agent.system, torch.zeros(3))

@@ -220,12 +220,24 @@ def test_bad_input_raises_clear_errors() -> None:
         ("vigilance", math.inf, ">= 0"),
         ("neighbour_stimulus", -0.1, ">= 0"),
     ):
-        with pytest.raises(ValueError, match=f"NeotaxisConfig.{name}: expected a finite number {expected}"):
+        with pytest.raises(ValueError, match=f"^{name}: expected a finite number {expected}"):
             NeotaxisConfig(**{name: value})  # type: ignore[arg-type]
 
 
 def test_paper_profile_is_the_papers_constants() -> None:
     paper = NeotaxisConfig.paper(network="kmeans")
     assert (paper.tau, paper.alpha, paper.threshold, paper.neighbour_stimulus) == (10.0, 0.5, 0.4, 0.1)
-    assert (paper.recovery_tau, paper.integrator, paper.confirm, paper.resolution) == (None, "euler", 1, 0.0)
+    assert (paper.recovery_tau, paper.integrator, paper.confirm, paper.resolution) == (10.0, "euler", 1, 0.0)
+    assert paper.units == 12 and Neotaxis(1, 4, NeotaxisConfig.paper(network="gwr")).config.units == 12
     assert "network='som'" in repr(Neotaxis(1, 4))
+
+
+def test_settings_left_to_the_network_take_its_values_and_given_ones_win() -> None:
+    for name, expected in (("som", (12, 10.0, 150.0)), ("gwr", (50, 3.0, 1000.0))):
+        config = Neotaxis(1, 4, NeotaxisConfig(network=name)).config
+        assert (config.units, config.tau, config.recovery_tau) == expected
+        habituation = Neotaxis(1, 4, NeotaxisConfig(network=name))._parts[1]
+        assert (habituation.units, habituation.tau, habituation.recovery_tau) == expected
+    given = Neotaxis(1, 4, NeotaxisConfig(network="gwr", units=7, tau=5.0, recovery_tau=40.0)).config
+    assert (given.units, given.tau, given.recovery_tau) == (7, 5.0, 40.0)
+    assert "units=50, tau=3.0, recovery_tau=1000.0" in repr(Neotaxis(1, 4, NeotaxisConfig(network="gwr")))
