@@ -19,9 +19,10 @@ import signal
 import sys
 from pathlib import Path
 from types import FrameType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TextIO
 
 if TYPE_CHECKING:
+    from bridge.emulator.transport import End
     from bridge.hc11.backend import Hc11Backend
     from sims.world import LightWorld
 
@@ -64,8 +65,16 @@ def run(args: argparse.Namespace) -> int:
     from bridge.emulator.emulator import Emulator
     from bridge.emulator.faults import FaultSpec
     from bridge.emulator.recorder import Recorder
-    from bridge.emulator.transport import End, PtyEnd, TcpEnd, parse_tcp_address
+    from bridge.emulator.transport import parse_tcp_address
 
+    stopping = False
+
+    def stop(signum: int, frame: FrameType | None) -> None:
+        nonlocal stopping
+        stopping = True
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)  # one that comes while starting ends the loop before its first turn
     try:
         if args.link is not None and args.tcp is not None:
             raise ValueError("--link goes with --pty, not with --tcp")
@@ -81,21 +90,15 @@ def run(args: argparse.Namespace) -> int:
 
         from bridge.emulator.simulated import SimulatedRobot, experiment_world
 
-        world = experiment_world(args.scenario, seed=args.seed)
+        try:
+            world = experiment_world(args.scenario, seed=args.seed)
+        except OSError as error:  # (a missing file is a ValueError of its own)
+            raise ValueError(f"--scenario {args.scenario}: cannot be read ({error})") from error
         torch.set_num_threads(1)  # one robot's tiny tensors: threads would only spin beside the host
+        end, record = _open(args, address)
     except ValueError as error:
         print(f"neotaxis emulate: {error}", file=sys.stderr)
         return 2
-    stopping = False
-
-    def stop(signum: int, frame: FrameType | None) -> None:
-        nonlocal stopping
-        stopping = True
-
-    signal.signal(signal.SIGTERM, stop)
-    signal.signal(signal.SIGINT, stop)
-    end: End = TcpEnd(*address) if address is not None else PtyEnd(args.link)
-    record = args.record.open("w", encoding="utf-8") if args.record is not None else None
     try:
         hc11 = _hc11_backend(world) if args.hc11 else None
         emulator = Emulator(
@@ -122,6 +125,26 @@ def run(args: argparse.Namespace) -> int:
     if hc11 is not None:
         print(f"neotaxis emulate: {hc11.firmware_line()} headroom={hc11.headroom():.2f}", file=sys.stderr)
     return 0
+
+
+def _open(args: argparse.Namespace, address: tuple[str, int] | None) -> tuple[End, TextIO | None]:
+    """The emulator's end of the line and the ``--record`` file, opened.
+
+    Raises:
+        ValueError: the port cannot be opened or the file cannot be written (what the flag gave, and why).
+    """
+    from bridge.emulator.transport import PtyEnd, TcpEnd
+
+    try:
+        end: End = TcpEnd(*address) if address is not None else PtyEnd(args.link)
+    except OSError as error:
+        flag = f"--tcp {args.tcp}" if address is not None else f"--link {args.link}" if args.link else "--pty"
+        raise ValueError(f"{flag}: cannot open the port ({error})") from error
+    try:
+        return end, args.record.open("w", encoding="utf-8") if args.record is not None else None
+    except OSError as error:
+        end.close()
+        raise ValueError(f"--record {args.record}: cannot be written ({error})") from error
 
 
 def _hc11_backend(world: LightWorld) -> Hc11Backend:

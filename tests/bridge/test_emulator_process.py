@@ -10,6 +10,7 @@ from __future__ import annotations
 import itertools
 import json
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -172,7 +173,15 @@ def test_watchdog_stops_the_motors_when_the_host_is_killed(tmp_path: Path) -> No
     ],
 )
 def test_bad_arguments_exit_2_with_a_message(args: list[str], message: str) -> None:
-    done = subprocess.run(
+    done = emulate_to_the_end(*args)
+    assert done.returncode == 2
+    assert message in done.stderr
+    assert done.stdout == ""
+
+
+def emulate_to_the_end(*args: str) -> subprocess.CompletedProcess[str]:
+    """``neotaxis emulate ARGS`` run to its end (within 60 s)."""
+    return subprocess.run(
         [sys.executable, "-m", "bridge", "emulate", *args],
         capture_output=True,
         text=True,
@@ -181,6 +190,18 @@ def test_bad_arguments_exit_2_with_a_message(args: list[str], message: str) -> N
         timeout=60,
         check=False,
     )
-    assert done.returncode == 2
-    assert message in done.stderr
-    assert done.stdout == ""
+
+
+@pytest.mark.parametrize("flag", ["--tcp", "--link", "--record", "--scenario"])
+def test_a_port_or_file_that_cannot_be_opened_exits_2_with_a_message(tmp_path: Path, flag: str) -> None:
+    with socket.create_server(("127.0.0.1", 0)) as busy:
+        value = {
+            "--tcp": f"127.0.0.1:{busy.getsockname()[1]}",  # a port another program listens on
+            "--link": str(tmp_path / "missing" / "robot"),
+            "--record": str(tmp_path / "missing" / "truth.jsonl"),
+            "--scenario": str(tmp_path),  # a folder
+        }[flag]
+        done = emulate_to_the_end(flag, value)
+    assert (done.returncode, done.stdout) == (2, "")
+    assert f"neotaxis emulate: {flag} {value}: " in done.stderr and "Traceback" not in done.stderr
+    assert not list(tmp_path.iterdir())  # nothing left behind
