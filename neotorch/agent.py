@@ -119,8 +119,8 @@ class AgentConfig:
 
     @classmethod
     def paper(cls, **changes: Any) -> AgentConfig:
-        """The paper's agent as written: it acts on every decision (no settle period, no warm-up)."""
-        return replace(cls(), settle=0.0, warmup=0.0, **changes)
+        """The paper's agent as written: it acts on every decision at once (no dwell, settle period or warm-up)."""
+        return replace(cls(), settle=0.0, warmup=0.0, dwell=0.0, **changes)
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as plain data."""

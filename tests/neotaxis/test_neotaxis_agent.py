@@ -92,6 +92,8 @@ def test_a_dwell_keeps_the_robot_watching_between_its_decision_and_the_turn() ->
     assert [k for k, s in enumerate(dwelling) if s.turn_done[0]] == [76]  # 90 degrees at 90 degrees/s
     assert agent.dwell == 0.5 and "dwell=0.5" in repr(agent)
     assert agent_for().dwell == 0.0  # K-means's own (GWR's is 2 s)
+    gwr = Neotaxis(1, 4, NeotaxisConfig(network="gwr"))
+    assert Agent(gwr, BEARINGS).dwell == 2.0 and Agent(gwr, BEARINGS, AgentConfig.paper()).dwell == 0.0
 
 
 def test_against_a_simulated_robot_the_turn_ends_facing_the_light() -> None:
