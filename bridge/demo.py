@@ -457,12 +457,15 @@ def table(results: Sequence[StageResult]) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run the demo and print its stages."""
     from bridge.config import network_name
+    from bridge.emulator.emulator import check_speed
     from bridge.serial_port import Disconnected
 
     if args.speed is None:
         args.speed = HC11_SPEED if args.hc11 else DEFAULT_SPEED
-    if not args.speed > 0:
-        print(f"neotaxis demo: --speed: expected a positive number, got {args.speed}", file=sys.stderr)
+    try:
+        check_speed(args.speed)
+    except ValueError as error:
+        print(f"neotaxis demo: {error}", file=sys.stderr)
         return 2
     forgetting = args.forgetting != "off"
     try:

@@ -62,7 +62,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the emulated robot until SIGINT or SIGTERM."""
-    from bridge.emulator.emulator import Emulator
+    from bridge.emulator.emulator import Emulator, check_speed
     from bridge.emulator.faults import FaultSpec
     from bridge.emulator.recorder import Recorder
     from bridge.emulator.transport import parse_tcp_address
@@ -80,8 +80,7 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError("--link goes with --pty, not with --tcp")
         if args.baud <= 0:
             raise ValueError(f"--baud: expected a positive integer, got {args.baud}")
-        if not args.speed > 0:
-            raise ValueError(f"--speed: expected a positive number, got {args.speed}")
+        check_speed(args.speed)
         if args.hc11 and args.baud != 9600:
             raise ValueError(f"--hc11: the firmware's SCI runs at 9600 baud (BAUD = $30), got --baud {args.baud}")
         faults = FaultSpec.parse(args.faults)

@@ -18,6 +18,7 @@ the wire shows the speed. Each turn of the loop:
 
 from __future__ import annotations
 
+import math
 import select
 import time
 from collections.abc import Callable
@@ -28,10 +29,26 @@ from bridge.emulator.pacing import Pacer
 from bridge.emulator.recorder import Recorder
 from bridge.emulator.transport import End
 
-__all__ = ["Emulator"]
+__all__ = ["Emulator", "check_speed"]
 
 _MAX_WAIT_WALL_S = 0.005
 _MAX_WAIT_ROBOT_S = 0.01
+
+
+def check_speed(speed: float) -> float:
+    """``speed`` (robot seconds per wall-clock second) if it is a positive finite number.
+
+    >>> check_speed(float("inf"))
+    Traceback (most recent call last):
+    ...
+    ValueError: --speed: expected a positive finite number, got inf
+
+    Raises:
+        ValueError: it is not (an infinite speed would put robot time at infinity).
+    """
+    if not (speed > 0 and math.isfinite(speed)):
+        raise ValueError(f"--speed: expected a positive finite number, got {speed}")
+    return speed
 
 
 class Emulator:
@@ -63,11 +80,9 @@ class Emulator:
         recorder: Recorder | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        if not speed > 0:
-            raise ValueError(f"--speed: expected a positive number, got {speed}")
         self.backend = backend
         self.end = end
-        self.speed = speed
+        self.speed = check_speed(speed)
         self.faults = faults or FaultSpec()
         self.to_robot = FaultInjector(self.faults, seed)
         self.to_host = FaultInjector(self.faults, seed + 1)

@@ -113,8 +113,9 @@ def test_demo_json(tmp_path: Path) -> None:
 
 
 def test_demo_bad_arguments(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["demo", "--speed", "0"]) == 2
-    assert "--speed: expected a positive number" in capsys.readouterr().err
+    for speed in ("0", "inf", "nan"):
+        assert main(["demo", "--speed", speed]) == 2
+        assert f"--speed: expected a positive finite number, got {float(speed)}" in capsys.readouterr().err
     assert main(["demo", "--scenario", str(tmp_path / "none.toml")]) == 2
     out = capsys.readouterr()
     assert "not found" in out.err and out.out == ""

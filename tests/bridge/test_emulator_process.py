@@ -169,7 +169,8 @@ def test_watchdog_stops_the_motors_when_the_host_is_killed(tmp_path: Path) -> No
         (["--faults", "drip=0.1"], "unknown fault 'drip'"),
         (["--tcp", "0.0.0.0:5555"], "loopback only"),
         (["--tcp", "127.0.0.1:0", "--link", "/tmp/x"], "--link goes with --pty"),
-        (["--speed", "0"], "--speed: expected a positive number"),
+        (["--speed", "0"], "--speed: expected a positive finite number, got 0.0"),
+        (["--speed", "inf"], "--speed: expected a positive finite number, got inf"),
     ],
 )
 def test_bad_arguments_exit_2_with_a_message(args: list[str], message: str) -> None:
