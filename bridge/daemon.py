@@ -210,6 +210,7 @@ class Daemon:
             if self.writer is not None:
                 self.writer.submit(snapshot(self.agent.system))
                 self.writer.close()
+                self._report_checkpoint_error()
             self._write_links()
             self._write_counters()
             if self.status is not None:
@@ -264,11 +265,14 @@ class Daemon:
         if self.writer is not None and now >= self._next_checkpoint:
             self._next_checkpoint = now + self.checkpoint_every
             self.writer.submit(snapshot(self.agent.system))
-            if self.writer.last_error is not None:
-                print(f"neotaxis run: checkpoint failed: {self.writer.last_error}", file=sys.stderr)
-                self.writer.last_error = None
+            self._report_checkpoint_error()
         if self.status is not None and self.status.due():
             self.status.show(self._status_text())
+
+    def _report_checkpoint_error(self) -> None:
+        if self.writer is not None and self.writer.last_error is not None:
+            print(f"neotaxis run: checkpoint failed: {self.writer.last_error}", file=sys.stderr)
+            self.writer.last_error = None
 
     def _status_text(self) -> str:
         c = self.robot.counters()
@@ -327,8 +331,12 @@ def run(args: argparse.Namespace) -> int:
         if not config.daemon.port:
             raise ConfigError("no port: give --port URL or daemon.port in the configuration file")
         checkpoint = None
-        if config.daemon.checkpoint is not None and Path(config.daemon.checkpoint).exists():
-            checkpoint = load_checkpoint(config.daemon.checkpoint)
+        if config.daemon.checkpoint is not None:
+            path = Path(config.daemon.checkpoint)
+            if path.exists():
+                checkpoint = load_checkpoint(path)
+            elif not path.parent.is_dir():  # (or every checkpoint, the last one too, would be lost)
+                raise ConfigError(f"checkpoint {str(path)!r}: expected in a folder, there is no {str(path.parent)!r}")
     except (ConfigError, CheckpointError) as error:
         print(f"neotaxis run: {error}", file=sys.stderr)
         return 2

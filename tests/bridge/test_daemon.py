@@ -16,17 +16,19 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from types import SimpleNamespace
+from typing import Any, cast
 
 import pytest
 import torch
 from processes import ENV, ROOT, emulator
 
-from bridge.checkpoint import load_checkpoint, restore, snapshot
+from bridge.checkpoint import CheckpointWriter, load_checkpoint, restore, snapshot
 from bridge.cli import main
 from bridge.config import ConfigError, parse_config
-from bridge.daemon import build_agent
-from bridge.telemetry import read_records
+from bridge.daemon import Daemon, build_agent
+from bridge.serial_robot import SerialRobot
+from bridge.telemetry import TelemetryLog, read_records
 from neotorch.neotaxis import Neotaxis, NeotaxisConfig
 
 RUN_TIMEOUT_S = 90.0
@@ -277,3 +279,43 @@ def test_system_settings_the_filters_refuse_are_a_configuration_error() -> None:
     ]:
         with pytest.raises(ConfigError, match=re.escape(message)):
             build_agent(parse_config(text), 4, bearings)
+
+
+def test_a_checkpoint_with_no_folder_to_go_in_is_refused_at_start(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    checkpoint = tmp_path / "missing" / "state.pt"
+    rc, stderr = command(capsys, "run", "--port", "loop://", "--checkpoint", str(checkpoint))
+    assert rc == 2
+    assert f"checkpoint {str(checkpoint)!r}: expected in a folder, there is no {str(checkpoint.parent)!r}" in stderr
+
+
+class QuietRobot:
+    """What :meth:`Daemon.close` asks of a serial robot, with no line behind it."""
+
+    def __init__(self) -> None:
+        self.closed = False
+        self.link = SimpleNamespace(state=SimpleNamespace(value="up"))
+
+    def close(self) -> None:
+        self.closed = True
+
+    def pop_events(self) -> list[Any]:
+        return []
+
+    def counters(self) -> dict[str, int]:
+        return dict.fromkeys(COUNTER_KEYS, 0)
+
+
+def test_a_final_checkpoint_that_cannot_be_written_is_reported(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = tmp_path / "gone"
+    folder.mkdir()
+    writer = CheckpointWriter(folder / "state.pt")
+    folder.rmdir()  # the folder went away while the daemon ran
+    robot = QuietRobot()
+    agent = build_agent(parse_config(""), 4, torch.tensor([0.0, 1.5, 3.1, 4.7], dtype=torch.float64))
+    Daemon(cast(SerialRobot, robot), agent, TelemetryLog(None), writer=writer).close()
+    assert robot.closed and writer.errors == 1
+    assert f"neotaxis run: checkpoint failed: {folder / 'state.pt'}: " in capsys.readouterr().err
