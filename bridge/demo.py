@@ -298,14 +298,24 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _first_line(process: subprocess.Popen[str], timeout_s: float) -> str:
+def _first_line(process: subprocess.Popen[str], timeout_s: float, errors: Path) -> str:
+    """The port the emulator printed; if it printed none, why (the last line of its stderr, in ``errors``)."""
     if process.stdout is None:
         raise RuntimeError("the emulator's stdout is not a pipe")
     ready, _, _ = select.select([process.stdout], [], [], timeout_s)
     line = process.stdout.readline().strip() if ready else ""
-    if not line:
-        raise RuntimeError(f"the emulated robot printed no port within {timeout_s:g} s (exit status {process.poll()})")
-    return line
+    if line:
+        return line
+    if not ready:
+        raise RuntimeError(f"the emulated robot printed no port within {timeout_s:g} s")
+    try:
+        status = process.wait(10)  # its stdout ended: it is exiting
+    except subprocess.TimeoutExpired:
+        status = None
+    said = errors.read_text(encoding="utf-8", errors="replace").strip().splitlines()
+    raise RuntimeError(
+        f"the emulated robot exited (status {status}) without printing its port: {said[-1] if said else 'it said nothing'}"
+    )
 
 
 def _stop(process: subprocess.Popen[str]) -> None:
@@ -363,10 +373,11 @@ def run_demo(
         root = str(Path(__file__).resolve().parent.parent)
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
         print(f"neotaxis demo: starting the emulated robot ({' '.join(command[1:])})", file=progress)
-        with (Path(folder) / "emulator.stderr").open("w") as errors, _maybe_open(log) as log_file:
+        errors_file = Path(folder) / "emulator.stderr"
+        with errors_file.open("w") as errors, _maybe_open(log) as log_file:
             process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=errors, text=True, env=env)
             try:
-                port = _first_line(process, START_TIMEOUT_S)
+                port = _first_line(process, START_TIMEOUT_S, errors_file)
                 config = with_overrides(config, port=port)
                 robot = open_robot(config)
                 print(
@@ -397,7 +408,7 @@ def run_demo(
                 _stop(process)
         headings = settled_headings(list(read_records(record)))
         if hc11:
-            print(firmware_report((Path(folder) / "emulator.stderr").read_text(encoding="utf-8")), file=progress)
+            print(firmware_report(errors_file.read_text(encoding="utf-8")), file=progress)
     bearings = [float(light.bearing_deg or 0.0) for light in variant.lights]
     timing = layout.timing
     return score(

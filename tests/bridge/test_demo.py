@@ -119,3 +119,13 @@ def test_demo_bad_arguments(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert main(["demo", "--scenario", str(tmp_path / "none.toml")]) == 2
     out = capsys.readouterr()
     assert "not found" in out.err and out.out == ""
+
+
+def test_an_emulator_that_cannot_start_is_reported_with_its_reason(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    record = tmp_path / "missing" / "truth.jsonl"
+    assert main(["demo", "--record", str(record)]) == 1
+    err = capsys.readouterr().err
+    assert "neotaxis demo: the emulated robot exited (status 2) without printing its port: " in err
+    assert f"--record {record}: cannot be written" in err
