@@ -59,6 +59,7 @@ __all__ = [
     "DaemonSettings",
     "LinkSettings",
     "build_system",
+    "check_seed",
     "load_config",
     "network_name",
     "parse_config",
@@ -224,19 +225,39 @@ def load_config(path: str | Path) -> Config:
         raise ConfigError(f"configuration file {str(path)!r}: {error}") from error
 
 
+#: The seeds the filters' and the simulated world's generators take: signed 64-bit integers.
+SEED_RANGE = (-(2**63), 2**63 - 1)
+
+
+def check_seed(seed: int) -> int:
+    """``seed`` (a ``--seed`` flag's value) if the generators take it.
+
+    >>> check_seed(2**64)
+    Traceback (most recent call last):
+    ...
+    ValueError: --seed: expected an integer from -2**63 to 2**63 - 1, got 18446744073709551616
+
+    Raises:
+        ValueError: it is out of :data:`SEED_RANGE`.
+    """
+    if not SEED_RANGE[0] <= seed <= SEED_RANGE[1]:
+        raise ValueError(f"--seed: expected an integer from -2**63 to 2**63 - 1, got {seed}")
+    return seed
+
+
 def build_system(settings: NeotaxisConfig, sensors: int, seed: int) -> Neotaxis:
     """The neotaxis system of the ``[system]`` settings for one robot with ``sensors`` sensors, filters
     drawn from ``seed``.
 
     Raises:
-        ConfigError: the filters refuse a setting (``tau = nan``), or cannot be built at this size.
+        ConfigError: the filters refuse a setting, or cannot be built at this size (``units = 10**12``).
 
     >>> build_system(NeotaxisConfig(network="kmeans"), 4, seed=0).sensors
     4
-    >>> build_system(NeotaxisConfig(network="kmeans", tau=-1.0), 4, seed=0)
+    >>> build_system(NeotaxisConfig(network="kmeans", units=10**12), 4, seed=0)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    bridge.config.ConfigError: system: tau: expected a finite number > 0, got -1.0
+    bridge.config.ConfigError: system: the filters cannot be built with these settings (...)
     """
     generator = torch.Generator().manual_seed(seed)
     try:

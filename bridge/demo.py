@@ -467,7 +467,7 @@ def table(results: Sequence[StageResult]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run the demo and print its stages."""
-    from bridge.config import network_name
+    from bridge.config import check_seed, network_name
     from bridge.emulator.emulator import check_speed
     from bridge.serial_port import Disconnected
 
@@ -475,6 +475,7 @@ def run(args: argparse.Namespace) -> int:
         args.speed = HC11_SPEED if args.hc11 else DEFAULT_SPEED
     try:
         check_speed(args.speed)
+        check_seed(args.seed)
     except ValueError as error:
         print(f"neotaxis demo: {error}", file=sys.stderr)
         return 2

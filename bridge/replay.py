@@ -49,7 +49,7 @@ from typing import Any
 
 import torch
 
-from bridge.config import ConfigError, build_system
+from bridge.config import ConfigError, build_system, check_seed
 from bridge.telemetry import read_records
 from neotorch.neotaxis import NeotaxisConfig
 
@@ -158,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
         frames, dropped = read_frames(args.file)
         if not frames:
             raise ValueError(f"{args.file}: no sensor frames (records with readings) to replay")
-        outputs = replay(frames, config.system, seed=args.seed)
+        outputs = replay(frames, config.system, seed=check_seed(args.seed))
     except (ConfigError, ValueError) as error:
         print(f"neotaxis replay: {error}", file=sys.stderr)
         return 2

@@ -87,10 +87,11 @@ def run(args: argparse.Namespace) -> int:
         address = parse_tcp_address(args.tcp) if args.tcp is not None else None
         import torch  # only once the flags are good: it takes a second or two to load
 
+        from bridge.config import check_seed
         from bridge.emulator.simulated import SimulatedRobot, experiment_world
 
         try:
-            world = experiment_world(args.scenario, seed=args.seed)
+            world = experiment_world(args.scenario, seed=check_seed(args.seed))
         except OSError as error:  # (a missing file is a ValueError of its own)
             raise ValueError(f"--scenario {args.scenario}: cannot be read ({error})") from error
         torch.set_num_threads(1)  # one robot's tiny tensors: threads would only spin beside the host

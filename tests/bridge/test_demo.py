@@ -116,6 +116,8 @@ def test_demo_bad_arguments(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     for speed in ("0", "inf", "nan"):
         assert main(["demo", "--speed", speed]) == 2
         assert f"--speed: expected a positive finite number, got {float(speed)}" in capsys.readouterr().err
+    assert main(["demo", "--seed", str(-(2**63) - 1)]) == 2
+    assert f"--seed: expected an integer from -2**63 to 2**63 - 1, got {-(2**63) - 1}" in capsys.readouterr().err
     assert main(["demo", "--scenario", str(tmp_path / "none.toml")]) == 2
     out = capsys.readouterr()
     assert "not found" in out.err and out.out == ""

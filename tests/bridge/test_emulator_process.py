@@ -171,6 +171,7 @@ def test_watchdog_stops_the_motors_when_the_host_is_killed(tmp_path: Path) -> No
         (["--tcp", "127.0.0.1:0", "--link", "/tmp/x"], "--link goes with --pty"),
         (["--speed", "0"], "--speed: expected a positive finite number, got 0.0"),
         (["--speed", "inf"], "--speed: expected a positive finite number, got inf"),
+        (["--seed", str(2**63)], f"--seed: expected an integer from -2**63 to 2**63 - 1, got {2**63}"),
     ],
 )
 def test_bad_arguments_exit_2_with_a_message(args: list[str], message: str) -> None:

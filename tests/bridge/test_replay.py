@@ -117,3 +117,11 @@ def test_system_settings_the_filters_refuse_are_a_clear_error(
     assert main(["replay", str(write(tmp_path / "log.jsonl", stream(5))), "--config", str(config)]) == 2
     out = capsys.readouterr()
     assert out.out == "" and out.err.startswith("neotaxis replay: ") and message in out.err
+
+
+def test_a_seed_the_generators_do_not_take_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = write(tmp_path / "log.jsonl", stream(5))
+    assert main(["replay", str(path), "--seed", str(2**64)]) == 2
+    out = capsys.readouterr()
+    assert out.out == "" and f"neotaxis replay: --seed: expected an integer from -2**63 to 2**63 - 1, got {2**64}" in out.err
+    assert main(["replay", str(path), "--seed", str(-(2**63))]) == 0
