@@ -7,7 +7,8 @@ lost, as on a cable with nobody at the other end), ``reopen()`` (a simulated unp
 * :class:`PtyEnd`: a pseudo-terminal pair in raw mode from the start (no echo, no CR/NL
   translation). The emulator keeps the slave open too, so the pty survives the host closing and
   reopening it. ``reopen()`` closes both sides (the host's reads fail) and makes a new pty, under a
-  new ``/dev/pts/N``; an optional ``link`` is a symbolic link kept pointing at the current one.
+  new ``/dev/pts/N``; an optional ``link`` is a symbolic link kept pointing at the current one (it
+  replaces a symbolic link there, never a file or folder).
 * :class:`TcpEnd`: a listener that serves one host at a time; ``reopen()`` drops the host's connection.
 """
 
@@ -46,6 +47,9 @@ class PtyEnd:
     """A raw pseudo-terminal; the host opens :attr:`url` (``link`` if given, else ``/dev/pts/N``)."""
 
     def __init__(self, link: Path | None = None) -> None:
+        if link is not None and link.exists() and not link.is_symlink():
+            # a symbolic link is replaced (a stale one from an emulator that was killed); anything else is kept
+            raise FileExistsError(errno.EEXIST, "exists and is not a symbolic link (the pty's link would replace it)", str(link))
         self.link = link
         self._master = -1
         self._slave = -1

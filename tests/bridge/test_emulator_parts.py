@@ -173,3 +173,19 @@ def test_tcp_address_is_loopback_only() -> None:
         parse_tcp_address("0.0.0.0:5555")
     with pytest.raises(ValueError, match="expected HOST:PORT"):
         parse_tcp_address("127.0.0.1")
+
+
+def test_pty_link_never_replaces_a_file_that_is_not_a_link(tmp_path: Path) -> None:
+    notes = tmp_path / "notes.txt"
+    notes.write_text("the lab's notes")
+    with pytest.raises(FileExistsError, match="not a symbolic link"):
+        PtyEnd(notes)
+    assert notes.read_text() == "the lab's notes" and not notes.is_symlink()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+    stale = tmp_path / "robot"
+    stale.symlink_to(tmp_path / "gone")  # left by an emulator that was killed: replaced
+    end = PtyEnd(stale)
+    try:
+        assert os.readlink(stale) == end.path
+    finally:
+        end.close()
