@@ -10,6 +10,7 @@ lost, as on a cable with nobody at the other end), ``reopen()`` (a simulated unp
   new ``/dev/pts/N``; an optional ``link`` is a symbolic link kept pointing at the current one (it
   replaces a symbolic link there, never a file or folder).
 * :class:`TcpEnd`: a listener that serves one host at a time; ``reopen()`` drops the host's connection.
+  On ``::1`` (the IPv6 loopback) its URL is ``socket://[::1]:PORT``.
 """
 
 from __future__ import annotations
@@ -130,7 +131,8 @@ class TcpEnd:
     """A loopback TCP listener serving one host at a time; :attr:`url` is ``socket://HOST:PORT``."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = 0) -> None:
-        self._listener = socket.create_server((host, port))
+        family = socket.AF_INET6 if ":" in host else socket.AF_INET  # ::1, the IPv6 loopback
+        self._listener = socket.create_server((host, port), family=family)
         self._listener.setblocking(False)
         self.host, self.port = self._listener.getsockname()[:2]
         self._client: socket.socket | None = None
@@ -140,7 +142,8 @@ class TcpEnd:
 
     @property
     def url(self) -> str:
-        return f"socket://{self.host}:{self.port}"
+        host = f"[{self.host}]" if ":" in self.host else self.host  # an IPv6 address goes in brackets
+        return f"socket://{host}:{self.port}"
 
     def fileno(self) -> int:
         return (self._client or self._listener).fileno()

@@ -146,13 +146,14 @@ def test_pty_end_reopens_under_a_new_name_and_keeps_the_link(tmp_path: Path) -> 
     assert not link.exists()
 
 
-def test_tcp_end_serves_one_host_at_a_time() -> None:
-    end = TcpEnd("127.0.0.1", 0)
+@pytest.mark.parametrize(("host", "url"), [("127.0.0.1", "socket://127.0.0.1:"), ("::1", "socket://[::1]:")])
+def test_tcp_end_serves_one_host_at_a_time(host: str, url: str) -> None:
+    end = TcpEnd(host, 0)
     try:
-        assert end.url.startswith("socket://127.0.0.1:")
+        assert end.url == f"{url}{end.port}"
         end.write(b"nobody")  # no host: lost
-        with socket.create_connection(("127.0.0.1", end.port)) as host:
-            host.sendall(b"abc")
+        with socket.create_connection((host, end.port)) as client:
+            client.sendall(b"abc")
             data = b""
             for _ in range(200):
                 data += end.read()
@@ -160,9 +161,20 @@ def test_tcp_end_serves_one_host_at_a_time() -> None:
                     break
             assert data == b"abc"
             end.write(b"xyz")
-            assert host.recv(10) == b"xyz"
+            assert client.recv(10) == b"xyz"
             end.reopen()
-            assert host.recv(10) == b""
+            assert client.recv(10) == b""
+        port = SerialPort(end.url, timeout=0.05)  # the URL is one the host opens
+        try:
+            for _ in range(200):
+                end.read()  # (takes the host's connection)
+                end.write(b"hi")
+                if port.read():
+                    break
+            else:
+                raise AssertionError(f"nothing came through {end.url}")
+        finally:
+            port.close()
     finally:
         end.close()
 
