@@ -131,6 +131,8 @@ def read_records(path: str | Path, kind: str | None = None) -> Iterator[dict[str
             if number == len(lines):
                 return  # torn last line (no newline after it)
             raise ValueError(f"{path}:{number}: not a JSON object ({error})") from error
+        except (ValueError, RecursionError) as error:  # a number of over 4300 digits; arrays nested too deep
+            raise ValueError(f"{path}:{number}: not a JSON object ({error})") from error
         if not isinstance(record, dict):
             raise ValueError(f"{path}:{number}: expected a JSON object, got {type(record).__name__}")  # noqa: TRY004
         if kind is None or record.get("type") == kind:

@@ -125,3 +125,11 @@ def test_a_seed_the_generators_do_not_take_is_a_clear_error(tmp_path: Path, caps
     out = capsys.readouterr()
     assert out.out == "" and f"neotaxis replay: --seed: expected an integer from -2**63 to 2**63 - 1, got {2**64}" in out.err
     assert main(["replay", str(path), "--seed", str(-(2**63))]) == 0
+
+
+@pytest.mark.parametrize("line", ["[" * 100_000, '{"robot_ms": ' + "9" * 5000 + "}"])
+def test_a_line_json_cannot_hold_is_an_error_naming_it(tmp_path: Path, line: str) -> None:
+    path = tmp_path / "log.jsonl"
+    path.write_text('{"type": "frame", "robot_ms": 0, "readings": [1, 2, 3, 4]}\n' + line + "\n")
+    with pytest.raises(ValueError, match=r"log.jsonl:2: not a JSON object"):
+        read_frames(path)
