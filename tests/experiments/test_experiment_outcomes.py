@@ -39,3 +39,13 @@ def test_runs_are_deterministic_and_a_seed_runs_as_it_does_alone() -> None:
     for name in ("heading", "novelty", "turn", "readings"):
         assert torch.equal(getattr(batch, name), getattr(again, name))
         assert torch.equal(getattr(batch, name)[:, 1:2], getattr(alone, name))
+
+
+def test_gwr_ignores_a_second_copy_on_the_same_sensor_and_turns_to_one_on_another() -> None:
+    """GWR's own configuration (dwell, fast habituation, slow recovery): the same-sensor rows, both ways."""
+    rows = run_table1(load_scenario(), ["gwr"], ["on", "off"], 3)
+    placed = {(r.experiment, r.forgetting, r.placement): r.observed for r in rows if r.placement is not None}
+    assert len(placed) == 8
+    for (experiment, forgetting, placement), observed in placed.items():
+        expected = "none" if placement == "same" else "turn"
+        assert observed == [expected] * 3, (experiment, forgetting, placement)
