@@ -14,8 +14,9 @@ Writing (:func:`save_checkpoint`) goes to a temporary file beside the target, is
 checkpoint or the new one, never half of one. :class:`CheckpointWriter` does the writing on a thread
 of its own, so the daemon's command path never waits for a disk.
 
-Reading (:func:`load_checkpoint`) uses ``torch.load(weights_only=True)``, which builds tensors and
-plain containers only and refuses anything else. A file that is damaged, not a checkpoint, of another
+Reading (:func:`load_checkpoint`) checks the CRC-32 of every record in the file (a torch file is a zip
+archive) and then uses ``torch.load(weights_only=True)``, which builds tensors and plain containers
+only and refuses anything else. A file that is damaged, not a checkpoint, of another
 format version, or learned under settings that change the state's shape (another network, unit
 count, lag, sensor count) is refused with a :class:`CheckpointError` that says why.
 
@@ -44,6 +45,7 @@ import os
 import pickle
 import threading
 import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -68,6 +70,19 @@ FORMAT = "neotaxis-checkpoint"  #: the ``format`` tag every checkpoint carries
 VERSION = 1  #: the layout version; another is refused
 #: settings that fix the shapes of the learned state: a checkpoint must agree on each
 SHAPE_KEYS = ("network", "units", "lag", "span", "shared_filter")
+
+
+#: what reading a damaged or foreign file raises (zip structure, a compressed record, the unpickler, torch)
+_UNREADABLE = (
+    OSError,
+    RuntimeError,
+    EOFError,
+    pickle.UnpicklingError,
+    zipfile.BadZipFile,
+    zlib.error,
+    NotImplementedError,
+    ValueError,
+)
 
 
 class CheckpointError(ValueError):
@@ -118,12 +133,16 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     """
     where = f"checkpoint {str(path)!r}"
     try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
+        with zipfile.ZipFile(path) as archive:
+            damaged = archive.testzip()  # torch.load itself does not check the records' CRC-32
+        data = None if damaged is not None else torch.load(path, map_location="cpu", weights_only=True)
     except FileNotFoundError as error:
         raise CheckpointError(f"{where}: no such file") from error
-    except (OSError, RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, ValueError) as error:
+    except _UNREADABLE as error:
         first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise CheckpointError(f"{where}: damaged or not a checkpoint ({first})") from error
+    if damaged is not None:
+        raise CheckpointError(f"{where}: damaged: the checksum of {damaged!r} does not match its bytes")
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise CheckpointError(f"{where}: not a neotaxis checkpoint (expected format {FORMAT!r})")
     if data.get("version") != VERSION:

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import io
 import os
 import pickle
+import struct
 import threading
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -113,6 +116,17 @@ def test_truncated_and_flipped_files_are_refused(tmp_path: Path) -> None:
     path.write_bytes(data[: len(data) // 2])
     with pytest.raises(CheckpointError, match="damaged"):
         load_checkpoint(path)
+    with zipfile.ZipFile(io.BytesIO(data)) as archive:
+        members = archive.infolist()
+    for member in members:  # one bit flipped in the middle of each stored record (the tensors among them)
+        local = member.header_offset
+        name_length, extra_length = struct.unpack("<HH", data[local + 26 : local + 30])
+        at = local + 30 + name_length + extra_length + member.file_size // 2
+        flipped = bytearray(data)
+        flipped[at] ^= 0x08
+        path.write_bytes(bytes(flipped))
+        with pytest.raises(CheckpointError, match=f"damaged: the checksum of {member.filename!r} does not match"):
+            load_checkpoint(path)
 
 
 def test_code_inside_a_torch_file_is_never_run(tmp_path: Path) -> None:
