@@ -1,4 +1,4 @@
-"""Wall time of the whole Table 1 sweep: every network, both forgetting settings, 20 seeds, as batches.
+"""Wall time of the whole Table 1 sweep: every network of ``--network all``, both forgetting settings, 20 seeds.
 
 Each network and forgetting setting is one batch of B = 5 runs x 20 seeds = 100 simulated robots
 (400 novelty filters in one tensor), stepped together for the scenario's 43 simulated seconds (860
@@ -15,6 +15,7 @@ from collections.abc import Sequence
 
 import torch
 
+from sims.experiments.cli import TABLE_NETWORKS
 from sims.experiments.scenario import load_scenario
 from sims.experiments.table1 import run_table1
 
@@ -28,14 +29,15 @@ def main(argv: Sequence[str]) -> None:
     torch.set_num_threads(args.threads)
     scenario = load_scenario()
     start = time.perf_counter()
-    rows = run_table1(scenario, ["som", "tkm", "kmeans"], ["on", "off"], args.seeds, profile=args.profile)
+    rows = run_table1(scenario, list(TABLE_NETWORKS), ["on", "off"], args.seeds, profile=args.profile)
     wall = time.perf_counter() - start
     robots = len(scenario.variants()) * args.seeds
+    batches = 2 * len(TABLE_NETWORKS)
     print(
-        f"table1 sweep, profile {args.profile}: 3 networks x 2 forgetting settings, {args.seeds} seeds, "
-        f"{robots} robots per batch, {torch.get_num_threads()} threads"
+        f"table1 sweep, profile {args.profile}: {len(TABLE_NETWORKS)} networks ({', '.join(TABLE_NETWORKS)}) x 2 "
+        f"forgetting settings, {args.seeds} seeds, {robots} robots per batch, {torch.get_num_threads()} threads"
     )
-    print(f"  wall time {wall:.1f} s for {len(rows)} rows ({wall / 6:.1f} s per batch)")
+    print(f"  wall time {wall:.1f} s for {len(rows)} rows ({wall / batches:.1f} s per batch)")
 
 
 if __name__ == "__main__":
