@@ -10,7 +10,9 @@ daemon waits for each frame): the frame goes to the agent (:class:`neotorch.agen
 command goes straight back to the robot (every cycle, zero speeds included, so the robot's watchdog
 fires only when the daemon is gone), and then the cycle is written down: a ``frame`` record, a
 ``decision`` record when the agent acted, ``link`` records for link events, ``counters`` at least
-once a second (:mod:`bridge.telemetry`), and a status line on stderr at most once a second.
+once a second (:mod:`bridge.telemetry`), and a status line on stderr at most once a second. A log
+that stops taking records (a full disk) is reported once on stderr; its records are dropped and
+counted (``log_errors``), and the agent drives on.
 
 The learned state is checkpointed every ``--checkpoint-every`` seconds (10) and at exit, by a
 writer thread (:class:`bridge.checkpoint.CheckpointWriter`): the command path only copies the state.
@@ -168,6 +170,7 @@ class Daemon:
         self.frames_handled = 0
         self.decisions = 0
         self.last_robot_ms: int | None = None
+        self._log_error_reported = False
         now = clock()
         self._next_counters = now
         self._next_checkpoint = now + checkpoint_every
@@ -213,6 +216,7 @@ class Daemon:
                 self._report_checkpoint_error()
             self._write_links()
             self._write_counters()
+            self._report_log_error()
             if self.status is not None:
                 self.status.show(self._status_text(), force=True)
                 self.status.end()
@@ -226,6 +230,7 @@ class Daemon:
             "decisions": self.decisions,
             "checkpoints_written": writer.written if writer is not None else 0,
             "checkpoint_errors": writer.errors if writer is not None else 0,
+            "log_errors": self.log.errors,
         }
 
     def _write_frame(self, sample: Sample, step: AgentStep) -> None:
@@ -266,8 +271,18 @@ class Daemon:
             self._next_checkpoint = now + self.checkpoint_every
             self.writer.submit(snapshot(self.agent.system))
             self._report_checkpoint_error()
+        self._report_log_error()
         if self.status is not None and self.status.due():
             self.status.show(self._status_text())
+
+    def _report_log_error(self) -> None:
+        if self.log.first_error is not None and not self._log_error_reported:
+            self._log_error_reported = True
+            print(
+                f"neotaxis run: telemetry log: cannot write ({self.log.first_error}); records are dropped and "
+                "counted (log_errors)",
+                file=sys.stderr,
+            )
 
     def _report_checkpoint_error(self) -> None:
         if self.writer is not None and self.writer.last_error is not None:
@@ -380,5 +395,8 @@ def _serve(config: Config, checkpoint: dict[str, Any] | None, steps: int | None)
             daemon.close()
         finally:
             if file is not None:
-                file.close()
+                try:
+                    file.close()
+                except OSError:
+                    pass  # what it still held was dropped and counted (reported above)
     return 0

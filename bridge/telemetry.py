@@ -14,7 +14,7 @@ monotonic clock since the daemon started):
 ``counters``   at least once a second: the serial robot's integer counters (``crc_errors``,
                ``framing_errors``, ``oversize``, ``unknown_type``, ``seq_gaps``, ``reconnects``, the
                robot's flags...) and the daemon's own (``frames_handled``, ``decisions``,
-               ``checkpoints_written``, ``checkpoint_errors``)
+               ``checkpoints_written``, ``checkpoint_errors``, ``log_errors``)
 =============  ====================================================================================
 
 :func:`read_records` reads such a file back (for replay and the tests), skipping a torn last line.
@@ -46,9 +46,16 @@ RECORD_TYPES = ("frame", "decision", "link", "counters")
 class TelemetryLog:
     """JSON Lines telemetry into ``file`` (``None``: records are dropped), each line flushed as written.
 
+    A record the file will not take (a full disk, a vanished drive) is dropped and counted: telemetry
+    never stops the robot's agent.
+
     Args:
         file: an open text file (the caller closes it), or ``None``.
         clock: host clock, monotonic seconds; ``host_s`` counts from its first reading.
+
+    Attributes:
+        written: records written.
+        errors: records dropped because the file would not take them; ``first_error`` says why.
     """
 
     def __init__(self, file: TextIO | None, *, clock: Callable[[], float] = time.monotonic) -> None:
@@ -56,9 +63,11 @@ class TelemetryLog:
         self._clock = clock
         self._start = clock()
         self.written = 0
+        self.errors = 0
+        self.first_error: str | None = None
 
     def __repr__(self) -> str:
-        return f"TelemetryLog({getattr(self.file, 'name', self.file)!r}, written={self.written})"
+        return f"TelemetryLog({getattr(self.file, 'name', self.file)!r}, written={self.written}, errors={self.errors})"
 
     def write(self, kind: str, **fields: Any) -> None:
         """Write one record of type ``kind`` (one of :data:`RECORD_TYPES`) with ``fields``."""
@@ -67,8 +76,13 @@ class TelemetryLog:
         host_s = round(self._clock() - self._start, 6)
         if self.file is None:
             return
-        self.file.write(json.dumps({"type": kind, "host_s": host_s, **fields}) + "\n")
-        self.file.flush()
+        try:
+            self.file.write(json.dumps({"type": kind, "host_s": host_s, **fields}) + "\n")
+            self.file.flush()
+        except OSError as error:
+            self.errors += 1
+            self.first_error = self.first_error or f"{getattr(self.file, 'name', self.file)}: {error}"
+            return
         self.written += 1
 
 

@@ -6,6 +6,7 @@ runs ``--speed`` times the wall clock except in the one real-speed test.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import re
@@ -297,6 +298,9 @@ class QuietRobot:
         self.closed = False
         self.link = SimpleNamespace(state=SimpleNamespace(value="up"))
 
+    def read(self, timeout_s: float | None = None) -> Any:
+        raise TimeoutError("no frame")
+
     def close(self) -> None:
         self.closed = True
 
@@ -319,3 +323,21 @@ def test_a_final_checkpoint_that_cannot_be_written_is_reported(
     Daemon(cast(SerialRobot, robot), agent, TelemetryLog(None), writer=writer).close()
     assert robot.closed and writer.errors == 1
     assert f"neotaxis run: checkpoint failed: {folder / 'state.pt'}: " in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full (a file that is always full)")
+def test_a_log_that_will_not_take_records_is_reported_once_and_counted(capsys: pytest.CaptureFixture[str]) -> None:
+    agent = build_agent(parse_config(""), 4, torch.tensor([0.0, 1.5, 3.1, 4.7], dtype=torch.float64))
+    robot = QuietRobot()
+    full = open("/dev/full", "a", encoding="utf-8")  # noqa: SIM115 (closed below: closing it fails too)
+    try:
+        log = TelemetryLog(full)
+        daemon = Daemon(cast(SerialRobot, robot), agent, log)
+        assert daemon.cycle() is None  # no frame: housekeeping, the first counters
+        daemon.close()  # the last counters
+        assert robot.closed and log.written == 0 and log.errors == 2 and daemon.counters()["log_errors"] == 2
+    finally:
+        with contextlib.suppress(OSError):
+            full.close()
+    err = capsys.readouterr().err
+    assert err.count("neotaxis run: telemetry log: cannot write (/dev/full: [Errno 28] No space left") == 1
