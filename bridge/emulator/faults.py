@@ -54,15 +54,19 @@ class FaultSpec:
         """The spec written as ``name=value,...`` (empty: no faults).
 
         Raises:
-            ValueError: an unknown name, a value that is not a number, or one out of range.
+            ValueError: an unknown name, one given twice, a value that is not a number, or one out of range.
         """
         valid = [field.name for field in dataclasses.fields(cls)]
         values: dict[str, float] = {}
+        items: dict[str, str] = {}
         for item in filter(None, (part.strip() for part in text.split(","))):
             name, sep, value = item.partition("=")
             name = name.strip()
             if name not in valid:
                 raise ValueError(f"--faults: unknown fault {name!r}; valid faults: {', '.join(valid)}")
+            if name in items:
+                raise ValueError(f"--faults: {name} given twice: {items[name]!r} and {item!r}")
+            items[name] = item
             try:
                 if not sep:
                     raise ValueError(item)

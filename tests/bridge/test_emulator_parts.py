@@ -88,6 +88,7 @@ def test_pacer_spaces_bytes_at_the_baud_rate() -> None:
         ("garbage=lots", "expected garbage=NUMBER"),
         ("disconnect=0", "disconnect is a positive number of seconds"),
         ("noise=0.1", "unknown fault 'noise'; valid faults: drop, flip, garbage, disconnect"),
+        ("drop=0.1,flip=0.01,drop=0.5", "drop given twice: 'drop=0.1' and 'drop=0.5'"),
     ],
 )
 def test_fault_spec_errors(spec: str, match: str) -> None:
