@@ -70,6 +70,7 @@ __all__ = [
     "demo_scenario",
     "run",
     "run_demo",
+    "scenario_number",
     "score",
     "to_toml",
     "wrap_deg",
@@ -158,6 +159,20 @@ def to_toml(data: dict[str, Any]) -> str:
     return "\n".join(blocks)
 
 
+def scenario_number(table: dict[str, Any], name: str, key: str) -> float:
+    """The number at ``key`` of the scenario's table ``[name]``, or a ValueError naming both.
+
+    >>> scenario_number({"window": "4 s"}, "timing", "window")
+    Traceback (most recent call last):
+    ...
+    ValueError: scenario [timing] window: expected a finite number, got '4 s'
+    """
+    value = table.get(key)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ValueError(f"scenario [{name}] {key}: expected a finite number, got {value!r}")
+    return float(value)
+
+
 def demo_scenario(data: dict[str, Any], experiment: int = 1) -> dict[str, Any]:
     """The scenario data with ``experiment`` only and its lights laid out as the demo's world holds them.
 
@@ -196,9 +211,11 @@ def demo_scenario(data: dict[str, Any], experiment: int = 1) -> dict[str, Any]:
             stage["relative_deg"] = bearing
         stages.append(stage)
     timing = dict(data.get("timing", {}))
-    period = float(data.get("world", {}).get("sample_period", 0.0))
+    world = data.get("world", {})
+    period = scenario_number(world, "world", "sample_period") if "sample_period" in world else 0.0
     if period > 0 and "lead_in" in timing:
-        timing["lead_in"] = round((math.floor(float(timing["lead_in"]) / period + 1e-9) + 0.5) * period, 9)
+        lead_in = scenario_number(timing, "timing", "lead_in")
+        timing["lead_in"] = round((math.floor(lead_in / period + 1e-9) + 0.5) * period, 9)
     rest = {k: v for k, v in data.items() if k not in ("experiment", "timing")}
     return {**rest, "timing": timing, "experiment": [{**chosen[0], "stages": stages}]}
 
@@ -353,8 +370,12 @@ def run_demo(
     data = demo_scenario(loaded.data)
     layout = Scenario(data, loaded.source)
     variant = layout.variants()[0]
-    world = layout.world
-    drive = DifferentialDrive(wheel_base=float(world["wheel_base"]), max_speed=float(world["max_speed"]))
+    world, timing = layout.world, layout.timing
+    drive = DifferentialDrive(
+        wheel_base=scenario_number(world, "world", "wheel_base"), max_speed=scenario_number(world, "world", "max_speed")
+    )
+    window = scenario_number(timing, "timing", "window")  # read now: a bad one is refused before the run
+    tolerance_deg = scenario_number(timing, "timing", "tolerance_deg")
     config = with_overrides(Config(), network=network, forgetting=forgetting)
     config = replace(
         config,
@@ -410,15 +431,14 @@ def run_demo(
         if hc11:
             print(firmware_report(errors_file.read_text(encoding="utf-8")), file=progress)
     bearings = [float(light.bearing_deg or 0.0) for light in variant.lights]
-    timing = layout.timing
     return score(
         variant.stages,
         bearings,
         frames,
         headings,
         forgetting=forgetting,
-        window=float(timing["window"]),
-        tolerance_deg=float(timing["tolerance_deg"]),
+        window=window,
+        tolerance_deg=tolerance_deg,
         end_ms=round(variant.end * 1000),
     )
 

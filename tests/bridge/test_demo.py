@@ -13,7 +13,7 @@ from processes import ENV
 
 from bridge.cli import main
 from bridge.demo import demo_scenario, score, settled_headings, to_toml, wrap_deg
-from sims.experiments.scenario import Scenario, Stage, load_scenario
+from sims.experiments.scenario import SCENARIOS, Scenario, Stage, load_scenario
 
 
 def stage(number: int, light: int, time: float, on: str = "turn", off: str = "turn") -> Stage:
@@ -131,3 +131,24 @@ def test_an_emulator_that_cannot_start_is_reported_with_its_reason(
     err = capsys.readouterr().err
     assert "neotaxis demo: the emulated robot exited (status 2) without printing its port: " in err
     assert f"--record {record}: cannot be written" in err
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (("window = 4.0", 'window = "4 s"'), "scenario [timing] window: expected a finite number, got '4 s'"),
+        (("sample_period = 0.05", "sample_period = nan"), "scenario [world] sample_period: expected a finite number"),
+        (("lead_in = 3.025", 'lead_in = "x"'), "scenario [timing] lead_in: expected a finite number, got 'x'"),
+        (("wheel_base = 0.12", 'wheel_base = "x"'), "scenario [world] wheel_base: expected a finite number, got 'x'"),
+    ],
+)
+def test_a_scenario_number_that_is_not_one_is_refused_before_the_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], edit: tuple[str, str], message: str
+) -> None:
+    text = SCENARIOS.joinpath("table1.toml").read_text()
+    assert edit[0] in text
+    scenario = tmp_path / "scenario.toml"
+    scenario.write_text(text.replace(edit[0], edit[1], 1))
+    assert main(["demo", "--scenario", str(scenario)]) == 2
+    err = capsys.readouterr().err
+    assert f"neotaxis demo: {message}" in err and "starting the emulated robot" not in err
