@@ -55,7 +55,17 @@ from bridge.serial_robot import Reconnect, RobotEvent, SerialRobot
 from bridge.telemetry import StatusLine, TelemetryLog
 from neotorch.agent import DWELL, HOLD, READY, TURN, Agent, AgentStep
 
-__all__ = ["Daemon", "Shutdown", "build_agent", "configure", "event_record", "open_robot", "run", "shutdown_on_signals"]
+__all__ = [
+    "Daemon",
+    "Shutdown",
+    "build_agent",
+    "check_distinct_files",
+    "configure",
+    "event_record",
+    "open_robot",
+    "run",
+    "shutdown_on_signals",
+]
 
 MODES = {READY: "ready", DWELL: "dwell", TURN: "turn", HOLD: "hold"}
 #: How long one wait for a frame lasts before the daemon does its housekeeping (counters, status).
@@ -83,6 +93,27 @@ def shutdown_on_signals() -> Iterator[None]:
     finally:
         for s, old in previous.items():
             signal.signal(s, old)
+
+
+def check_distinct_files(**files: str | Path | None) -> None:
+    """Refuse one file given for two of ``files`` (what each is -> its path; ``None``: not given).
+
+    >>> check_distinct_files(log="run.jsonl", checkpoint="./run.jsonl", config=None)
+    Traceback (most recent call last):
+    ...
+    bridge.config.ConfigError: the log and the checkpoint are one file ('./run.jsonl'): give each a file of its own
+
+    Raises:
+        ConfigError: two of them are the same file (the log's lines would go into the checkpoint, or
+            the emulator's record and the log into one file).
+    """
+    seen: dict[Path, str] = {}
+    for what, path in files.items():
+        if path is None:
+            continue
+        same = seen.setdefault(Path(path).resolve(), what)
+        if same != what:
+            raise ConfigError(f"the {same} and the {what} are one file ({str(path)!r}): give each a file of its own")
 
 
 def build_agent(config: Config, sensors: int, sensor_bearings: torch.Tensor) -> Agent:
@@ -345,6 +376,9 @@ def run(args: argparse.Namespace) -> int:
         )
         if not config.daemon.port:
             raise ConfigError("no port: give --port URL or daemon.port in the configuration file")
+        check_distinct_files(
+            configuration=getattr(args, "config", None), log=config.daemon.log, checkpoint=config.daemon.checkpoint
+        )
         checkpoint = None
         if config.daemon.checkpoint is not None:
             path = Path(config.daemon.checkpoint)

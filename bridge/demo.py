@@ -488,6 +488,7 @@ def table(results: Sequence[StageResult]) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run the demo and print its stages."""
     from bridge.config import check_seed, network_name
+    from bridge.daemon import check_distinct_files
     from bridge.emulator.emulator import check_speed
     from bridge.serial_port import Disconnected
 
@@ -496,6 +497,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         check_speed(args.speed)
         check_seed(args.seed)
+        check_distinct_files(log=args.log, record=args.record, scenario=args.scenario)
     except ValueError as error:
         print(f"neotaxis demo: {error}", file=sys.stderr)
         return 2

@@ -341,3 +341,17 @@ def test_a_log_that_will_not_take_records_is_reported_once_and_counted(capsys: p
             full.close()
     err = capsys.readouterr().err
     assert err.count("neotaxis run: telemetry log: cannot write (/dev/full: [Errno 28] No space left") == 1
+
+
+def test_one_file_for_the_log_and_the_checkpoint_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the log's lines would go into the checkpoint (and into the void once a checkpoint replaced the file)
+    monkeypatch.chdir(tmp_path)
+    rc, stderr = command(capsys, "run", "--port", "loop://", "--log", "run.jsonl", "--checkpoint", f"{tmp_path}/run.jsonl")
+    assert rc == 2 and "the log and the checkpoint are one file" in stderr
+    config = tmp_path / "daemon.toml"
+    config.write_text("[daemon]\nport = 'loop://'\n")
+    rc, stderr = command(capsys, "run", "--config", str(config), "--log", str(config))
+    assert rc == 2 and "the configuration and the log are one file" in stderr
+    assert config.read_text() == "[daemon]\nport = 'loop://'\n" and not (tmp_path / "run.jsonl").exists()

@@ -152,3 +152,10 @@ def test_a_scenario_number_that_is_not_one_is_refused_before_the_run(
     assert main(["demo", "--scenario", str(scenario)]) == 2
     err = capsys.readouterr().err
     assert f"neotaxis demo: {message}" in err and "starting the emulated robot" not in err
+
+
+def test_one_file_for_the_log_and_the_record_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    same = tmp_path / "run.jsonl"
+    assert main(["demo", "--log", str(same), "--record", str(same)]) == 2
+    err = capsys.readouterr().err
+    assert "the log and the record are one file" in err and "starting the emulated robot" not in err
