@@ -7,7 +7,8 @@ Four tables, every key optional; a key left out keeps its default:
     ``checkpoint_every`` (seconds, 10), ``seed`` (of the filters' initial weights, 0).
 ``[link]``
     the serial robot's link settings: ``handshake_timeout_s``, ``open_timeout_s``, ``read_timeout_s``,
-    ``stale_periods``, ``down_after_s`` (see :class:`bridge.serial_robot.SerialRobot`).
+    ``stale_periods`` (more than 1), ``down_after_s`` (more than the robot's sample period, checked at
+    the handshake) (see :class:`bridge.serial_robot.SerialRobot`).
 ``[system]``
     any field of :class:`neotorch.neotaxis.NeotaxisConfig` (``network``, ``forgetting``, ``threshold``...).
 ``[agent]``
@@ -118,6 +119,11 @@ class LinkSettings:
             value = getattr(self, field.name)
             if not value > 0:
                 raise ValueError(f"{field.name} must be > 0, got {value}")
+        if not self.stale_periods > 1:
+            raise ValueError(
+                f"stale_periods must be > 1 (a frame comes once a sample period: the link would go stale "
+                f"between any two frames), got {self.stale_periods}"
+            )
 
 
 @dataclass(frozen=True)

@@ -406,6 +406,12 @@ def _serve(config: Config, checkpoint: dict[str, Any] | None, steps: int | None)
         return 1
     file: TextIO | None = None
     try:
+        hello = robot.link.hello
+        if hello is not None and not config.link.down_after_s * 1000 > hello.sample_period_ms:
+            raise ConfigError(
+                f"link.down_after_s: expected more than the robot's sample period ({hello.sample_period_ms} ms), "
+                f"got {config.link.down_after_s:g} s: the link would go down and be reopened between any two frames"
+            )
         agent = build_agent(config, robot.sensors, robot.sensor_bearings)
         if checkpoint is not None:
             restore(agent.system, checkpoint)

@@ -67,6 +67,7 @@ def test_empty_file_is_the_defaults() -> None:
         ("[agent]\nsettle = -1\n", "agent: settle"),
         ("[agent]\nsettel = 1\n", "agent.settel: unknown key; valid keys: turn_rate_dps, turn_speed, settle,"),
         ("[link]\ndown_after_s = 0\n", "link: down_after_s must be > 0, got 0.0"),
+        ("[link]\nstale_periods = 0.5\n", "link: stale_periods must be > 1 (a frame comes once a sample period"),
         ("[daemon\n", "<config>: not valid TOML"),
     ],
 )

@@ -355,3 +355,12 @@ def test_one_file_for_the_log_and_the_checkpoint_is_refused(
     rc, stderr = command(capsys, "run", "--config", str(config), "--log", str(config))
     assert rc == 2 and "the configuration and the log are one file" in stderr
     assert config.read_text() == "[daemon]\nport = 'loop://'\n" and not (tmp_path / "run.jsonl").exists()
+
+
+def test_a_link_that_would_go_down_between_frames_is_refused_at_the_handshake(tmp_path: Path) -> None:
+    config = tmp_path / "link.toml"
+    config.write_text("[link]\ndown_after_s = 0.05\n")  # the sample period: down between any two frames
+    with emulator(tmp_path, "--tcp", "127.0.0.1:0", "--speed", "4") as (url, _):
+        rc, stderr = run_daemon(tmp_path, "--port", url, "--config", str(config), "--steps", "20")
+    assert rc == 2
+    assert "link.down_after_s: expected more than the robot's sample period (50 ms), got 0.05 s" in stderr
