@@ -10,7 +10,7 @@ the wire shows the speed. Each turn of the loop:
    faults into the :class:`~bridge.emulator.pacing.Pacer`;
 3. the bytes due by now are written to the line;
 4. every ``disconnect`` seconds of robot time the end is closed and reopened, and bytes still queued
-   are lost;
+   are lost (once, after a stall that spanned several periods);
 5. it waits for host bytes, or the next byte due, or at most 10 ms of robot time (5 ms of wall time):
    the robot's frames are stamped at their sampling instants whatever the wait, which only bounds
    how late an idle robot notices that an instant has come.
@@ -121,7 +121,8 @@ class Emulator:
             self.end.reopen()
             self.pacer.clear()
             self.disconnects += 1
-            self._next_disconnect += self.faults.disconnect or 0.0
+            every = self.faults.disconnect or 0.0
+            self._next_disconnect += every * (1 + (t - self._next_disconnect) // every)  # periods missed: skipped
         self._wait(t)
 
     def _wait(self, t: float) -> None:

@@ -11,6 +11,8 @@ from pathlib import Path
 import pytest
 
 from bridge.emulator import FaultInjector, FaultSpec, Pacer, PtyEnd, Recorder, RobotBackend, TcpEnd
+from bridge.emulator.backend import Truth
+from bridge.emulator.emulator import Emulator
 from bridge.emulator.simulated import SimulatedRobot, experiment_world
 from bridge.emulator.transport import parse_tcp_address
 from bridge.protocol import Direction, FrameDecoder, HelloRequest, Sensors, Wheels, encode_frame
@@ -200,5 +202,68 @@ def test_pty_link_never_replaces_a_file_that_is_not_a_link(tmp_path: Path) -> No
     end = PtyEnd(stale)
     try:
         assert os.readlink(stale) == end.path
+    finally:
+        end.close()
+
+
+class IdleRobot:
+    """A backend that never sends (what the disconnect schedule needs)."""
+
+    def receive(self, data: bytes, t: float) -> None:
+        pass
+
+    def advance(self, t: float) -> bytes:
+        return b""
+
+    def truths(self) -> list[Truth]:
+        return []
+
+
+class CountingEnd:
+    """An end of the line that counts its reopenings; a pipe to wait on."""
+
+    url = "counting://"
+
+    def __init__(self) -> None:
+        self.reopened = 0
+        self._read, self._write = os.pipe()
+
+    def fileno(self) -> int:
+        return self._read
+
+    def read(self) -> bytes:
+        return b""
+
+    def write(self, data: bytes) -> None:
+        pass
+
+    def reopen(self) -> None:
+        self.reopened += 1
+
+    def close(self) -> None:
+        os.close(self._read)
+        os.close(self._write)
+
+
+def test_disconnects_keep_their_period_after_a_stall() -> None:
+    now = [0.0]
+    end = CountingEnd()
+    try:
+        emulator = Emulator(IdleRobot(), end, faults=FaultSpec(disconnect=1.0), clock=lambda: now[0])
+        for wall in (0.5, 1.0, 1.5):
+            now[0] = wall
+            emulator.turn()
+        assert end.reopened == 1  # at 1 s
+        now[0] = 6.2  # the emulator was held up (a loaded machine, SIGSTOP) for 4.7 s
+        for _ in range(5):
+            emulator.turn()
+            now[0] += 0.001
+        assert end.reopened == 2  # one disconnect for the stall, not one for every period missed
+        now[0] = 6.9
+        emulator.turn()
+        assert end.reopened == 2
+        now[0] = 7.0  # the next period of the schedule (every 1 s from the start)
+        emulator.turn()
+        assert (end.reopened, emulator.disconnects) == (3, 3)
     finally:
         end.close()
