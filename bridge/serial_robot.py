@@ -269,6 +269,9 @@ class SerialRobot:
         With the port gone, go on reopening it instead, until ``deadline`` (host time) if given.
         """
         if self._down_since is not None:
+            # the host link's liveness goes on while the port is gone (stale, then down, reported once)
+            for event in self.link.tick(self._clock()):
+                self._handle(event, deadline)
             self._reopen(deadline)
             return
         try:
@@ -295,7 +298,7 @@ class SerialRobot:
             self._counts["robot_resets"] += 1
         elif isinstance(event, RequestFailed) and isinstance(event.request, HelloRequest):
             self.link.request(HelloRequest(), self._clock())  # keep asking until the robot answers
-        elif isinstance(event, LinkChange) and event.state is LinkState.DOWN:
+        elif isinstance(event, LinkChange) and event.state is LinkState.DOWN and self._down_since is None:
             self._reconnect(f"link down: no valid frame for {self.link.down_after_s} s", deadline)
 
     def _sample(self, sample: Sample) -> None:

@@ -134,6 +134,9 @@ def test_a_read_returns_at_its_timeout_while_the_port_is_gone_and_a_later_read_r
             events = robot.pop_events()
             assert robot.counters()["reconnects"] == 1, [e for e in events if isinstance(e, Reconnect)]
             assert len([e for e in events if isinstance(e, Reconnect)]) == 1  # one outage, however many reads
+            # the link's liveness went on while the port was gone: stale, down, then up on the new port
+            states = [e.state for e in events if isinstance(e, LinkChange)]
+            assert states[-3:] == [LinkState.STALE, LinkState.DOWN, LinkState.UP]
             assert any(isinstance(e, Handshake) for e in events)
     finally:
         robot.close()
