@@ -45,7 +45,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--baud", type=int, default=9600, help="baud rate the robot's bytes are paced at (9600)"
     )
-    parser.add_argument("--speed", type=float, default=1.0, help="robot seconds per wall-clock second (1)")
+    parser.add_argument("--speed", type=float, default=1.0, help="robot seconds per wall-clock second, at most 1000 (1)")
     parser.add_argument(
         "--faults", default="", metavar="SPEC", help="e.g. drop=0.02,flip=0.01,garbage=0.01,disconnect=30"
     )

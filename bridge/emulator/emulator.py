@@ -29,25 +29,31 @@ from bridge.emulator.pacing import Pacer
 from bridge.emulator.recorder import Recorder
 from bridge.emulator.transport import End
 
-__all__ = ["Emulator", "check_speed"]
+__all__ = ["MAX_SPEED", "Emulator", "check_speed"]
 
 _MAX_WAIT_WALL_S = 0.005
 _MAX_WAIT_ROBOT_S = 0.01
 
 
+#: the fastest robot time the emulator runs: robot seconds per wall-clock second. Each turn of the loop catches
+#: up on every sampling instant since the last, so at far higher speeds one turn holds a burst of thousands of
+#: samples and the emulator stops answering (signals included) until it has worked through them.
+MAX_SPEED = 1000.0
+
+
 def check_speed(speed: float) -> float:
-    """``speed`` (robot seconds per wall-clock second) if it is a positive finite number.
+    """``speed`` (robot seconds per wall-clock second) if it is a positive number up to :data:`MAX_SPEED`.
 
     >>> check_speed(float("inf"))
     Traceback (most recent call last):
     ...
-    ValueError: --speed: expected a positive finite number, got inf
+    ValueError: --speed: expected a positive finite number up to 1000, got inf
 
     Raises:
-        ValueError: it is not (an infinite speed would put robot time at infinity).
+        ValueError: it is not.
     """
-    if not (speed > 0 and math.isfinite(speed)):
-        raise ValueError(f"--speed: expected a positive finite number, got {speed}")
+    if not (0 < speed <= MAX_SPEED):
+        raise ValueError(f"--speed: expected a positive finite number up to {MAX_SPEED:g}, got {speed}")
     return speed
 
 
