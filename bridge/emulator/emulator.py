@@ -18,7 +18,6 @@ the wire shows the speed. Each turn of the loop:
 
 from __future__ import annotations
 
-import math
 import select
 import time
 from collections.abc import Callable
