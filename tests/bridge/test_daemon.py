@@ -364,3 +364,12 @@ def test_a_link_that_would_go_down_between_frames_is_refused_at_the_handshake(tm
         rc, stderr = run_daemon(tmp_path, "--port", url, "--config", str(config), "--steps", "20")
     assert rc == 2
     assert "link.down_after_s: expected more than the robot's sample period (50 ms), got 0.05 s" in stderr
+
+
+def test_every_agent_mode_has_a_name_in_the_log() -> None:
+    from bridge.daemon import MODES
+    from neotorch import agent
+
+    modes = {getattr(agent, name) for name in agent.__all__ if name.isupper()}
+    assert set(MODES) == modes == {agent.READY, agent.DWELL, agent.TURN, agent.HOLD}
+    assert MODES[agent.DWELL] == "dwell"
