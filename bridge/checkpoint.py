@@ -158,7 +158,8 @@ def restore(system: Neotaxis, checkpoint: dict[str, Any]) -> None:
 
     Raises:
         CheckpointError: it was learned by a system of another shape (sensors, robots, or one of
-            :data:`SHAPE_KEYS`), or its state does not fit this system's buffers.
+            :data:`SHAPE_KEYS`), its state holds NaN or infinite values, or it does not fit this system's
+            buffers; ``system`` is then left as it was.
     """
     for key, ours in (("sensors", system.sensors), ("batch_size", system.batch_size)):
         if checkpoint[key] != ours:
@@ -169,6 +170,9 @@ def restore(system: Neotaxis, checkpoint: dict[str, Any]) -> None:
             raise CheckpointError(
                 f"checkpoint learned with {key}={checkpoint['system'].get(key)!r}, this system has {key}={settings[key]!r}"
             )
+    for name, value in checkpoint["state"].items():  # learned state is finite: NaN or inf is damage
+        if isinstance(value, torch.Tensor) and value.is_floating_point() and not bool(value.isfinite().all()):
+            raise CheckpointError(f"checkpoint state {name!r} holds NaN or infinite values: damaged, not restored")
     try:
         system.load_state_dict(checkpoint["state"], strict=True)
     except (RuntimeError, KeyError, TypeError, ValueError) as error:

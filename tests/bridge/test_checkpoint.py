@@ -174,6 +174,23 @@ def test_other_shapes_are_refused_by_name(tmp_path: Path) -> None:
     restore(Neotaxis(1, 4, NeotaxisConfig(network="kmeans", threshold=0.3, forgetting=False)), checkpoint)
 
 
+def test_a_state_with_nan_or_infinite_values_is_refused_and_the_system_left_alone(tmp_path: Path) -> None:
+    path = tmp_path / "state.pt"
+    save_checkpoint(path, snapshot(trained("kmeans")))
+    checkpoint = load_checkpoint(path)
+    name = next(k for k, v in checkpoint["state"].items() if k.endswith("efficacy"))
+    target = Neotaxis(1, 4, NeotaxisConfig(network="kmeans"))
+    before = {k: v.clone() for k, v in target.state_dict().items() if isinstance(v, torch.Tensor)}
+    for bad in (float("nan"), float("inf")):
+        state = dict(checkpoint["state"])
+        state[name] = state[name].clone()
+        state[name][0, 0] = bad
+        with pytest.raises(CheckpointError, match=f"{name!r} holds NaN or infinite values"):
+            restore(target, {**checkpoint, "state": state})
+        assert all(torch.equal(v, target.state_dict()[k]) for k, v in before.items())
+    restore(target, checkpoint)  # the undamaged one goes in
+
+
 def test_writer_thread_writes_the_newest_and_drains_on_close(tmp_path: Path) -> None:
     path = tmp_path / "state.pt"
     writer = CheckpointWriter(path)
