@@ -498,6 +498,9 @@ def run(args: argparse.Namespace) -> int:
         check_speed(args.speed)
         check_seed(args.seed)
         check_distinct_files(log=args.log, record=args.record, scenario=args.scenario)
+        for flag, path in (("--log", args.log), ("--record", args.record)):
+            if path is not None and not path.parent.is_dir():  # found before the run, not after it
+                raise ValueError(f"{flag} {str(path)!r}: expected in a folder, there is no {str(path.parent)!r}")
     except ValueError as error:
         print(f"neotaxis demo: {error}", file=sys.stderr)
         return 2

@@ -121,6 +121,11 @@ def test_demo_bad_arguments(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert main(["demo", "--scenario", str(tmp_path / "none.toml")]) == 2
     out = capsys.readouterr()
     assert "not found" in out.err and out.out == ""
+    for flag in ("--log", "--record"):
+        missing = tmp_path / "missing" / "out.jsonl"
+        assert main(["demo", flag, str(missing)]) == 2
+        out = capsys.readouterr()
+        assert f"{flag} {str(missing)!r}: expected in a folder" in out.err and "starting" not in out.err
 
 
 def test_an_emulator_that_cannot_start_is_reported_with_its_reason(
