@@ -52,7 +52,7 @@ from bridge.config import (
 )
 from bridge.protocol.host_link import Handshake, LinkChange, RequestFailed, RobotReset, Sample
 from bridge.serial_robot import Reconnect, RobotEvent, SerialRobot
-from bridge.telemetry import StatusLine, TelemetryLog
+from bridge.telemetry import StatusLine, TelemetryLog, open_log
 from neotorch.agent import DWELL, HOLD, READY, TURN, Agent, AgentStep
 
 __all__ = [
@@ -416,7 +416,7 @@ def _serve(config: Config, checkpoint: dict[str, Any] | None, steps: int | None)
         if checkpoint is not None:
             restore(agent.system, checkpoint)
         if config.daemon.log is not None:
-            file = open(config.daemon.log, "a", encoding="utf-8")  # noqa: SIM115 (closed in finally)
+            file = open_log(config.daemon.log)  # (closed in finally)
     except (CheckpointError, OSError, ValueError) as error:
         robot.close()
         print(f"neotaxis run: {error}", file=sys.stderr)

@@ -31,13 +31,14 @@ Example:
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, TextIO
 
-__all__ = ["RECORD_TYPES", "StatusLine", "TelemetryLog", "read_records"]
+__all__ = ["RECORD_TYPES", "StatusLine", "TelemetryLog", "open_log", "read_records"]
 
 #: The ``type`` of every record the daemon writes.
 RECORD_TYPES = ("frame", "decision", "link", "counters")
@@ -123,6 +124,36 @@ class StatusLine:
         if self._tty:
             self.stream.write("\n")
             self.stream.flush()
+
+
+def open_log(path: str | Path) -> TextIO:
+    r"""``path`` opened to append JSON Lines to (created if missing), after cutting off a torn last line.
+
+    A writer killed mid-line leaves a last line without its newline; :func:`read_records` skips it,
+    but a record appended to it would make one line that no reader can take, in the middle of the file.
+
+    >>> import tempfile
+    >>> log = Path(tempfile.mkdtemp()) / "log.jsonl"
+    >>> _ = log.write_text('{"type": "frame"}\n{"type": "fra')
+    >>> with open_log(log) as handle:
+    ...     _ = handle.write('{"type": "link"}\n')
+    >>> log.read_text()
+    '{"type": "frame"}\n{"type": "link"}\n'
+    """
+    with Path(path).open("ab+") as raw:
+        end = raw.seek(0, os.SEEK_END)
+        if end and (raw.seek(end - 1), raw.read(1))[1] != b"\n":
+            keep, position = 0, end  # back to just after the last newline (none: the whole file is torn)
+            while position > 0:
+                start = max(0, position - 4096)
+                raw.seek(start)
+                newline = raw.read(position - start).rfind(b"\n")
+                if newline >= 0:
+                    keep = start + newline + 1
+                    break
+                position = start
+            raw.truncate(keep)
+    return Path(path).open("a", encoding="utf-8")
 
 
 def read_records(path: str | Path, kind: str | None = None) -> Iterator[dict[str, Any]]:

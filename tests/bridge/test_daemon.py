@@ -29,7 +29,7 @@ from bridge.cli import main
 from bridge.config import ConfigError, parse_config
 from bridge.daemon import Daemon, build_agent
 from bridge.serial_robot import SerialRobot
-from bridge.telemetry import TelemetryLog, read_records
+from bridge.telemetry import TelemetryLog, open_log, read_records
 from neotorch.neotaxis import Neotaxis, NeotaxisConfig
 
 RUN_TIMEOUT_S = 90.0
@@ -270,6 +270,26 @@ def test_read_records_skips_a_torn_last_line(tmp_path: Path, text: str) -> None:
     path = tmp_path / "log.jsonl"
     path.write_text(json.dumps({"type": "counters", "crc_errors": 0}) + "\n" + text)
     assert [r["type"] for r in read_records(path)] == ["counters"]
+
+
+@pytest.mark.parametrize(
+    ("before", "kept"),
+    [
+        ('{"type": "frame"}\n{"type": "fra', '{"type": "frame"}\n'),  # torn by a killed writer: cut off
+        ('{"type": "frame"}\n', '{"type": "frame"}\n'),  # whole: kept
+        ('{"ty' + "x" * 10_000, ""),  # nothing whole in it, over more than one block
+        ("", ""),
+    ],
+)
+def test_a_log_appended_to_after_a_torn_last_line_stays_readable(tmp_path: Path, before: str, kept: str) -> None:
+    path = tmp_path / "log.jsonl"
+    path.write_text(before)
+    with open_log(path) as handle:
+        handle.write(json.dumps({"type": "link"}) + "\n")
+    assert path.read_text() == kept + '{"type": "link"}\n'
+    assert [r["type"] for r in read_records(path)] == [*(["frame"] if kept else []), "link"]
+    with open_log(tmp_path / "new.jsonl") as handle:  # a missing log is created
+        assert handle.tell() == 0
 
 
 def test_system_settings_the_filters_refuse_are_a_configuration_error() -> None:
