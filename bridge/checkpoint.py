@@ -41,6 +41,7 @@ Example:
 from __future__ import annotations
 
 import copy
+import glob
 import os
 import pickle
 import threading
@@ -61,6 +62,7 @@ __all__ = [
     "CheckpointError",
     "CheckpointWriter",
     "load_checkpoint",
+    "remove_stale_temporaries",
     "restore",
     "save_checkpoint",
     "snapshot",
@@ -122,6 +124,33 @@ def save_checkpoint(path: str | Path, checkpoint: dict[str, Any]) -> None:
         os.fsync(folder)
     finally:
         os.close(folder)
+
+
+def remove_stale_temporaries(path: str | Path) -> list[Path]:
+    """Delete the temporary files of ``path`` that a killed writer left (its process is gone); the ones deleted.
+
+    :func:`save_checkpoint` writes ``.NAME.PID.THREAD.tmp`` next to the checkpoint and removes it, unless
+    the process is killed in between (SIGKILL, power loss).
+    """
+    target = Path(path)
+    removed = []
+    for temporary in target.parent.glob(f".{glob.escape(target.name)}.*.*.tmp"):
+        pid = temporary.name[len(target.name) + 2 :].split(".")[0]
+        if not pid.isdigit() or _alive(int(pid)):
+            continue
+        temporary.unlink(missing_ok=True)
+        removed.append(temporary)
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    return True
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
@@ -192,6 +221,8 @@ class CheckpointWriter:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
+        #: temporary files of killed writers found next to the checkpoint and deleted at start
+        self.removed = remove_stale_temporaries(self.path)
         self.written = 0
         self.errors = 0
         self.last_error: str | None = None

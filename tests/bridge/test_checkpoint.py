@@ -6,6 +6,8 @@ import io
 import os
 import pickle
 import struct
+import subprocess
+import sys
 import threading
 import zipfile
 from pathlib import Path
@@ -189,6 +191,20 @@ def test_a_state_with_nan_or_infinite_values_is_refused_and_the_system_left_alon
             restore(target, {**checkpoint, "state": state})
         assert all(torch.equal(v, target.state_dict()[k]) for k, v in before.items())
     restore(target, checkpoint)  # the undamaged one goes in
+
+
+def test_a_writer_deletes_the_temporaries_that_killed_writers_left_and_only_those(tmp_path: Path) -> None:
+    ended = [sys.executable, "-c", "import os; print(os.getpid())"]
+    gone = subprocess.run(ended, capture_output=True, text=True, check=True, timeout=30)
+    dead = tmp_path / f".state.pt.{int(gone.stdout)}.7.tmp"  # its process has ended
+    live = tmp_path / f".state.pt.{os.getpid()}.7.tmp"  # this process: a writer still at work
+    other = tmp_path / f".other.pt.{int(gone.stdout)}.7.tmp"  # another checkpoint's
+    for path in (dead, live, other):
+        path.write_bytes(b"partial")
+    writer = CheckpointWriter(tmp_path / "state.pt")
+    writer.close()
+    assert writer.removed == [dead]
+    assert not dead.exists() and live.exists() and other.exists()
 
 
 def test_writer_thread_writes_the_newest_and_drains_on_close(tmp_path: Path) -> None:
