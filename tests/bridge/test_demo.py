@@ -131,7 +131,8 @@ def test_demo_bad_arguments(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
 def test_an_emulator_that_cannot_start_is_reported_with_its_reason(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    record = tmp_path / "missing" / "truth.jsonl"
+    record = tmp_path / "truth.jsonl"
+    record.mkdir()  # a folder where the record should go: the emulator cannot open it and exits 2
     assert main(["demo", "--record", str(record)]) == 1
     err = capsys.readouterr().err
     assert "neotaxis demo: the emulated robot exited (status 2) without printing its port: " in err
