@@ -56,13 +56,17 @@ class SerialPort:
     def __repr__(self) -> str:
         return f"SerialPort({self.url!r}, baudrate={self.baudrate}, timeout={self.timeout})"
 
-    def read(self) -> bytes:
-        """The bytes that have arrived, waiting up to ``timeout`` for the first; ``b""`` if none came.
+    def read(self, timeout: float | None = None) -> bytes:
+        """The bytes that have arrived, waiting for the first up to the port's ``timeout`` (or ``timeout``
+        seconds here, if shorter); ``b""`` if none came.
 
         Raises:
             Disconnected: the port went away.
         """
+        wait = self.timeout if timeout is None else min(self.timeout, max(0.0, timeout))
         try:
+            if self._serial.timeout != wait:
+                self._serial.timeout = wait
             data: bytes = self._serial.read(1)
             if data:
                 waiting = self._serial.in_waiting

@@ -89,7 +89,8 @@ class SerialRobot:
         reconnect_timeout_s: how long a reconnect keeps trying before :class:`Disconnected` is raised
             (``None``: until it works). A :meth:`read` with a timeout stops trying when its time is up
             (``TimeoutError``) and the next call goes on.
-        read_timeout_s: how long the port waits for bytes in one read (default 20 ms).
+        read_timeout_s: how long the port waits for bytes in one read (default 20 ms); a :meth:`read` with a
+            timeout waits no longer than its time left.
         stale_periods, down_after_s: host-side liveness (see :class:`~bridge.protocol.host_link.HostLink`).
         backoff: delays between tries to open the port.
         clock: the host clock (monotonic seconds).
@@ -275,7 +276,7 @@ class SerialRobot:
             self._reopen(deadline)
             return
         try:
-            data = self._port.read()
+            data = self._port.read(None if deadline is None else deadline - self._clock())
             now = self._clock()
             events = self.link.receive(data, now) if data else self.link.tick(now)
             outgoing = self.link.data_to_send()

@@ -142,6 +142,17 @@ def test_a_read_returns_at_its_timeout_while_the_port_is_gone_and_a_later_read_r
         robot.close()
 
 
+def test_a_read_with_a_timeout_returns_in_time_whatever_the_ports_read_timeout() -> None:
+    with scripted_robot(mute_at=0.5) as url, SerialRobot(url, read_timeout_s=3.0, down_after_s=30.0) as robot:
+        with pytest.raises(TimeoutError):
+            while True:  # the frames before the robot fell silent
+                robot.read(timeout_s=0.3)
+        start = time.monotonic()
+        with pytest.raises(TimeoutError, match="no sensor frame within 0.2 s"):
+            robot.read(timeout_s=0.2)
+        assert time.monotonic() - start < 1.0  # not the port's 3 s
+
+
 def test_drive_checks_its_input() -> None:
     with scripted_robot() as url, SerialRobot(url) as robot:
         with pytest.raises(ValueError, match=r"expected wheels of shape \(1, 2\), got \(2,\)"):
