@@ -60,6 +60,7 @@ __all__ = [
     "Shutdown",
     "build_agent",
     "check_distinct_files",
+    "check_in_a_folder",
     "configure",
     "event_record",
     "open_robot",
@@ -114,6 +115,18 @@ def check_distinct_files(**files: str | Path | None) -> None:
         same = seen.setdefault(Path(path).resolve(), what)
         if same != what:
             raise ConfigError(f"the {same} and the {what} are one file ({str(path)!r}): give each a file of its own")
+
+
+def check_in_a_folder(what: str, path: str | Path | None) -> None:
+    """Refuse an output file whose folder does not exist (``None``: not given), before a run that would lose it.
+
+    >>> check_in_a_folder("--log", "/no/such/folder/log.jsonl")
+    Traceback (most recent call last):
+    ...
+    bridge.config.ConfigError: --log '/no/such/folder/log.jsonl': expected in a folder, there is no '/no/such/folder'
+    """
+    if path is not None and not Path(path).parent.is_dir():
+        raise ConfigError(f"{what} {str(path)!r}: expected in a folder, there is no {str(Path(path).parent)!r}")
 
 
 def build_agent(config: Config, sensors: int, sensor_bearings: torch.Tensor) -> Agent:
@@ -380,12 +393,9 @@ def run(args: argparse.Namespace) -> int:
             configuration=getattr(args, "config", None), log=config.daemon.log, checkpoint=config.daemon.checkpoint
         )
         checkpoint = None
-        if config.daemon.checkpoint is not None:
-            path = Path(config.daemon.checkpoint)
-            if path.exists():
-                checkpoint = load_checkpoint(path)
-            elif not path.parent.is_dir():  # (or every checkpoint, the last one too, would be lost)
-                raise ConfigError(f"checkpoint {str(path)!r}: expected in a folder, there is no {str(path.parent)!r}")
+        if config.daemon.checkpoint is not None and Path(config.daemon.checkpoint).exists():
+            checkpoint = load_checkpoint(config.daemon.checkpoint)
+        check_in_a_folder("checkpoint", config.daemon.checkpoint)  # (or every checkpoint, the last too, is lost)
     except (ConfigError, CheckpointError) as error:
         print(f"neotaxis run: {error}", file=sys.stderr)
         return 2

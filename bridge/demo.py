@@ -488,7 +488,7 @@ def table(results: Sequence[StageResult]) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run the demo and print its stages."""
     from bridge.config import check_seed, network_name
-    from bridge.daemon import check_distinct_files
+    from bridge.daemon import check_distinct_files, check_in_a_folder
     from bridge.emulator.emulator import check_speed
     from bridge.serial_port import Disconnected
 
@@ -498,9 +498,8 @@ def run(args: argparse.Namespace) -> int:
         check_speed(args.speed)
         check_seed(args.seed)
         check_distinct_files(log=args.log, record=args.record, scenario=args.scenario)
-        for flag, path in (("--log", args.log), ("--record", args.record)):
-            if path is not None and not path.parent.is_dir():  # found before the run, not after it
-                raise ValueError(f"{flag} {str(path)!r}: expected in a folder, there is no {str(path.parent)!r}")
+        check_in_a_folder("--log", args.log)  # found before the run, not after it
+        check_in_a_folder("--record", args.record)
     except ValueError as error:
         print(f"neotaxis demo: {error}", file=sys.stderr)
         return 2
