@@ -331,11 +331,9 @@ class SerialRobot:
             Disconnected: ``reconnect_timeout_s`` has passed since the port went away.
         """
         while self._down_since is not None:
-            now = self._clock()
-            ends = [] if deadline is None else [deadline]
-            if self.reconnect_timeout_s is not None:
-                ends.append(self._down_since + self.reconnect_timeout_s)
-            give_up = max(0.0, min(ends) - now) if ends else None
+            given_up_at = None if self.reconnect_timeout_s is None else self._down_since + self.reconnect_timeout_s
+            ends = [end for end in (deadline, given_up_at) if end is not None]
+            give_up = max(0.0, min(ends) - self._clock()) if ends else None
             try:
                 self._port = open_with_backoff(
                     self.url,
@@ -346,10 +344,7 @@ class SerialRobot:
                     clock=self._clock,
                 )
             except Disconnected:
-                if deadline is None or (
-                    self.reconnect_timeout_s is not None
-                    and self._clock() >= self._down_since + self.reconnect_timeout_s
-                ):
+                if deadline is None or (given_up_at is not None and self._clock() >= given_up_at):
                     raise
                 return  # the caller's time is up; the next call goes on
             try:
