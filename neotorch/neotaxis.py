@@ -276,11 +276,13 @@ class NeotaxisConfig:
             )
         if not 0.0 <= self.threshold < 1.0:
             raise ValueError(f"threshold must be in [0, 1), got {self.threshold}")
-        for name in ("tau", "alpha", "recovery_tau"):
-            if getattr(self, name) is not None:
-                check_positive(name, getattr(self, name))
-        for name in ("resolution", "neighbour_stimulus", *(("vigilance",) if self.vigilance is not None else ())):
-            check_non_negative(name, getattr(self, name))
+        for check, names in (
+            (check_positive, ("tau", "alpha", "recovery_tau")),
+            (check_non_negative, ("resolution", "neighbour_stimulus", "vigilance")),
+        ):
+            for name in names:
+                if (value := getattr(self, name)) is not None:  # None: the network's value
+                    check(name, value)
 
     @classmethod
     def paper(cls, **changes: Any) -> NeotaxisConfig:
@@ -288,8 +290,8 @@ class NeotaxisConfig:
 
         ``tau = 0.1`` read as the rate of a discrete (Euler) update: a time constant of 10 cycles;
         ``alpha = 0.5`` (its resting level is negative; the efficacy is clamped at 0); the same
-        equation for recovery (``recovery_tau = tau``, no separate recovery rate); 12 units; ``beta = 0.1`` read as the stimulus given to
-        the winner's ring neighbours; threshold 0.4; the comparator as written (``confirm = span =
+        equation for recovery (``recovery_tau = tau``, no separate recovery rate); 12 units;
+        ``beta = 0.1`` read as the stimulus given to the winner's ring neighbours; threshold 0.4; the comparator as written (``confirm = span =
         1``: the first novel cycle decides); no twin merging and no vigilance; the networks at their
         class defaults (learning rate 0.25, the TKM's kernel width 1).
         """

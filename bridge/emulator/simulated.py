@@ -7,10 +7,9 @@ when its last byte is in, about 9 ms after the host wrote a ``WHEELS`` frame at 
 68HC11 board. Wheel commands move the simulated robot of a one-world :class:`sims.world.LightWorld`
 from that instant; at each of the link's sampling instants the world is moved to that instant and its
 sensors' 8-bit counts go into the ``SENSORS`` frame (the world moves only then and when host bytes
-are received). The
-world's own sampling jitter is not used: this robot samples on its timer, which is the point of
-protocol v1. A watchdog trip stops the simulated wheels at the next sampling instant or command,
-whichever the link sees first.
+are received). The world's own sampling jitter is not used: this robot samples on its timer, which
+is the point of protocol v1. A watchdog trip stops the simulated wheels at the next sampling instant
+or command, whichever the link sees first.
 
 :func:`experiment_world` builds the world of a scenario file (``sims/scenarios/*.toml``, the format
 of :mod:`sims.experiments.scenario`); without one, Experiment 1 of ``table1.toml``.
