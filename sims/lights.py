@@ -81,15 +81,22 @@ def pattern_durations(code: str, *, short: float, long: float, gap: float) -> tu
 class LightSpec:
     """One light, as plain data (the form a scenario file describes).
 
-    Place a light either by ``position`` or by ``bearing_deg`` and ``distance`` from the world's origin
-    (where the robot starts unless told otherwise).
+    Place a light by ``position``, by ``bearing_deg`` and ``distance`` from the world's origin (where the
+    robot starts unless told otherwise), or by ``relative_deg`` and ``distance`` from the robot itself:
+    such a light is moved, just before each of its switch-ons, to ``relative_deg`` degrees from the
+    robot's true heading at that moment (see :class:`~sims.world.LightWorld`), so that it lands on a
+    chosen sensor whatever the robot did before.
 
     Args:
         kind: ``"constant"``, ``"flashing"`` or ``"pattern"``.
         position: ``(x, y)`` in metres, world frame.
         bearing_deg: direction from the origin, degrees counter-clockwise from the world's x axis (the
             robot's default initial heading).
-        distance: metres from the origin; with ``bearing_deg``.
+        distance: metres from the origin (with ``bearing_deg``) or from the robot (with
+            ``relative_deg``).
+        relative_deg: direction from the robot at each switch-on, degrees counter-clockwise from its
+            true heading (90: on the left sensor of the paper's robot). Until its first switch-on the
+            light stands where it would for a robot at the origin facing +x.
         intensity: reading it adds, as a fraction of the A/D's full scale, to a sensor facing it at zero
             distance (the sensor model scales it by angle and distance). Rule of thumb: 0.5-0.9 so that
             ambient plus light stays below saturation.
@@ -108,6 +115,7 @@ class LightSpec:
     position: tuple[float, float] | None = None
     bearing_deg: float | None = None
     distance: float | None = None
+    relative_deg: float | None = None
     intensity: float = 0.8
     period: float = 0.4
     duty: float = 0.5
@@ -119,14 +127,16 @@ class LightSpec:
     def __post_init__(self) -> None:
         if self.kind not in LIGHT_KINDS:
             raise ValueError(f"unknown light kind {self.kind!r}; valid kinds: {', '.join(LIGHT_KINDS)}")
-        by_bearing = self.bearing_deg is not None or self.distance is not None
-        if (self.position is None) == (not by_bearing) or (
-            by_bearing and (self.bearing_deg is None or self.distance is None)
-        ):
+        ways = (self.position is not None, self.bearing_deg is not None, self.relative_deg is not None)
+        if sum(ways) != 1 or (self.distance is None) != (self.position is not None):
             raise ValueError(
-                "place a light by position=(x, y) or by both bearing_deg and distance, not both; got "
-                f"position={self.position}, bearing_deg={self.bearing_deg}, distance={self.distance}"
+                "place a light by position=(x, y), by bearing_deg and distance, or by relative_deg and "
+                f"distance (one of the three); got position={self.position}, bearing_deg={self.bearing_deg}, "
+                f"relative_deg={self.relative_deg}, distance={self.distance}"
             )
+        for name in ("bearing_deg", "relative_deg"):
+            if (angle := getattr(self, name)) is not None and not math.isfinite(angle):
+                raise ValueError(f"{name} must be finite degrees, got {angle}")
         if self.position is not None and len(self.position) != 2:
             raise ValueError(f"position must be (x, y), got {self.position}")
         if self.distance is not None and not self.distance >= 0:
@@ -183,14 +193,23 @@ class LightSpec:
         return cls(**values)
 
     def xy(self) -> tuple[float, float]:
-        """The light's position ``(x, y)`` in metres."""
+        """The light's position ``(x, y)`` in metres (for a light placed relative to the robot: before its
+        first switch-on, as for a robot at the origin facing +x)."""
         if self.position is not None:
             return self.position
-        bearing, distance = self.bearing_deg, self.distance
+        bearing = self.bearing_deg if self.bearing_deg is not None else self.relative_deg
+        distance = self.distance
         if bearing is None or distance is None:  # excluded by __post_init__; narrows the types
-            raise ValueError("a light needs position or bearing_deg and distance")
+            raise ValueError("a light needs position, or bearing_deg or relative_deg and distance")
         angle = math.radians(bearing)
         return (distance * math.cos(angle), distance * math.sin(angle))
+
+    def placement(self) -> tuple[float, float]:
+        """``(radians from the robot's heading, metres)`` for a light placed relative to the robot;
+        ``(nan, 0)`` for one placed in the world frame."""
+        if self.relative_deg is None or self.distance is None:
+            return (math.nan, 0.0)
+        return (math.radians(self.relative_deg), self.distance)
 
     def cycle(self) -> tuple[float, ...]:
         """The light's repeating on/off durations (seconds), starting with "on"."""
@@ -219,6 +238,9 @@ class LightBank(nn.Module):
         cycle_length: ``(B, L)`` float64, seconds.
         phase: ``(B, L)`` float64, seconds.
         schedule: ``(B, L, K, 2)`` float64, switch-on and switch-off times, padded with ``(inf, inf)``.
+        relative: ``(B, L)`` float64, radians from the robot's heading at which a light placed relative
+            to the robot (:attr:`LightSpec.relative_deg`) is put at each switch-on; NaN for the others.
+        reach: ``(B, L)`` float64, metres from the robot for those lights (0 for the others).
     """
 
     position: Tensor
@@ -227,6 +249,8 @@ class LightBank(nn.Module):
     cycle_length: Tensor
     phase: Tensor
     schedule: Tensor
+    relative: Tensor
+    reach: Tensor
 
     def __init__(
         self, specs: Sequence[Sequence[LightSpec]], device: torch.device | str | None = None
@@ -263,6 +287,10 @@ class LightBank(nn.Module):
                 ]
             ),
         )
+        # lights placed relative to the robot: (radians from its heading, metres), NaN and 0 for the others
+        placed = table([[spec.placement() for spec in world] for world in padded])
+        self.register_buffer("relative", placed[..., 0].clone())
+        self.register_buffer("reach", placed[..., 1].clone())
 
     @classmethod
     def from_specs(

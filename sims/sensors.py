@@ -55,10 +55,14 @@ def lobe_exponent_for_half_width(half_width_deg: float) -> float:
     return math.log(0.5) / math.log(math.cos(math.radians(half_width_deg)))
 
 
-def quantise(value: Tensor, noise: Tensor, noise_lsb: float) -> Tensor:
-    """A/D counts (float64, integral, in ``[0, 255]``): ``clamp(round(255 value + noise_lsb noise))``."""
+def quantise(value: Tensor, noise: Tensor, noise_lsb: float | Tensor) -> Tensor:
+    """A/D counts (float64, integral, in ``[0, 255]``): ``clamp(round(255 value + noise_lsb noise))``.
+
+    ``noise_lsb`` is one number for all, or a tensor that broadcasts against ``value`` (``(B, 1)``: one per
+    world); a world whose noise is 0 gets exactly the rounded noise-free counts.
+    """
     counts = value * float(FULL_SCALE)
-    if noise_lsb > 0:
+    if isinstance(noise_lsb, Tensor) or noise_lsb > 0:
         counts = counts + noise * noise_lsb
     return torch.round(counts).clamp_(0.0, float(FULL_SCALE))
 
@@ -108,13 +112,17 @@ class LightSensors:
         """``(sensors,)`` float64 sensor bearings in radians."""
         return torch.tensor([math.radians(b) for b in self.bearings_deg], dtype=torch.float64, device=device)
 
-    def value(self, pose: Tensor, light_xy: Tensor, brightness: Tensor) -> Tensor:
+    def value(
+        self, pose: Tensor, light_xy: Tensor, brightness: Tensor, ambient: Tensor | None = None
+    ) -> Tensor:
         """Noise-free sensor values as fractions of full scale (not clamped).
 
         Args:
             pose: ``(B, 3)`` float64 robot poses ``(x, y, heading)``.
             light_xy: ``(B, L, 2)`` float64 light positions.
             brightness: ``(B, L)`` float64 ``I(t)``.
+            ambient: ``(B,)`` float64, each world's ambient light; ``None`` takes the model's
+                :attr:`ambient` for every world.
 
         Returns:
             ``(B, sensors)`` float64.
@@ -131,4 +139,5 @@ class LightSensors:
         gain = torch.exp(torch.log(cos_phi.clamp_min(0.0)) * self.lobe_exponent)
         relative = distance * (1.0 / self.falloff_distance)
         falloff = 1.0 / (1.0 + relative * relative)
-        return (gain * (brightness * falloff).unsqueeze(1)).sum(-1) + self.ambient
+        lit = (gain * (brightness * falloff).unsqueeze(1)).sum(-1)
+        return lit + (self.ambient if ambient is None else ambient.unsqueeze(-1))

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
-from typing import Self
+from dataclasses import replace
+from typing import Any, Self, TypeVar
 
 import torch
 from torch import Tensor, nn
@@ -16,6 +18,7 @@ from sims.sensors import FULL_SCALE, LightSensors, quantise
 
 __all__ = ["LightWorld"]
 
+_Model = TypeVar("_Model", DifferentialDrive, LightSensors)
 _STREAMS = (random.SENSOR_NOISE, random.WHEEL_NOISE, random.SAMPLE_JITTER)
 _DEFAULT_DRIVE = DifferentialDrive()
 _DEFAULT_SENSORS = LightSensors()
@@ -24,8 +27,11 @@ _DEFAULT_SENSORS = LightSensors()
 class LightWorld(nn.Module):
     """``B`` worlds stepped together: a robot in a plane lit by ``L`` point lights, per world.
 
-    The worlds share the robot's geometry and the sensor model; everything else (lights, seeds, poses,
-    clocks) is per world, and no world's motion or noise depends on any other world or on ``B``.
+    The worlds share the robot's geometry (sensor directions and lobe, fall-off, wheel base, speed) and
+    the sample period; everything else is per world: lights, seeds, poses, clocks, and the values a
+    family of scenarios varies (ambient light, sensor noise, wheel noise, sampling jitter; the lights'
+    intensity, placement, schedules and flash cycles are the lights'). No world's motion or noise
+    depends on any other world or on ``B``.
 
     **State** (buffers, one row per world):
 
@@ -39,24 +45,44 @@ class LightWorld(nn.Module):
     ``steps``        ``(B,)``     int64 count               wheel-noise draws so far (calls of step)
     ``samples``      ``(B,)``     int64 count               sensor samples so far
     ``seeds``        ``(B,)``     int64                     any; world ``b``'s random streams
+    ``placed``       ``(B, L)``   int64 count               switch-ons each light has been placed for
     ===============  ===========  ========================  =====================================
 
     plus ``initial_pose`` (what :meth:`reset` restores), ``keys`` (the per-world stream keys) and the
     :class:`~sims.lights.LightBank` ``lights``.
 
+    **Per-world values** (buffers, ``(B,)`` float64, fixed at construction):
+
+    ================  ==========================  =================================================
+    buffer            units                       from
+    ================  ==========================  =================================================
+    ``ambient``       fraction of full scale      each world's :class:`~sims.sensors.LightSensors`
+    ``noise_lsb``     8-bit steps                 each world's :class:`~sims.sensors.LightSensors`
+    ``wheel_noise``   relative speed error        each world's :class:`~sims.drive.DifferentialDrive`
+    ``sample_jitter`` seconds                     ``sample_jitter``
+    ================  ==========================  =================================================
+
     **Dynamics.** :meth:`step` advances every world by ``dt`` seconds with its held wheel command,
     integrated exactly along the arc (see :mod:`sims.drive`); a wheel's ground speed is
     ``command * max_speed``, times ``(1 + wheel_noise * z)`` with ``z`` drawn per wheel per step.
 
+    **Lights placed relative to the robot** (:attr:`~sims.lights.LightSpec.relative_deg`): at the start
+    of every advance (:meth:`step`, :meth:`sample`), a light whose next switch-on comes before the end
+    of the advance, or within one ``sample_period`` of now, is moved to ``relative_deg`` from the
+    robot's true heading at that moment, ``distance`` from it (as :meth:`place_light` does): it is
+    placed where the robot faces at its last sample before it shines.
+
     **Sampling.** :meth:`sample` is the robot's sensor timer: it advances each world by its next sample
     interval, ``max(sample_period + sample_jitter * z, sample_period / 10)`` with ``z`` drawn per sample
-    (``z = 0`` without jitter), and then reads the sensors. Jitter varies the time between readings, the
-    cause the paper gives for the SOM's spurious readings; the lights keep following simulated time.
+    and ``sample_jitter`` the world's (``z = 0`` without jitter), and then reads the sensors. Jitter
+    varies the time between readings, the cause the paper gives for the SOM's spurious readings; the
+    lights keep following simulated time.
 
     **Sensor model** (see :mod:`sims.sensors`): a reading, in ``[0, 1]`` in steps of 1/255, is
     ``clamp(round(255 (ambient + sum_l I_l(t) max(0, cos phi)**k / (1 + (d/d0)**2)) + sigma z), 0, 255)``
     divided by 255, with ``I_l(t)`` the brightness of light ``l`` at the world's time (see
-    :mod:`sims.lights`), ``phi`` the angle between the sensor's axis and the light, ``d`` its distance.
+    :mod:`sims.lights`), ``phi`` the angle between the sensor's axis and the light, ``d`` its distance,
+    and ``ambient`` and ``sigma`` (``noise_lsb``) the world's.
 
     **Ground truth** for scoring and telemetry (the agent sees none of it): :attr:`true_heading`,
     :meth:`light_angles`, :meth:`lit`, :meth:`switched_on`; :meth:`place_light` moves a light relative
@@ -71,11 +97,13 @@ class LightWorld(nn.Module):
         lights: per world, the list of its lights (worlds may hold different numbers: shorter lists are
             padded with dark lights).
         seeds: ``B`` integer seeds; default ``0, 1, ..., B - 1``.
-        drive: the robot's :class:`~sims.drive.DifferentialDrive`.
-        sensors: the :class:`~sims.sensors.LightSensors` model.
+        drive: the robot's :class:`~sims.drive.DifferentialDrive`, or one per world (they may differ in
+            ``wheel_noise`` only).
+        sensors: the :class:`~sims.sensors.LightSensors` model, or one per world (they may differ in
+            ``ambient`` and ``noise_lsb`` only).
         sample_period: nominal seconds between samples; 0.05 (20 Hz) as the paper's robot protocol.
-        sample_jitter: standard deviation of the time between samples, seconds; 0 for a perfect timer.
-            A few milliseconds models a polled loop.
+        sample_jitter: standard deviation of the time between samples, seconds, for every world or one
+            per world; 0 for a perfect timer. A few milliseconds models a polled loop.
         initial_pose: ``(3,)`` or ``(B, 3)`` ``(x, y, heading)`` in metres and radians; default the
             origin facing +x.
         device: where the state lives.
@@ -95,6 +123,14 @@ class LightWorld(nn.Module):
         >>> world.step(torch.pi / 2 / world.drive.nominal_turn_rate)
         >>> world.sense()                                    # the lamp is now ahead
         tensor([[0.5020, 0.1020, 0.1020, 0.1020]])
+
+    Worlds that differ in their values, and a lamp placed on each robot's right sensor as it comes on:
+        >>> beside = LightSpec(relative_deg=-90.0, distance=1.0, schedule=((0.075, float("inf")),))
+        >>> pair = LightWorld([[beside]] * 2, sensors=[LightSensors(ambient=a) for a in (0.1, 0.2)],
+        ...                   initial_pose=torch.tensor([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]))
+        >>> _ = pair.sample(); (pair.sample().readings * 255).round()
+        tensor([[ 26.,  26.,  26., 128.],
+                [ 51.,  51.,  51., 153.]])
     """
 
     seeds: Tensor
@@ -105,6 +141,11 @@ class LightWorld(nn.Module):
     wheels: Tensor
     steps: Tensor
     samples: Tensor
+    placed: Tensor
+    ambient: Tensor
+    noise_lsb: Tensor
+    wheel_noise: Tensor
+    sample_jitter: Tensor
     _bearings: Tensor
     _sensor_index: Tensor
     _wheel_index: Tensor
@@ -115,10 +156,10 @@ class LightWorld(nn.Module):
         lights: Sequence[Sequence[LightSpec]],
         seeds: Sequence[int] | Tensor | None = None,
         *,
-        drive: DifferentialDrive = _DEFAULT_DRIVE,
-        sensors: LightSensors = _DEFAULT_SENSORS,
+        drive: DifferentialDrive | Sequence[DifferentialDrive] = _DEFAULT_DRIVE,
+        sensors: LightSensors | Sequence[LightSensors] = _DEFAULT_SENSORS,
         sample_period: float = 0.05,
-        sample_jitter: float = 0.0,
+        sample_jitter: float | Sequence[float] | Tensor = 0.0,
         initial_pose: Sequence[float] | Tensor | None = None,
         device: torch.device | str | None = None,
         dtype: torch.dtype | None = None,
@@ -126,14 +167,26 @@ class LightWorld(nn.Module):
         super().__init__()
         if not sample_period > 0:
             raise ValueError(f"sample_period must be > 0 seconds, got {sample_period}")
-        if not sample_jitter >= 0:
-            raise ValueError(f"sample_jitter must be >= 0 seconds, got {sample_jitter}")
         self.lights = LightBank(lights, device=device)
         batch = self.lights.batch_size
-        self.drive = drive
-        self.sensor_model = sensors
+        drives = _per_world("drive", drive, DifferentialDrive, batch, ("wheel_noise",))
+        models = _per_world("sensors", sensors, LightSensors, batch, ("ambient", "noise_lsb"))
+        #: the geometry every world shares (world 0's model; the per-world values are the buffers)
+        self.drive, self.sensor_model = drives[0], models[0]
         self.sample_period = float(sample_period)
-        self.sample_jitter = float(sample_jitter)
+
+        def values(numbers: float | Sequence[float] | Tensor, name: str) -> Tensor:
+            given = torch.as_tensor(numbers, dtype=torch.float64, device=device)
+            given = given.expand(batch) if given.dim() == 0 else given
+            if given.shape != (batch,):
+                raise ValueError(
+                    f"{name} must be one number or {batch} (one per world), got {given.tolist()}"
+                )
+            return given.clone()
+
+        jitter = values(sample_jitter, "sample_jitter")
+        if not bool((jitter >= 0).all()) or not bool(torch.isfinite(jitter).all()):
+            raise ValueError(f"sample_jitter must be >= 0 seconds, got {jitter.tolist()}")
         self.dtype = dtype if dtype is not None else torch.get_default_dtype()
         seed_tensor = torch.as_tensor(list(range(batch)) if seeds is None else seeds, device=device)
         if seed_tensor.shape != (batch,) or seed_tensor.is_floating_point():
@@ -156,8 +209,26 @@ class LightWorld(nn.Module):
         self.register_buffer("wheels", torch.zeros(batch, 2, dtype=torch.float64, device=device))
         self.register_buffer("steps", torch.zeros(batch, dtype=torch.int64, device=device))
         self.register_buffer("samples", torch.zeros(batch, dtype=torch.int64, device=device))
-        self.register_buffer("_bearings", sensors.bearings(device), persistent=False)
-        self.register_buffer("_sensor_index", torch.arange(sensors.sensors, device=device), persistent=False)
+        self.register_buffer(
+            "placed", torch.zeros(self.lights.relative.shape, dtype=torch.int64, device=device)
+        )
+        self.register_buffer("ambient", values([m.ambient for m in models], "ambient"), persistent=False)
+        self.register_buffer(
+            "noise_lsb", values([m.noise_lsb for m in models], "noise_lsb"), persistent=False
+        )
+        self.register_buffer(
+            "wheel_noise", values([d.wheel_noise for d in drives], "wheel_noise"), persistent=False
+        )
+        self.register_buffer("sample_jitter", jitter, persistent=False)
+        # which per-frame work any world needs (the values are fixed for the world's life)
+        self._placing = not bool(self.lights.relative.isnan().all())
+        self._wheel_noisy = bool((self.wheel_noise > 0).any())
+        self._sensor_noisy = bool((self.noise_lsb > 0).any())
+        self._jittery = bool((jitter > 0).any())
+        self.register_buffer("_bearings", self.sensor_model.bearings(device), persistent=False)
+        self.register_buffer(
+            "_sensor_index", torch.arange(self.sensor_model.sensors, device=device), persistent=False
+        )
         self.register_buffer("_wheel_index", torch.arange(2, device=device), persistent=False)
         self.register_buffer(
             "_jitter_index", torch.zeros(1, dtype=torch.int64, device=device), persistent=False
@@ -167,7 +238,9 @@ class LightWorld(nn.Module):
         # a floating dtype change (.to(dtype), .float(), .half(), .double()) is the readings' dtype: the
         # pose, the clock and the lights stay float64 and only follow a change of device
         device = self.time.device
-        wide, narrow = (fn(torch.zeros((), dtype=dtype, device=device)) for dtype in (torch.float64, torch.float32))
+        wide, narrow = (
+            fn(torch.zeros((), dtype=dtype, device=device)) for dtype in (torch.float64, torch.float32)
+        )
         changed = wide if wide.dtype != torch.float64 else narrow if narrow.dtype != torch.float32 else None
         if changed is None:
             super()._apply(fn, recurse)  # type: ignore[no-untyped-call]  # torch leaves _apply unannotated
@@ -204,6 +277,7 @@ class LightWorld(nn.Module):
         self.wheels.zero_()
         self.steps.zero_()
         self.samples.zero_()
+        self.placed.zero_()
 
     @torch.no_grad()
     def set_wheels(self, wheels: Tensor) -> None:
@@ -224,17 +298,19 @@ class LightWorld(nn.Module):
 
     def _advance(self, interval: Tensor) -> None:
         """:meth:`step` by ``(B,)`` float64 seconds known to be valid."""
+        if self._placing:
+            self._place_due(interval)
         speeds = self.wheels * self.drive.max_speed
-        if self.drive.wheel_noise > 0:
+        if self._wheel_noisy:
             z = random.normal(self.keys[:, 1], self.steps, self._wheel_index)
-            speeds = speeds * (1.0 + z * self.drive.wheel_noise)
+            speeds = speeds * (1.0 + z * self.wheel_noise.unsqueeze(-1))
         self.pose.copy_(arc_step(self.pose, speeds, self.drive.wheel_base, interval))
         self.time += interval
         self.steps += 1
 
     def next_interval(self) -> Tensor:
         """``(B,)`` float64 seconds until each world's next sample (jittered, see the class docstring)."""
-        if self.sample_jitter == 0:
+        if not self._jittery:
             return torch.full_like(self.time, self.sample_period)
         z = random.normal(self.keys[:, 2], self.samples, self._jitter_index)[:, 0]
         return (z * self.sample_jitter + self.sample_period).clamp_min(self.sample_period * 0.1)
@@ -244,10 +320,13 @@ class LightWorld(nn.Module):
 
         The noise is that of the present sample number, so calling it twice gives the same counts.
         """
-        value = self.sensor_model.value(self.pose, self.lights.position, self.lights.brightness(self.time))
-        noise_lsb = self.sensor_model.noise_lsb
-        noise = random.normal(self.keys[:, 0], self.samples, self._sensor_index) if noise_lsb > 0 else value
-        return quantise(value, noise, noise_lsb)
+        value = self.sensor_model.value(
+            self.pose, self.lights.position, self.lights.brightness(self.time), self.ambient
+        )
+        if not self._sensor_noisy:
+            return quantise(value, value, 0.0)
+        noise = random.normal(self.keys[:, 0], self.samples, self._sensor_index)
+        return quantise(value, noise, self.noise_lsb.unsqueeze(-1))
 
     def sense(self) -> Tensor:
         """``(B, sensors)`` readings, counts / 255 in ``[0, 1]``, in the world's dtype; no side effects."""
@@ -290,6 +369,21 @@ class LightWorld(nn.Module):
             target = torch.where(where.unsqueeze(-1), target, self.lights.position[:, light])
         self.lights.position[:, light] = target
 
+    def _place_due(self, interval: Tensor) -> None:
+        """Place the lights whose next switch-on comes within this advance or the next sample period."""
+        lights = self.lights
+        upcoming = lights.schedule[..., 0].gather(
+            -1, self.placed.clamp(max=lights.schedule.shape[2] - 1)[..., None]
+        )
+        upcoming = upcoming[..., 0].masked_fill(self.placed >= lights.schedule.shape[2], math.inf)
+        horizon = self.time + torch.maximum(interval, torch.full_like(interval, self.sample_period))
+        due = (upcoming <= horizon.unsqueeze(-1)) & ~lights.relative.isnan()
+        if not bool(due.any()):
+            return
+        for light in due.any(0).nonzero().flatten().tolist():
+            self.place_light(light, lights.relative[:, light], lights.reach[:, light], where=due[:, light])
+        self.placed += due.long()
+
     def light_angles(self) -> Tensor:
         """``(B, L)`` float64 radians in ``[-pi, pi)``: each light's direction from the robot, relative to
         its true heading (positive: to the left). For scoring turns."""
@@ -297,7 +391,36 @@ class LightWorld(nn.Module):
         return wrap_angle(torch.atan2(offset[..., 1], offset[..., 0]) - self.pose[:, 2:3])
 
     def extra_repr(self) -> str:
+        per_world = ", ".join(
+            f"{name}={_span(getattr(self, name))}"
+            for name in ("ambient", "noise_lsb", "wheel_noise", "sample_jitter")
+        )
         return (
             f"worlds={self.batch_size}, lights={self.lights.lights}, {self.drive}, {self.sensor_model}, "
-            f"sample_period={self.sample_period}, sample_jitter={self.sample_jitter}"
+            f"sample_period={self.sample_period}, {per_world}"
         )
+
+
+def _span(values: Tensor) -> str:
+    """One number, or the range ``low..high`` of a per-world value."""
+    low, high = float(values.min()), float(values.max())
+    return f"{low:g}" if low == high else f"{low:g}..{high:g}"
+
+
+def _per_world(
+    name: str, given: Any, cls: type[_Model], batch: int, varying: tuple[str, ...]
+) -> list[_Model]:
+    """``given`` (one model, or one per world) as ``batch`` models; they may differ in ``varying`` only."""
+    if isinstance(given, cls):
+        return [given] * batch
+    models = list(given)
+    if len(models) != batch or not all(isinstance(m, cls) for m in models):
+        raise ValueError(f"{name} must be one {cls.__name__} or {batch} (one per world), got {len(models)}")
+    shared = {field: getattr(models[0], field) for field in varying}
+    for b, model in enumerate(models):
+        if replace(model, **shared) != models[0]:
+            raise ValueError(
+                f"{name}: the worlds' models may differ in {', '.join(varying)} only; world {b} has "
+                f"{model}, world 0 {models[0]}"
+            )
+    return models

@@ -80,6 +80,13 @@ def test_bank_evaluates_worlds_with_their_own_times_and_padding() -> None:
 def test_light_placement() -> None:
     assert LightSpec(bearing_deg=90.0, distance=2.0).xy() == pytest.approx((0.0, 2.0))
     assert LightSpec(position=(1.0, -1.0)).xy() == (1.0, -1.0)
+    beside = LightSpec(relative_deg=-90.0, distance=2.0)
+    assert beside.xy() == pytest.approx((0.0, -2.0))  # before its first switch-on: robot at the origin
+    assert beside.placement() == (-math.pi / 2, 2.0)
+    assert math.isnan(LightSpec(position=(1.0, 0.0)).placement()[0])
+    bank = LightBank([[beside, LightSpec(position=(1.0, 0.0))]])
+    assert bank.relative[0, 0] == -math.pi / 2 and bool(bank.relative[0, 1].isnan())
+    assert bank.reach.tolist() == [[2.0, 0.0]]
 
 
 def test_from_dict_and_its_errors() -> None:
@@ -107,6 +114,9 @@ def test_from_dict_and_its_errors() -> None:
         ({}, "place a light"),
         ({"position": (0.0, 0.0), "bearing_deg": 3.0, "distance": 1.0}, "place a light"),
         ({"bearing_deg": 3.0}, "place a light"),
+        ({"relative_deg": 3.0}, "place a light"),
+        ({"relative_deg": 3.0, "bearing_deg": 3.0, "distance": 1.0}, "place a light"),
+        ({"relative_deg": math.inf, "distance": 1.0}, "relative_deg must be finite"),
         ({"kind": "flashing", "position": (0.0, 0.0), "duty": 0.0}, "duty"),
         ({"kind": "pattern", "position": (0.0, 0.0), "pattern": (1.0, 2.0, 3.0)}, "even-length"),
         ({"position": (0.0, 0.0), "schedule": ((2.0, 1.0),)}, "sorted, disjoint"),

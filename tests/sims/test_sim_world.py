@@ -8,6 +8,7 @@ from collections.abc import Callable
 import pytest
 import torch
 
+from sims import random
 from sims.drive import DifferentialDrive
 from sims.lights import LightBank, LightSpec
 from sims.sensors import LightSensors
@@ -167,6 +168,105 @@ def test_a_world_in_a_batch_runs_exactly_as_alone() -> None:
         assert torch.equal(together[0][:, b], torch.cat(readings)), f"world {b}: readings differ"
         assert torch.equal(together[1][:, b], torch.cat(stamps)), f"world {b}: timestamps differ"
         assert torch.equal(together[2][:, b], torch.cat(path)), f"world {b}: poses differ"
+
+
+def varied(lights: list[list[LightSpec]], seeds: list[int], poses: torch.Tensor) -> LightWorld:
+    """Worlds that differ in every per-world value, each world's values a function of its seed."""
+    return LightWorld(
+        lights,
+        seeds=seeds,
+        drive=[DifferentialDrive(wheel_noise=0.01 * (s % 4)) for s in seeds],
+        sensors=[LightSensors(ambient=0.05 + 0.01 * (s % 5), noise_lsb=0.5 * (s % 3)) for s in seeds],
+        sample_jitter=[0.002 * (s % 3) for s in seeds],
+        initial_pose=poses,
+    )
+
+
+def test_a_world_with_values_of_its_own_runs_exactly_as_alone() -> None:
+    batch = 6
+    lights = [
+        scene(v) + [LightSpec(relative_deg=30.0 * v, distance=1.2, schedule=((1.0 + v, INF),))]
+        for v in range(batch)
+    ]
+    seeds = [7 * v + 1 for v in range(batch)]
+    poses = torch.tensor([[0.0, 0.1 * v, 0.4 * v] for v in range(batch)], dtype=F64)
+    together = run(varied(lights, seeds, poses), samples=150)
+    assert not torch.equal(together[1][:, 0], together[1][:, 1])  # the jitter differs between worlds
+    for b in range(batch):
+        world = varied([lights[b]], [seeds[b]], poses[b : b + 1])
+        readings, stamps = [], []
+        for step in range(150):
+            world.set_wheels(commands(step, batch)[b : b + 1])
+            frame = world.sample()
+            readings.append(frame.readings)
+            stamps.append(frame.timestamp)
+        assert torch.equal(together[0][:, b], torch.cat(readings)), f"world {b}: readings differ"
+        assert torch.equal(together[1][:, b], torch.cat(stamps)), f"world {b}: timestamps differ"
+
+
+def test_per_world_values_by_hand() -> None:
+    lamp = LightSpec(bearing_deg=0.0, distance=1.0, intensity=0.6)  # 0.3 on the front sensor at 1 m
+    world = LightWorld(
+        [[lamp]] * 3,
+        sensors=[LightSensors(ambient=a, noise_lsb=n) for a, n in ((0.1, 0.0), (0.2, 0.0), (0.1, 2.0))],
+        drive=[DifferentialDrive(wheel_noise=w) for w in (0.0, 0.0, 0.05)],
+        sample_jitter=[0.0, 0.01, 0.0],
+    )
+    counts = world.counts()
+    assert counts[:2].tolist() == [
+        [102.0, 26.0, 26.0, 26.0],
+        [128.0, 51.0, 51.0, 51.0],
+    ]  # 255 (a + 0.3), 255 a
+    z = random.normal(world.keys[2:, 0], world.samples[2:], torch.arange(4))
+    assert (
+        counts[2].tolist()
+        == torch.round(torch.tensor([102.0, 25.5, 25.5, 25.5], dtype=F64) + 2.0 * z[0]).tolist()
+    )
+    intervals = world.next_interval()
+    jitter = random.normal(world.keys[1:2, 2], world.samples[1:2], torch.zeros(1, dtype=torch.int64))
+    assert intervals.tolist() == [0.05, float(0.05 + 0.01 * jitter[0, 0]), 0.05]
+    world.set_wheels(torch.tensor([[-1.0, 1.0]] * 3, dtype=F64))
+    world.step(0.3)  # 1 rad at the nominal rate; only the third world's wheels are noisy
+    assert world.true_heading[:2].tolist() == pytest.approx([1.0, 1.0], abs=1e-12)
+    assert abs(float(world.true_heading[2]) - 1.0) > 1e-6
+    assert "ambient=0.1..0.2, noise_lsb=0..2, wheel_noise=0..0.05, sample_jitter=0..0.01" in repr(world)
+
+
+def test_models_that_differ_in_geometry_are_refused() -> None:
+    with pytest.raises(ValueError, match="may differ in ambient, noise_lsb only; world 1"):
+        LightWorld([scene(0)] * 2, sensors=[LightSensors(), LightSensors(lobe_exponent=2.0)])
+    with pytest.raises(ValueError, match="may differ in wheel_noise only"):
+        LightWorld([scene(0)] * 2, drive=[DifferentialDrive(), DifferentialDrive(wheel_base=0.2)])
+    with pytest.raises(ValueError, match=r"one LightSensors or 2 \(one per world\), got 3"):
+        LightWorld([scene(0)] * 2, sensors=[LightSensors()] * 3)
+    with pytest.raises(ValueError, match="sample_jitter must be one number or 2"):
+        LightWorld([scene(0)] * 2, sample_jitter=[0.0, 0.1, 0.2])
+
+
+def test_a_light_placed_relative_to_the_robot_at_each_switch_on() -> None:
+    # on the left sensor (90 degrees), 2 m away, switched on at 0.125 s and again at 1.025 s
+    lamp = LightSpec(relative_deg=90.0, distance=2.0, schedule=((0.125, 0.5), (1.025, INF)))
+    world = LightWorld([[lamp]], initial_pose=[1.0, 0.0, 0.5])
+    world.sample()
+    world.sample()  # t = 0.10: the switch-on is more than a sample period ahead of 0.05, nothing moved
+    assert world.lights.position[0, 0].tolist() == pytest.approx([0.0, 2.0])
+    assert world.placed.tolist() == [[0]]
+    world.sample()  # t = 0.15: placed at the start of this sample's advance (0.125 <= 0.10 + 0.05)
+    assert world.placed.tolist() == [[1]]
+    assert world.lights.position[0, 0].tolist() == pytest.approx(
+        [1.0 + 2.0 * math.cos(0.5 + math.pi / 2), 2.0 * math.sin(0.5 + math.pi / 2)]
+    )
+    world.set_wheels(torch.tensor([[-1.0, 1.0]], dtype=F64))  # turn counter-clockwise until 1.0 s
+    while float(world.time[0]) < 0.999:
+        world.sample()
+    world.set_wheels(torch.zeros(1, 2, dtype=F64))
+    assert float(world.light_angles()[0, 0]) != pytest.approx(math.pi / 2)  # it turned away from it
+    world.sample()  # t = 1.05: placed again for the second switch-on, on the left sensor once more
+    assert world.placed.tolist() == [[2]]
+    assert float(world.light_angles()[0, 0]) == pytest.approx(math.pi / 2)
+    assert int(world.counts()[0].argmax()) == 1
+    world.reset()  # a reset replays the placements
+    assert world.placed.tolist() == [[0]]
 
 
 def test_noise_is_present_and_streams_are_independent() -> None:
