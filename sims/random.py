@@ -3,7 +3,8 @@
 A counter-based generator keeps no state: the random number for a key is a strong integer hash of the
 key. The simulator keys every draw by the world's seed, the kind of noise (the *stream*: sensor noise,
 wheel noise, sampling jitter), a per-world counter (which sample or step) and an index inside the draw
-(which sensor or wheel). So
+(which sensor or wheel); a family of scenarios (:mod:`sims.family`) keys its draws by the family's
+seed, its own stream, the draw's number and the parameter's. So
 
 * every world has its own streams, and a world in a batch draws exactly, bit for bit, the numbers it
   draws alone: no world's draws depend on the batch size or on other worlds;
@@ -44,6 +45,7 @@ import torch
 from torch import Tensor
 
 __all__ = [
+    "FAMILY",
     "SAMPLE_JITTER",
     "SENSOR_NOISE",
     "STREAMS",
@@ -59,8 +61,14 @@ __all__ = [
 SENSOR_NOISE = 1
 WHEEL_NOISE = 2
 SAMPLE_JITTER = 3
+FAMILY = 4
 #: stream name -> stream number
-STREAMS: dict[str, int] = {"sensor": SENSOR_NOISE, "wheel": WHEEL_NOISE, "jitter": SAMPLE_JITTER}
+STREAMS: dict[str, int] = {
+    "sensor": SENSOR_NOISE,
+    "wheel": WHEEL_NOISE,
+    "jitter": SAMPLE_JITTER,
+    "family": FAMILY,
+}
 
 
 def _signed(value: int) -> int:
