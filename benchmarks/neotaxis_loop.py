@@ -23,7 +23,7 @@ from neotorch.agent import Agent
 from neotorch.neotaxis import Neotaxis
 from sims import SimRobot
 from sims.experiments.runner import settings
-from sims.experiments.scenario import load_scenario
+from sims.scenario import load_scenario
 
 
 def loop_seconds(batch: int, frames: int, warmup: int = 20) -> tuple[float, float]:

@@ -16,8 +16,8 @@ from collections.abc import Sequence
 import torch
 
 from sims.experiments.cli import TABLE_NETWORKS
-from sims.experiments.scenario import load_scenario
 from sims.experiments.table1 import run_table1
+from sims.scenario import load_scenario
 
 
 def main(argv: Sequence[str]) -> None:

@@ -253,7 +253,7 @@ def score(
     """Score every stage from the daemon's turns and the emulator's true headings.
 
     Args:
-        stages: the variant's :class:`~sims.experiments.scenario.Stage` s.
+        stages: the variant's :class:`~sims.scenario.Stage` s.
         light_bearings_deg: each light's bearing from the origin, degrees.
         frames: per frame the daemon handled, in order: ``(robot_ms, turn started, turn done)``.
         headings: robot ms -> the true heading (degrees) the robot comes to rest at, from the emulator's
@@ -364,7 +364,7 @@ def run_demo(
     from bridge.daemon import Daemon, build_agent, open_robot
     from bridge.telemetry import TelemetryLog, read_records
     from sims.drive import DifferentialDrive
-    from sims.experiments.scenario import Scenario, load_scenario
+    from sims.scenario import Scenario, load_scenario
 
     loaded = load_scenario(scenario)
     data = demo_scenario(loaded.data)

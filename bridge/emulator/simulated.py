@@ -12,7 +12,7 @@ is the point of protocol v1. A watchdog trip stops the simulated wheels at the n
 or command, whichever the link sees first.
 
 :func:`experiment_world` builds the world of a scenario file (``sims/scenarios/*.toml``, the format
-of :mod:`sims.experiments.scenario`); without one, Experiment 1 of ``table1.toml``.
+of :mod:`sims.scenario`); without one, Experiment 1 of ``table1.toml``.
 
 >>> robot = SimulatedRobot(experiment_world(seed=0))
 >>> from bridge.protocol import Direction, FrameDecoder
@@ -46,7 +46,7 @@ def experiment_world(scenario: str | Path | None = None, *, seed: int = 0, exper
     Raises:
         ValueError: the file is missing or invalid, or has no such experiment (the valid ones are listed).
     """
-    from sims.experiments.scenario import load_scenario
+    from sims.scenario import load_scenario
 
     loaded = load_scenario(scenario)
     variants = loaded.variants()

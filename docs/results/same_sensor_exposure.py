@@ -26,7 +26,7 @@ import torch
 from neotorch.agent import TURN
 from neotorch.neotaxis import NeotaxisConfig
 from sims.experiments.runner import split_overrides
-from sims.experiments.scenario import load_scenario
+from sims.scenario import load_scenario
 from sims.experiments.table1 import Batch, run_table1
 
 #: experiment -> index of the stage whose light is the first copy of stage 3's stimulus

@@ -25,7 +25,7 @@ import torch
 
 from neotorch.neotaxis import NETWORKS, network
 from sims.experiments.runner import PROFILES, progress, split_overrides
-from sims.experiments.scenario import Scenario, load_scenario
+from sims.scenario import Scenario, load_scenario
 
 __all__ = ["configure", "run"]
 

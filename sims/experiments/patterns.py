@@ -22,8 +22,8 @@ import torch
 
 from neotorch.neotaxis import Neotaxis
 from sims.experiments.runner import settings
-from sims.experiments.scenario import Scenario
 from sims.lights import LightSpec, pattern_durations
+from sims.scenario import Scenario
 
 __all__ = ["PatternRow", "format_patterns", "pattern_lights", "run_patterns"]
 

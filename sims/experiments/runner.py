@@ -25,8 +25,8 @@ from torch import Tensor
 
 from neotorch.agent import Agent, AgentConfig
 from neotorch.neotaxis import Neotaxis, NeotaxisConfig
-from sims.experiments.scenario import Scenario, parse_value
 from sims.lights import LightSpec
+from sims.scenario import Scenario, parse_value
 from sims.sim_robot import SimRobot
 
 __all__ = ["PROFILES", "Recording", "Settings", "progress", "settings", "simulate", "split_overrides"]

@@ -17,9 +17,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from sims.experiments.scenario import Scenario, Variant, apply_overrides
 from sims.experiments.scoring import Turn, turns_of
 from sims.experiments.table1 import Batch, Row, run_table1
+from sims.scenario import Scenario, Variant, apply_overrides
 
 __all__ = ["ScanRow", "already_seen", "format_scan", "fragile", "run_scan", "scan_scenario"]
 
@@ -44,7 +44,7 @@ def already_seen(turns: Sequence[Turn], variant: Variant, tolerance_deg: float) 
     """How many of one robot's comparator-driven turns end facing a light it has already faced since
     that light's last switching event.
 
-    >>> from sims.experiments.scenario import Stage
+    >>> from sims.scenario import Stage
     >>> v = Variant(1, None, (), (Stage(1, "Constant On", 0, "on", 3.0, {}),), 13.0)
     >>> already_seen([Turn(3.5, 4.0, (0.0,)), Turn(6.0, 6.5, (1.5,)), Turn(8.0, 8.5, (0.1,))], v, 45.0)
     1

@@ -16,8 +16,8 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from sims.experiments.runner import Recording, Settings, settings, simulate
-from sims.experiments.scenario import Scenario, Variant
 from sims.experiments.scoring import observe, turns_of
+from sims.scenario import Scenario, Variant
 
 __all__ = ["Row", "format_rows", "run_table1"]
 

@@ -1,1 +1,1 @@
-"""Scenario files (TOML) of the paper's experiments; see :mod:`sims.experiments.scenario`."""
+"""Scenario files (TOML) of the paper's experiments; see :mod:`sims.scenario`."""

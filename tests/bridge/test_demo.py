@@ -13,7 +13,7 @@ from processes import ENV
 
 from bridge.cli import main
 from bridge.demo import demo_scenario, score, settled_headings, to_toml, wrap_deg
-from sims.experiments.scenario import SCENARIOS, Scenario, Stage, load_scenario
+from sims.scenario import SCENARIOS, Scenario, Stage, load_scenario
 
 
 def stage(number: int, light: int, time: float, on: str = "turn", off: str = "turn") -> Stage:

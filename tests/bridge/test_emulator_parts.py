@@ -17,7 +17,7 @@ from bridge.emulator.simulated import SimulatedRobot, experiment_world
 from bridge.emulator.transport import parse_tcp_address
 from bridge.protocol import Direction, FrameDecoder, HelloRequest, Sensors, Wheels, encode_frame
 from bridge.serial_port import SerialPort
-from sims.experiments.scenario import SCENARIOS
+from sims.scenario import SCENARIOS
 
 
 def sensors_frames(data: bytes) -> list[Sensors]:

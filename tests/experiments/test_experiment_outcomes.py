@@ -5,8 +5,8 @@ from __future__ import annotations
 import torch
 
 from sims.experiments.runner import settings, simulate
-from sims.experiments.scenario import load_scenario
 from sims.experiments.table1 import run_table1
+from sims.scenario import load_scenario
 
 
 def test_experiment_1_with_forgetting_turns_towards_each_stimulus_kmeans() -> None:

@@ -9,7 +9,9 @@ import torch
 
 from sims.experiments.patterns import pattern_lights
 from sims.experiments.scan import already_seen, scan_scenario
-from sims.experiments.scenario import (
+from sims.experiments.scoring import Turn, observe, turns_of
+from sims.lights import LightBank, LightSpec
+from sims.scenario import (
     SCENARIOS,
     Scenario,
     Stage,
@@ -17,8 +19,6 @@ from sims.experiments.scenario import (
     apply_overrides,
     load_scenario,
 )
-from sims.experiments.scoring import Turn, observe, turns_of
-from sims.lights import LightBank, LightSpec
 
 DEG = math.pi / 180
 

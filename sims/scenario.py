@@ -62,7 +62,7 @@ __all__ = [
 ]
 
 #: The folder of the scenario files shipped with the project.
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+SCENARIOS = Path(__file__).resolve().parent / "scenarios"
 #: Placements of a stage-3 copy: on a sensor that has never seen its kind, or on one that has.
 PLACEMENTS = ("different", "same")
 _OUTCOMES = ("turn", "none")
