@@ -22,8 +22,8 @@ from types import FrameType
 from typing import TYPE_CHECKING, TextIO
 
 if TYPE_CHECKING:
+    from bridge.emulator.hc11 import Hc11Backend
     from bridge.emulator.transport import End
-    from bridge.hc11.backend import Hc11Backend
     from sims.world import LightWorld
 
 __all__ = ["configure", "run"]
@@ -149,6 +149,6 @@ def _open(args: argparse.Namespace, address: tuple[str, int] | None) -> tuple[En
 
 def _hc11_backend(world: LightWorld) -> Hc11Backend:
     """The firmware on the emulated 68HC11 board (imported only for ``--hc11``)."""
-    from bridge.hc11.backend import Hc11Backend
+    from bridge.emulator.hc11 import Hc11Backend
 
     return Hc11Backend(world)

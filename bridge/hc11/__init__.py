@@ -1,8 +1,9 @@
 """An emulated 68HC11 board: the ``m68hc11`` CPU core with our own peripherals, running the firmware image.
 
 :class:`Board` is the chip (:mod:`.board`: reset, interrupts, the WAI idle skip, one peripheral per
-module); :class:`Hc11Robot` is the board as a robot on a serial line; :mod:`.backend` puts it behind
-``neotaxis emulate --hc11`` in the simulated light world.
+module); :class:`Hc11Robot` is the board as a robot on a serial line. The board model stands alone: it
+imports neither torch nor :mod:`sims`; :mod:`bridge.emulator.hc11` puts it behind ``neotaxis emulate --hc11``
+in the simulated light world.
 
 >>> robot = Hc11Robot()
 >>> robot.run_until(0.02)

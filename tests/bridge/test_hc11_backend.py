@@ -6,8 +6,8 @@ import pytest
 import torch
 
 from bridge.emulator.backend import RobotBackend
+from bridge.emulator.hc11 import MAX_ADVANCE_S, Hc11Backend
 from bridge.emulator.simulated import SimulatedRobot, experiment_world
-from bridge.hc11.backend import MAX_ADVANCE_S, Hc11Backend
 from bridge.protocol import Direction, FrameDecoder, Sensors, Wheels, encode_frame
 
 

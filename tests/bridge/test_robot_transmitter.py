@@ -11,9 +11,9 @@ import itertools
 from collections.abc import Callable
 
 from bridge.emulator.backend import RobotBackend
+from bridge.emulator.hc11 import Hc11Backend
 from bridge.emulator.pacing import Pacer
 from bridge.emulator.simulated import SimulatedRobot, experiment_world
-from bridge.hc11.backend import Hc11Backend
 from bridge.protocol import (
     Config,
     ConfigAck,
