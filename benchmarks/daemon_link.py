@@ -35,7 +35,6 @@ from pathlib import Path
 import torch
 
 from benchmarks.timing import median_seconds
-from bridge.config import Config, with_overrides
 from bridge.daemon import Daemon, build_agent, open_robot
 from bridge.protocol.codec import encode_frame, wire_time
 from bridge.protocol.host_link import HostLink, Sample
@@ -43,6 +42,7 @@ from bridge.protocol.messages import Hello, Sensors, Wheels
 from bridge.serial_robot import wheel_command
 from bridge.telemetry import TelemetryLog, read_records
 from neotorch.robot import SensorFrame
+from sims.settings import Settings, with_values
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -63,7 +63,7 @@ def link_ratio(speed: float, seconds: float, network: str) -> tuple[int, int, fl
             port = process.stdout.readline().strip() if ready else ""
             if not port:
                 raise RuntimeError("the emulated robot did not start")
-            config = with_overrides(Config(), port=port, network=network)
+            config = with_values(Settings(), {"daemon.port": port, "system.network": network})
             robot = open_robot(config)
             handled: list[int] = []
             with log.open("w", encoding="utf-8") as file:
@@ -89,7 +89,7 @@ def link_ratio(speed: float, seconds: float, network: str) -> tuple[int, int, fl
 
 def processing_per_frame(network: str, frames: int = 1200) -> tuple[float, int]:
     """Median seconds of one daemon cycle without the port, and the sensor frame's size on the wire."""
-    config = with_overrides(Config(), network=network)
+    config = with_values(Settings(), {"system.network": network})
     bearings = torch.tensor([0.0, 90.0, 180.0, 270.0], dtype=torch.float64).deg2rad()
     agent = build_agent(config, 4, bearings)
     link = HostLink(baudrate=BAUD)

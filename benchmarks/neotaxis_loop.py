@@ -22,7 +22,7 @@ from benchmarks.report import Result
 from neotorch.agent import Agent
 from neotorch.neotaxis import Neotaxis
 from sims import SimRobot
-from sims.experiments.runner import settings
+from sims.experiments.runner import for_batch, profile
 from sims.scenario import load_scenario
 
 
@@ -33,7 +33,7 @@ def loop_seconds(batch: int, frames: int, warmup: int = 20) -> tuple[float, floa
     seeds = list(range(batch))
     world = scenario.make_world([variants[b % len(variants)].lights for b in seeds], seeds)
     robot = SimRobot(world)
-    config = settings("default", "som", True)
+    config = for_batch(profile("default"), "som", True)
     system = Neotaxis(robot.batch_size, robot.sensors, config.system, seeds=seeds)
     agent = Agent(system, robot.sensor_bearings,
                   replace(config.agent, turn_rate_dps=math.degrees(robot.turn_rate)))  # fmt: skip

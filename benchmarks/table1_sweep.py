@@ -16,6 +16,7 @@ from collections.abc import Sequence
 import torch
 
 from sims.experiments.cli import TABLE_NETWORKS
+from sims.experiments.runner import profile
 from sims.experiments.table1 import run_table1
 from sims.scenario import load_scenario
 
@@ -29,7 +30,7 @@ def main(argv: Sequence[str]) -> None:
     torch.set_num_threads(args.threads)
     scenario = load_scenario()
     start = time.perf_counter()
-    rows = run_table1(scenario, list(TABLE_NETWORKS), ["on", "off"], args.seeds, profile=args.profile)
+    rows = run_table1(scenario, list(TABLE_NETWORKS), ["on", "off"], args.seeds, settings=profile(args.profile))
     wall = time.perf_counter() - start
     robots = len(scenario.variants()) * args.seeds
     batches = 2 * len(TABLE_NETWORKS)

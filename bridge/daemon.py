@@ -3,7 +3,8 @@
 ::
 
     neotaxis run --port URL [--network som|tkm|kmeans|ng] [--forgetting on|off] [--config FILE.toml]
-                 [--log FILE.jsonl] [--checkpoint FILE] [--checkpoint-every SECONDS] [--steps N]
+                 [--set KEY=VALUE ...] [--log FILE.jsonl] [--checkpoint FILE] [--checkpoint-every SECONDS]
+                 [--steps N]
 
 One cycle per sensor frame, at the robot's own sensor rate (the robot samples on its timer; the
 daemon waits for each frame): the frame goes to the agent (:class:`neotorch.agent.Agent`), its wheel
@@ -20,8 +21,9 @@ An existing checkpoint is resumed on start; one that cannot be used stops the da
 (it is never overwritten).
 
 It runs until SIGINT or SIGTERM (or ``--steps N`` cycles), then sends ``STOP``, writes the final
-checkpoint and the last counters, closes the log and exits 0. Settings come from ``--config``
-(:mod:`bridge.config`); the flags override the file. Exit codes: 0 done, 1 the robot could not be
+checkpoint and the last counters, closes the log and exits 0. Settings come from ``--config`` and
+``--set`` (:mod:`sims.settings`); the flags are shorthands for keys (``--port`` is ``daemon.port``,
+``--network`` is ``system.network``...) and override both. Exit codes: 0 done, 1 the robot could not be
 reached, 2 bad settings, configuration or checkpoint.
 """
 
@@ -41,24 +43,25 @@ from typing import Any, TextIO
 import torch
 
 from bridge.checkpoint import CheckpointError, CheckpointWriter, load_checkpoint, restore, snapshot
-from bridge.config import (
-    DEFAULT_NETWORK,
-    NETWORK_ALIASES,
-    Config,
-    ConfigError,
-    build_system,
-    load_config,
-    with_overrides,
-)
 from bridge.protocol.host_link import Handshake, LinkChange, RequestFailed, RobotReset, Sample
 from bridge.serial_robot import Reconnect, RobotEvent, SerialRobot
 from bridge.telemetry import StatusLine, TelemetryLog, open_log
 from neotorch.agent import DWELL, HOLD, READY, TURN, Agent, AgentStep
+from neotorch.neotaxis import Neotaxis, NeotaxisConfig
+from sims.settings import (
+    DEFAULT_NETWORK,
+    Settings,
+    SettingsError,
+    add_settings_flags,
+    network_choices,
+    read_settings,
+)
 
 __all__ = [
     "Daemon",
     "Shutdown",
     "build_agent",
+    "build_system",
     "check_distinct_files",
     "check_in_a_folder",
     "configure",
@@ -102,10 +105,10 @@ def check_distinct_files(**files: str | Path | None) -> None:
     >>> check_distinct_files(log="run.jsonl", checkpoint="./run.jsonl", config=None)
     Traceback (most recent call last):
     ...
-    bridge.config.ConfigError: the log and the checkpoint are one file ('./run.jsonl'): give each a file of its own
+    sims.settings.SettingsError: the log and the checkpoint are one file ('./run.jsonl'): give each a file of its own
 
     Raises:
-        ConfigError: two of them are the same file (the log's lines would go into the checkpoint, or
+        SettingsError: two of them are the same file (the log's lines would go into the checkpoint, or
             the emulator's record and the log into one file).
     """
     seen: dict[Path, str] = {}
@@ -114,7 +117,7 @@ def check_distinct_files(**files: str | Path | None) -> None:
             continue
         same = seen.setdefault(Path(path).resolve(), what)
         if same != what:
-            raise ConfigError(f"the {same} and the {what} are one file ({str(path)!r}): give each a file of its own")
+            raise SettingsError("", f"the {same} and the {what} are one file ({str(path)!r}): give each a file of its own")
 
 
 def check_in_a_folder(what: str, path: str | Path | None) -> None:
@@ -123,25 +126,48 @@ def check_in_a_folder(what: str, path: str | Path | None) -> None:
     >>> check_in_a_folder("--log", "/no/such/folder/log.jsonl")
     Traceback (most recent call last):
     ...
-    bridge.config.ConfigError: --log '/no/such/folder/log.jsonl': expected in a folder, there is no '/no/such/folder'
+    sims.settings.SettingsError: --log '/no/such/folder/log.jsonl': expected in a folder, there is no '/no/such/folder'
     """
     if path is not None and not Path(path).parent.is_dir():
-        raise ConfigError(f"{what} {str(path)!r}: expected in a folder, there is no {str(Path(path).parent)!r}")
+        raise SettingsError("", f"{what} {str(path)!r}: expected in a folder, there is no {str(Path(path).parent)!r}")
 
 
-def build_agent(config: Config, sensors: int, sensor_bearings: torch.Tensor) -> Agent:
+def build_system(settings: NeotaxisConfig, sensors: int, seed: int) -> Neotaxis:
+    """The neotaxis system of the ``[system]`` settings for one robot with ``sensors`` sensors, filters
+    drawn from ``seed``.
+
+    Raises:
+        SettingsError: the filters refuse a setting, or cannot be built at this size (``units = 10**12``).
+
+    >>> build_system(NeotaxisConfig(network="kmeans"), 4, seed=0).sensors
+    4
+    >>> build_system(NeotaxisConfig(network="kmeans", units=10**12), 4, seed=0)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    sims.settings.SettingsError: system: the filters cannot be built with these settings (...)
+    """
+    generator = torch.Generator().manual_seed(seed)
+    try:
+        return Neotaxis(1, sensors, settings, generator=generator)
+    except ValueError as error:
+        raise SettingsError("system", str(error)) from error
+    except RuntimeError as error:  # a size torch cannot allocate (units = 10**12)
+        raise SettingsError("system", f"the filters cannot be built with these settings ({error})") from error
+
+
+def build_agent(config: Settings, sensors: int, sensor_bearings: torch.Tensor) -> Agent:
     """The agent of ``config`` for one robot with ``sensors`` sensors, filters drawn from ``daemon.seed``.
 
     Raises:
-        ConfigError: the filters refuse a ``[system]`` setting.
+        SettingsError: the filters refuse a ``[system]`` setting.
     """
     return Agent(build_system(config.system, sensors, config.daemon.seed), sensor_bearings, config.agent)
 
 
-def open_robot(config: Config) -> SerialRobot:
+def open_robot(config: Settings) -> SerialRobot:
     """The serial robot at ``daemon.port`` with the ``[link]`` settings (waits for its handshake)."""
     if not config.daemon.port:
-        raise ConfigError("no port: give --port URL or daemon.port in the configuration file")
+        raise SettingsError("", "no port: give --port URL or daemon.port in the configuration file")
     link = config.link
     return SerialRobot(
         config.daemon.port,
@@ -345,9 +371,9 @@ class Daemon:
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the flags of ``neotaxis run``."""
-    add_agent_flags(parser, default_network=None)
+    add_agent_flags(parser)
+    add_settings_flags(parser)
     parser.add_argument("--port", metavar="URL", help="the robot's serial port: a device, a pty, socket://HOST:PORT")
-    parser.add_argument("--config", type=Path, metavar="FILE.toml", help="configuration file (see bridge.config)")
     parser.add_argument("--log", metavar="FILE.jsonl", help="telemetry, one JSON object per line")
     parser.add_argument("--checkpoint", metavar="FILE", help="learned state: resumed on start, written periodically")
     parser.add_argument(
@@ -356,47 +382,46 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=int, metavar="N", help="stop after N cycles (default: run until a signal)")
 
 
-def add_agent_flags(parser: argparse.ArgumentParser, default_network: str | None) -> None:
-    """``--network`` and ``--forgetting`` (shared by ``run``, ``replay`` and ``demo``)."""
-    from neotorch.neotaxis import NETWORKS, network
-
-    network("som")  # fills the registry
+def add_agent_flags(parser: argparse.ArgumentParser) -> None:
+    """``--network`` and ``--forgetting`` (shared by ``run``, ``replay`` and ``demo``): ``system.network``
+    and ``system.forgetting``."""
     parser.add_argument(
         "--network",
-        choices=[*NETWORKS, *NETWORK_ALIASES],
-        default=default_network,
-        help=f"clustering network (ng: the Neural Gas; default {DEFAULT_NETWORK})",
+        choices=network_choices(),
+        help=f"clustering network, system.network (ng: the Neural Gas; default {DEFAULT_NETWORK})",
     )
     parser.add_argument(
-        "--forgetting", choices=("on", "off"), default=None, help="habituated synapses recover (default on)"
+        "--forgetting", choices=("on", "off"), help="habituated synapses recover, system.forgetting (default on)"
     )
 
 
-def settings_from(args: argparse.Namespace, **daemon: Any) -> Config:
-    """The configuration of ``--config`` (or the defaults) with ``--network``, ``--forgetting`` and ``daemon`` applied."""
-    config = load_config(args.config) if getattr(args, "config", None) is not None else Config()
+def agent_flags(args: argparse.Namespace) -> dict[str, tuple[str, Any]]:
+    """The keys that :func:`add_agent_flags`' flags set, for :func:`sims.settings.read_settings`."""
     forgetting = None if args.forgetting is None else args.forgetting == "on"
-    return with_overrides(config, network=args.network, forgetting=forgetting, **daemon)
+    return {"system.network": ("--network", args.network), "system.forgetting": ("--forgetting", forgetting)}
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the daemon until a signal or ``--steps``."""
     try:
         if args.steps is not None and args.steps < 1:
-            raise ConfigError(f"--steps: expected a positive number of cycles, got {args.steps}")
-        config = settings_from(
-            args, port=args.port, log=args.log, checkpoint=args.checkpoint, checkpoint_every=args.checkpoint_every
-        )
+            raise SettingsError("--steps", f"expected a positive number of cycles, got {args.steps}")
+        flags = {
+            **agent_flags(args),
+            "daemon.port": ("--port", args.port),
+            "daemon.log": ("--log", args.log),
+            "daemon.checkpoint": ("--checkpoint", args.checkpoint),
+            "daemon.checkpoint_every": ("--checkpoint-every", args.checkpoint_every),
+        }
+        config = read_settings(args, Settings(), flags=flags).settings
         if not config.daemon.port:
-            raise ConfigError("no port: give --port URL or daemon.port in the configuration file")
-        check_distinct_files(
-            configuration=getattr(args, "config", None), log=config.daemon.log, checkpoint=config.daemon.checkpoint
-        )
+            raise SettingsError("", "no port: give --port URL or daemon.port in the configuration file")
+        check_distinct_files(configuration=args.config, log=config.daemon.log, checkpoint=config.daemon.checkpoint)
         checkpoint = None
         if config.daemon.checkpoint is not None and Path(config.daemon.checkpoint).exists():
             checkpoint = load_checkpoint(config.daemon.checkpoint)
         check_in_a_folder("checkpoint", config.daemon.checkpoint)  # (or every checkpoint, the last too, is lost)
-    except (ConfigError, CheckpointError) as error:
+    except (SettingsError, CheckpointError) as error:
         print(f"neotaxis run: {error}", file=sys.stderr)
         return 2
     with shutdown_on_signals():
@@ -406,7 +431,7 @@ def run(args: argparse.Namespace) -> int:
             return 0  # a signal before the robot was open: nothing to stop or save
 
 
-def _serve(config: Config, checkpoint: dict[str, Any] | None, steps: int | None) -> int:
+def _serve(config: Settings, checkpoint: dict[str, Any] | None, steps: int | None) -> int:
     from bridge.serial_port import Disconnected
 
     try:
@@ -418,9 +443,10 @@ def _serve(config: Config, checkpoint: dict[str, Any] | None, steps: int | None)
     try:
         hello = robot.link.hello
         if hello is not None and not config.link.down_after_s * 1000 > hello.sample_period_ms:
-            raise ConfigError(
-                f"link.down_after_s: expected more than the robot's sample period ({hello.sample_period_ms} ms), "
-                f"got {config.link.down_after_s:g} s: the link would go down and be reopened between any two frames"
+            raise SettingsError(
+                "link.down_after_s",
+                f"expected more than the robot's sample period ({hello.sample_period_ms} ms), got "
+                f"{config.link.down_after_s:g} s: the link would go down and be reopened between any two frames",
             )
         agent = build_agent(config, robot.sensors, robot.sensor_bearings)
         if checkpoint is not None:

@@ -3,37 +3,51 @@
 ::
 
     neotaxis demo [--json] [--speed N] [--network som|tkm|kmeans|ng] [--forgetting on|off]
-                  [--scenario FILE] [--seed N] [--hc11]
+                  [--scenario FILE] [--config FILE.toml] [--set KEY=VALUE ...] [--seed N]
+                  [--log FILE.jsonl] [--record FILE.jsonl] [--hc11]
 
 With ``--hc11`` the robot is the 68HC11 firmware on the emulated board (``neotaxis emulate --hc11``)
 at ``--speed`` :data:`HC11_SPEED` by default, and stderr also gets the line
 ``firmware sha256=<hex> instructions=<n> cycles=<n>``: the SHA-256 of the image's data bytes in address
-order, and the instructions and E-clock cycles the emulated chip executed.
+order, and the instructions and E-clock cycles the emulated chip executed (from the emulator's
+``--report``).
 
-1. Starts the emulated robot as a process of its own (``neotaxis emulate --pty --record ...``) in
-   Experiment 1's light world, robot time running ``--speed`` times the wall clock (default
-   :data:`DEFAULT_SPEED`: the 43 s of the experiment take about 22 s, the whole demo about 30 s).
-   Faster clocks work too, but the host's delays grow with them in robot time: a wheel command
-   that leaves late makes an open-loop turn long or short, so on a busy machine turns land less
-   well above about 4.
+The demo orchestrates; the emulator lays the world out:
+
+1. Starts the emulated robot as a process of its own (``neotaxis emulate --pty --layout chain --record
+   ... --report ...``) in Experiment 1's light world, robot time running ``--speed`` times the wall
+   clock (default :data:`DEFAULT_SPEED`: the 43 s of the experiment take about 22 s, the whole demo about
+   30 s). Faster clocks work too, but the host's delays grow with them in robot time: a wheel command
+   that leaves late makes an open-loop turn long or short, so on a busy machine turns land less well
+   above about 4.
 2. Runs the daemon's loop (:class:`bridge.daemon.Daemon`) against it through the real serial path
    (a pseudo-terminal, protocol v1 at 9600 baud in robot time) until the experiment's end. The
-   agent's turning rate is the emulated robot's (from the scenario's wheel base and top speed).
-3. Scores each stage with the experiments' rule (:func:`sims.experiments.scoring.observe`) from the
+   agent's turning rate is the emulated robot's (from the scenario's wheel base and top speed) unless
+   the settings give ``agent.turn_rate_dps``.
+3. Scores each stage with the experiments' rule (:mod:`sims.experiments.scoring`) from the
    EMULATOR's recorded true heading, not from what the daemon believes: the stage's first
    comparator-driven turn that starts within ``timing.window`` of its event is a ``turn`` if it ends
    within ``timing.tolerance_deg`` of the light switched at that event, ``other`` if it ends anywhere
    else, and without one the stage is ``none``.
 
-The lights' timing: the lead-in is moved half a sample period off the robot's sampling grid
-(:func:`demo_scenario`), so that no flash edge coincides with a sample.
+The lights' layout is the emulator's ``--layout chain`` (:func:`sims.scenario.fixed_lights`): the
+emulated world keeps each light where it is put (it does not move lights with the robot, as the
+simulator's Table 1 runs do), so each light switched on stands ``relative_deg`` further round from the
+light before it, as a lab would lay Experiment 1 out. With the shipped scenario that is A at 90
+degrees, B at 180 and C at 270: a robot that faced each light in turn meets the next one on its left
+sensor, as in the paper. Light bearings for scoring are taken from the origin (turns are made in place).
 
-The lights' layout. The emulated world keeps each light where the scenario puts it (it does not move
-lights with the robot, as the simulator's Table 1 runs do), so the demo lays Experiment 1 out as a
-lab would: each light switched on stands ``relative_deg`` further round from the light before it
-(the first from the robot's starting heading). With the shipped scenario that is A at 90 degrees, B at
-180 and C at 270: a robot that faced each light in turn meets the next one on its left sensor, as in
-the paper. Light bearings for scoring are taken from the origin (turns are made in place).
+The lights' timing: the lead-in is moved half a sample period off the robot's sampling grid
+(:func:`off_the_grid`, handed to the emulator as ``--set timing.lead_in=...``), so that no flash edge
+coincides with a sample.
+
+Settings (:mod:`sims.settings`): ``--config`` and ``--set`` as for ``neotaxis run``; scenario keys
+(``--set world.noise_lsb=2``) go to the emulator's world and to the scoring alike. ``--network``,
+``--forgetting`` and ``--seed`` are ``system.network``, ``system.forgetting`` and ``daemon.seed``
+(the seed of the filters and of the emulated world's noise); ``--log`` is the daemon's telemetry
+(``daemon.log``). The demo's robot is its own emulator and it keeps no checkpoint, so ``daemon.port``,
+``daemon.baudrate``, ``daemon.checkpoint`` and ``daemon.checkpoint_every``, when given, are named on
+stderr as not used.
 
 Output: a table on stderr, one row per stage (expected action, observed action, heading change,
 frames received) and a summary line; with ``--json`` stdout holds only JSON: a list, one object per
@@ -51,7 +65,6 @@ import argparse
 import json
 import math
 import os
-import re
 import select
 import subprocess
 import sys
@@ -59,21 +72,23 @@ import tempfile
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import IO, Any, TextIO
+
+from neotorch.angles import wrap_angle
+from sims.settings import Assignment, Settings
 
 __all__ = [
     "DEFAULT_SPEED",
     "StageResult",
     "configure",
-    "demo_scenario",
+    "emulator_report",
+    "off_the_grid",
     "run",
     "run_demo",
-    "scenario_number",
     "score",
-    "to_toml",
-    "wrap_deg",
+    "settled_headings",
 ]
 
 #: Robot seconds per wall-clock second by default: Experiment 1's 43 s take about 22 s.
@@ -82,7 +97,8 @@ DEFAULT_SPEED = 2.0
 HC11_SPEED = 1.0
 #: How long the emulated robot may take to start and print its port.
 START_TIMEOUT_S = 60.0
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+#: The daemon's settings the demo has no use for: its robot is its own emulator, and it keeps no checkpoint.
+UNUSED = ("daemon.port", "daemon.baudrate", "daemon.checkpoint", "daemon.checkpoint_every")
 
 
 @dataclass(frozen=True)
@@ -97,127 +113,18 @@ class StageResult:
     frames_received: int
 
 
-def wrap_deg(angle: float) -> float:
-    """``angle`` degrees wrapped into ``(-180, 180]``.
+def off_the_grid(lead_in: float, sample_period: float) -> float:
+    """``lead_in`` moved to half a sample period after a sampling instant (3.0 s becomes 3.025 s at 20 Hz).
 
-    >>> wrap_deg(270.0), wrap_deg(-180.0), wrap_deg(45.5)
-    (-90.0, 180.0, 45.5)
+    The lights' switch-ons and flash edges then fall between the robot's samples, never on them: a
+    flash edge at a sampling instant is decided by rounding (see :mod:`sims.lights`), and the emulated
+    robot's clock rounds differently from sample to sample, which would make a regular flash look
+    irregular.
+
+    >>> off_the_grid(3.0, 0.05), off_the_grid(3.025, 0.05), off_the_grid(3.04, 0.05)
+    (3.025, 3.025, 3.025)
     """
-    wrapped = math.remainder(angle, 360.0)
-    return 180.0 if wrapped == -180.0 else wrapped
-
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int | float):
-        if not math.isfinite(value):
-            raise ValueError(f"to_toml: cannot write {value!r}")
-        return repr(value)
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(item) for item in value) + "]"
-    if isinstance(value, dict):
-        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
-    raise ValueError(f"to_toml: cannot write a {type(value).__name__}")
-
-
-def _toml_key(key: str) -> str:
-    return key if _BARE_KEY.match(key) else json.dumps(key)
-
-
-def to_toml(data: dict[str, Any]) -> str:
-    """A TOML document for ``data``: tables of values, arrays of tables, nested values inline.
-
-    >>> import tomllib
-    >>> data = {"world": {"noise_lsb": 1.0, "name": "lab"}, "experiment": [{"number": 1, "stages": [{"a": 2}]}]}
-    >>> text = to_toml(data)
-    >>> print(text)
-    [world]
-    noise_lsb = 1.0
-    name = "lab"
-    <BLANKLINE>
-    [[experiment]]
-    number = 1
-    stages = [{ a = 2 }]
-    <BLANKLINE>
-    >>> tomllib.loads(text) == data
-    True
-    """
-    blocks = []
-    for name, value in data.items():
-        if isinstance(value, dict):
-            tables = [(f"[{_toml_key(name)}]", value)]
-        elif isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
-            tables = [(f"[[{_toml_key(name)}]]", v) for v in value]
-        else:
-            raise ValueError(f"to_toml: top-level {name!r} must be a table or an array of tables")
-        for header, table in tables:
-            lines = [header] + [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in table.items()]
-            blocks.append("\n".join(lines) + "\n")
-    return "\n".join(blocks)
-
-
-def scenario_number(table: dict[str, Any], name: str, key: str) -> float:
-    """The number at ``key`` of the scenario's table ``[name]``, or a ValueError naming both.
-
-    >>> scenario_number({"window": "4 s"}, "timing", "window")
-    Traceback (most recent call last):
-    ...
-    ValueError: scenario [timing] window: expected a finite number, got '4 s'
-    """
-    value = table.get(key)
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ValueError(f"scenario [{name}] {key}: expected a finite number, got {value!r}")
-    return float(value)
-
-
-def demo_scenario(data: dict[str, Any], experiment: int = 1) -> dict[str, Any]:
-    """The scenario data with ``experiment`` only and its lights laid out as the demo's world holds them.
-
-    Each light switched on stands ``relative_deg`` further round from the light switched on before
-    it (the first from the starting heading); see the module docstring. The lead-in is moved to half
-    a sample period after a sampling instant (3.0 s becomes 3.025 s at 20 Hz), so that the lights'
-    switch-ons and flash edges fall between the robot's samples, never on them: a flash edge at a
-    sampling instant is decided by rounding (see :mod:`sims.lights`), and the emulated robot's clock
-    rounds differently from sample to sample, which would make a regular flash look irregular.
-
-    >>> stages = [{"light": "A", "relative_deg": 90.0}, {"light": "B", "relative_deg": 90.0},
-    ...           {"light": "A", "switch": "off"}]
-    >>> data = {"world": {"sample_period": 0.05}, "timing": {"lead_in": 3.0}, "experiment": [{"number": 1, "stages": stages}]}
-    >>> out = demo_scenario(data)
-    >>> [stage.get("relative_deg") for stage in out["experiment"][0]["stages"]], out["timing"]["lead_in"]
-    ([90.0, 180.0, None], 3.025)
-
-    Raises:
-        ValueError: the scenario has no such experiment, or a light's ``relative_deg`` is not one number.
-    """
-    chosen = [e for e in data.get("experiment", []) if e.get("number") == experiment]
-    if not chosen:
-        numbers = [e.get("number") for e in data.get("experiment", [])]
-        raise ValueError(f"the scenario has no experiment {experiment}; it has {numbers}")
-    stages = []
-    bearing = 0.0
-    for k, stage in enumerate(chosen[0]["stages"]):
-        stage = dict(stage)
-        if stage.get("switch", "on") == "on":
-            relative = stage.get("relative_deg")
-            if isinstance(relative, bool) or not isinstance(relative, int | float):
-                raise ValueError(
-                    f"experiment {experiment} stage {k + 1}: the demo needs relative_deg as one number, got {relative!r}"
-                )
-            bearing = wrap_deg(bearing + float(relative))
-            stage["relative_deg"] = bearing
-        stages.append(stage)
-    timing = dict(data.get("timing", {}))
-    world = data.get("world", {})
-    period = scenario_number(world, "world", "sample_period") if "sample_period" in world else 0.0
-    if period > 0 and "lead_in" in timing:
-        lead_in = scenario_number(timing, "timing", "lead_in")
-        timing["lead_in"] = round((math.floor(lead_in / period + 1e-9) + 0.5) * period, 9)
-    rest = {k: v for k, v in data.items() if k not in ("experiment", "timing")}
-    return {**rest, "timing": timing, "experiment": [{**chosen[0], "stages": stages}]}
+    return round((math.floor(lead_in / sample_period + 1e-9) + 0.5) * sample_period, 9)
 
 
 def settled_headings(records: Sequence[dict[str, Any]]) -> dict[int, float]:
@@ -250,7 +157,7 @@ def score(
     tolerance_deg: float,
     end_ms: int,
 ) -> list[StageResult]:
-    """Score every stage from the daemon's turns and the emulator's true headings.
+    """Score every stage from the daemon's turns and the emulator's true headings, by the experiments' rule.
 
     Args:
         stages: the variant's :class:`~sims.scenario.Stage` s.
@@ -268,7 +175,7 @@ def score(
     """
     import torch
 
-    from sims.experiments.scoring import observe, turns_of
+    from sims.experiments.scoring import first_turn, observe, turns_of
 
     known = [f for f in frames if f[0] in headings]
     time_s = torch.tensor([[ms / 1000] for ms, _, _ in known], dtype=torch.float64).reshape(-1, 1)
@@ -276,17 +183,17 @@ def score(
     done = torch.tensor([[d] for _, _, d in known], dtype=torch.bool).reshape(-1, 1)
     heading = torch.tensor([headings[ms] for ms, _, _ in known], dtype=torch.float64)
     bearings = torch.tensor(list(light_bearings_deg), dtype=torch.float64)
-    offsets = torch.deg2rad((bearings[None, :] - heading[:, None] + 180.0) % 360.0 - 180.0).unsqueeze(1)
+    offsets = torch.deg2rad(wrap_angle(bearings[None, :] - heading[:, None], 360.0)).unsqueeze(1)
     turns = turns_of(time_s, started, done, offsets)[0] if known else []
     heading_at = {round(ms / 1000, 6): headings[ms] for ms, _, _ in known}
     results = []
     for k, stage in enumerate(stages):
         stop_s = stages[k + 1].time if k + 1 < len(stages) else end_ms / 1000
         observed = observe(turns, event=stage.time, window=window, light=stage.light, tolerance_deg=tolerance_deg)
-        first = next((t for t in sorted(turns, key=lambda t: t.start) if stage.time <= t.start < stage.time + window), None)
+        first = first_turn(turns, event=stage.time, window=window)
         change = None
         if first is not None:
-            change = round(wrap_deg(heading_at[round(first.end, 6)] - heading_at[round(first.start, 6)]), 2)
+            change = round(wrap_angle(heading_at[round(first.end, 6)] - heading_at[round(first.start, 6)], 360.0), 2)
         received = sum(1 for ms, _, _ in frames if stage.time <= ms / 1000 < stop_s)
         expected = stage.expected["on" if forgetting else "off"]
         results.append(StageResult(stage.number, stage.name, expected, observed, change, received))
@@ -295,10 +202,11 @@ def score(
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the flags of ``neotaxis demo``."""
-    from bridge.config import DEFAULT_NETWORK
     from bridge.daemon import add_agent_flags
+    from sims.settings import add_settings_flags
 
-    add_agent_flags(parser, default_network=DEFAULT_NETWORK)
+    add_agent_flags(parser)
+    add_settings_flags(parser, scenario=True)
     parser.add_argument("--json", action="store_true", help="print only JSON on stdout (the table goes to stderr)")
     parser.add_argument(
         "--speed",
@@ -307,8 +215,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help=f"robot seconds per wall-clock second (default {DEFAULT_SPEED:g}; {HC11_SPEED:g} with --hc11)",
     )
     parser.add_argument("--scenario", type=Path, metavar="FILE", help="scenario TOML (default: sims/scenarios/table1.toml)")
-    parser.add_argument("--seed", type=int, default=0, help="seeds the emulated world's noise and the filters (0)")
-    parser.add_argument("--log", type=Path, metavar="FILE.jsonl", help="also keep the daemon's telemetry")
+    parser.add_argument("--seed", type=int, help="seeds the emulated world's noise and the filters, daemon.seed (0)")
+    parser.add_argument("--log", type=Path, metavar="FILE.jsonl", help="also keep the daemon's telemetry, daemon.log")
     parser.add_argument("--record", type=Path, metavar="FILE.jsonl", help="also keep the emulator's ground truth")
     parser.add_argument(
         "--hc11", action="store_true", help="the robot is the 68HC11 firmware on the emulated board (emulate --hc11)"
@@ -346,67 +254,68 @@ def _stop(process: subprocess.Popen[str]) -> None:
 
 
 def run_demo(
+    settings: Settings,
     *,
-    network: str,
-    forgetting: bool,
     speed: float,
-    seed: int,
     scenario: Path | None,
+    overrides: Sequence[Assignment] = (),
     progress: IO[str],
-    log: Path | None = None,
     record: Path | None = None,
     hc11: bool = False,
+    turn_rate_given: bool = False,
 ) -> list[StageResult]:
-    """Run the demo (see the module docstring) and return its stages; ``progress`` gets what happens."""
-    from dataclasses import replace
+    """Run the demo (see the module docstring) and return its stages; ``progress`` gets what happens.
 
-    from bridge.config import Config, with_overrides
+    Args:
+        settings: the daemon's (``daemon.seed`` seeds the filters and the emulated world; ``daemon.log``
+            keeps the telemetry).
+        scenario, overrides: the scenario file (``None``: the shipped one) and its ``--set`` values.
+        turn_rate_given: ``settings.agent.turn_rate_dps`` was given; otherwise the emulated robot's is used.
+    """
     from bridge.daemon import Daemon, build_agent, open_robot
+    from bridge.emulator.hc11 import firmware_line
     from bridge.telemetry import TelemetryLog, read_records
     from sims.drive import DifferentialDrive
-    from sims.scenario import Scenario, load_scenario
+    from sims.scenario import fixed_lights, load_scenario
+    from sims.settings import assignment
 
-    loaded = load_scenario(scenario)
-    data = demo_scenario(loaded.data)
-    layout = Scenario(data, loaded.source)
-    variant = layout.variants()[0]
-    world, timing = layout.world, layout.timing
-    drive = DifferentialDrive(
-        wheel_base=scenario_number(world, "world", "wheel_base"), max_speed=scenario_number(world, "world", "max_speed")
-    )
-    window = scenario_number(timing, "timing", "window")  # read now: a bad one is refused before the run
-    tolerance_deg = scenario_number(timing, "timing", "tolerance_deg")
-    config = with_overrides(Config(), network=network, forgetting=forgetting)
-    config = replace(
-        config,
-        daemon=replace(config.daemon, seed=seed),
-        agent=replace(config.agent, turn_rate_dps=math.degrees(drive.nominal_turn_rate) * config.agent.turn_speed),
-    )
+    loaded = load_scenario(scenario, overrides)
+    lead_in = off_the_grid(float(loaded.timing["lead_in"]), float(loaded.world["sample_period"]))
+    overrides = [*overrides, assignment(f"timing.lead_in={lead_in!r}")]
+    variant = next(v for v in load_scenario(scenario, overrides).variants() if v.experiment == 1)
+    world, timing = loaded.world, loaded.timing
+    if not turn_rate_given:
+        drive = DifferentialDrive(wheel_base=world["wheel_base"], max_speed=world["max_speed"])
+        turn_rate_dps = math.degrees(drive.nominal_turn_rate) * settings.agent.turn_speed
+        settings = replace(settings, agent=replace(settings.agent, turn_rate_dps=turn_rate_dps))
+    seed = settings.daemon.seed
     frames: list[tuple[int, bool, bool]] = []
     with tempfile.TemporaryDirectory(prefix="neotaxis-demo-") as folder:
-        scenario_file = Path(folder) / "experiment1.toml"
-        scenario_file.write_text(to_toml(data), encoding="utf-8")
         record = record or Path(folder) / "emulator.jsonl"
+        report = Path(folder) / "emulator.json"
         command = [
-            sys.executable, "-m", "bridge", "emulate", "--pty", "--scenario", str(scenario_file),
-            "--record", str(record), "--speed", f"{speed:g}", "--seed", str(seed),
-        ] + (["--hc11"] if hc11 else [])  # fmt: skip
+            sys.executable, "-m", "bridge", "emulate", "--pty", "--layout", "chain", "--experiment", "1",
+            "--record", str(record), "--report", str(report), "--speed", f"{speed:g}", "--seed", str(seed),
+        ] + (["--scenario", str(scenario)] if scenario is not None else [])  # fmt: skip
+        command += [part for one in overrides for part in ("--set", one.text)] + (["--hc11"] if hc11 else [])
         root = str(Path(__file__).resolve().parent.parent)
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
         print(f"neotaxis demo: starting the emulated robot ({' '.join(command[1:])})", file=progress)
         errors_file = Path(folder) / "emulator.stderr"
-        with errors_file.open("w") as errors, _maybe_open(log) as log_file:
+        log = settings.daemon.log
+        with errors_file.open("w") as errors, _maybe_open(Path(log) if log is not None else None) as log_file:
             process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=errors, text=True, env=env)
             try:
                 port = _first_line(process, START_TIMEOUT_S, errors_file)
-                config = with_overrides(config, port=port)
-                robot = open_robot(config)
+                settings = replace(settings, daemon=replace(settings.daemon, port=port))
+                robot = open_robot(settings)
                 print(
-                    f"neotaxis demo: robot on {port}; network {config.system.network}, forgetting "
-                    f"{'on' if forgetting else 'off'}; Experiment 1 takes {variant.end:g} s of robot time",
+                    f"neotaxis demo: robot on {port}; network {settings.system.network}, forgetting "
+                    f"{'on' if settings.system.forgetting else 'off'}; Experiment 1 takes {variant.end:g} s of "
+                    "robot time",
                     file=progress,
                 )
-                agent = build_agent(config, robot.sensors, robot.sensor_bearings)
+                agent = build_agent(settings, robot.sensors, robot.sensor_bearings)
                 daemon = Daemon(
                     robot,
                     agent,
@@ -429,18 +338,32 @@ def run_demo(
                 _stop(process)
         headings = settled_headings(list(read_records(record)))
         if hc11:
-            print(firmware_report(errors_file.read_text(encoding="utf-8")), file=progress)
-    bearings = [float(light.bearing_deg or 0.0) for light in variant.lights]
+            firmware = emulator_report(report, errors_file)["firmware"]
+            print(firmware_line(firmware), file=progress)
+            headroom = "inf" if firmware["headroom"] is None else f"{firmware['headroom']:.2f}"
+            print(f"neotaxis demo: the emulated 68HC11 ran {headroom} times faster than real time", file=progress)
     return score(
         variant.stages,
-        bearings,
+        [float(light.bearing_deg or 0.0) for light in fixed_lights(variant, "chain")],
         frames,
         headings,
-        forgetting=forgetting,
-        window=window,
-        tolerance_deg=tolerance_deg,
+        forgetting=settings.system.forgetting,
+        window=float(timing["window"]),
+        tolerance_deg=float(timing["tolerance_deg"]),
         end_ms=round(variant.end * 1000),
     )
+
+
+def emulator_report(path: Path, errors: Path) -> dict[str, Any]:
+    """The emulator's ``--report``; if it wrote none, why (the last line of its stderr)."""
+    try:
+        report: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as error:
+        said = errors.read_text(encoding="utf-8", errors="replace").strip().splitlines()
+        raise RuntimeError(
+            f"the emulated robot wrote no report ({error}): {said[-1] if said else 'it said nothing'}"
+        ) from error
+    return report
 
 
 @contextmanager
@@ -450,20 +373,6 @@ def _maybe_open(path: Path | None) -> Iterator[TextIO | None]:
         return
     with path.open("w", encoding="utf-8") as handle:
         yield handle
-
-
-def firmware_report(emulator_stderr: str) -> str:
-    """The ``firmware sha256=<hex> instructions=<n> cycles=<n>`` line (and the headroom) from ``emulate --hc11``.
-
-    >>> text = "neotaxis emulate: firmware sha256=" + "ab" * 32 + " instructions=5 cycles=9 headroom=1.50"
-    >>> print(firmware_report(text))  # doctest: +ELLIPSIS
-    firmware sha256=abab...ab instructions=5 cycles=9
-    neotaxis demo: the emulated 68HC11 ran 1.50 times faster than real time
-    """
-    found = re.search(r"(firmware sha256=[0-9a-f]{64} instructions=\d+ cycles=\d+) headroom=([0-9.]+|inf)", emulator_stderr)
-    if found is None:
-        raise RuntimeError("the emulated 68HC11 did not report its firmware line (emulate --hc11 stderr)")
-    return f"{found.group(1)}\nneotaxis demo: the emulated 68HC11 ran {found.group(2)} times faster than real time"
 
 
 def _drops(counters: dict[str, int]) -> str:
@@ -487,34 +396,42 @@ def table(results: Sequence[StageResult]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run the demo and print its stages."""
-    from bridge.config import check_seed, network_name
-    from bridge.daemon import check_distinct_files, check_in_a_folder
+    from bridge.daemon import agent_flags, check_distinct_files, check_in_a_folder
     from bridge.emulator.emulator import check_speed
     from bridge.serial_port import Disconnected
+    from sims.scenario import tables
+    from sims.settings import SettingsError, read_settings
 
     if args.speed is None:
         args.speed = HC11_SPEED if args.hc11 else DEFAULT_SPEED
     try:
         check_speed(args.speed)
-        check_seed(args.seed)
-        check_distinct_files(log=args.log, record=args.record, scenario=args.scenario)
-        check_in_a_folder("--log", args.log)  # found before the run, not after it
-        check_in_a_folder("--record", args.record)
-    except ValueError as error:
+        flags = {
+            **agent_flags(args),
+            "daemon.seed": ("--seed", args.seed),
+            "daemon.log": ("--log", None if args.log is None else str(args.log)),
+        }
+        resolved = read_settings(args, Settings(), flags=flags, scenario_tables=tables("table1"))
+        log = resolved.settings.daemon.log
+        check_distinct_files(log=log, record=args.record, scenario=args.scenario, configuration=args.config)
+        check_in_a_folder("--log" if args.log is not None else "daemon.log", log)
+        check_in_a_folder("--record", args.record)  # found before the run, not after it
+        unused = [key for key in UNUSED if key in resolved.given]
+        if unused:
+            print(f"neotaxis demo: not used by the demo: {', '.join(unused)}", file=sys.stderr)
+    except (SettingsError, ValueError) as error:
         print(f"neotaxis demo: {error}", file=sys.stderr)
         return 2
-    forgetting = args.forgetting != "off"
     try:
         results = run_demo(
-            network=network_name(args.network),
-            forgetting=forgetting,
+            resolved.settings,
             speed=args.speed,
-            seed=args.seed,
             scenario=args.scenario,
+            overrides=resolved.scenario,
             progress=sys.stderr,
-            log=args.log,
             record=args.record,
             hc11=args.hc11,
+            turn_rate_given="agent.turn_rate_dps" in resolved.given,
         )
     except ValueError as error:
         print(f"neotaxis demo: {error}", file=sys.stderr)

@@ -3,14 +3,15 @@
 ::
 
     neotaxis replay FILE.jsonl [--network som|tkm|kmeans|ng] [--forgetting on|off] [--config FILE.toml]
-                    [--seed N]
+                    [--set KEY=VALUE ...] [--seed N]
 
 Reads the sensor frames of a JSON Lines file: the daemon's ``frame`` records (``robot_ms`` and
 ``readings`` as 8-bit counts) or any record with ``readings`` and a robot time ``t`` in seconds (an
 emulator record that carries readings). Other records (``decision``, ``link``, ``counters``) are
 passed over. Each frame goes, in order, through the neotaxis system of the chosen network (the
 filters of every sensor, the comparator and its bypass: :class:`neotorch.neotaxis.Neotaxis`; the
-``[system]`` table of ``--config`` sets the rest), learning as it goes. Nothing moves, so every frame
+``[system]`` settings of ``--config`` and ``--set`` set the rest, ``--seed`` is ``daemon.seed``),
+learning as it goes. Nothing moves, so every frame
 is seen, also those the robot took while turning.
 
 stdout gets one JSON object per frame: ``{"type": "frame", "seq", "robot_ms", "readings", "novelty",
@@ -49,9 +50,10 @@ from typing import Any
 
 import torch
 
-from bridge.config import ConfigError, build_system, check_seed
+from bridge.daemon import build_system
 from bridge.telemetry import read_records
 from neotorch.neotaxis import NeotaxisConfig
+from sims.settings import Settings, SettingsError
 
 __all__ = ["RecordedFrame", "configure", "read_frames", "replay", "run"]
 
@@ -117,7 +119,7 @@ def replay(frames: Sequence[RecordedFrame], config: NeotaxisConfig, *, seed: int
     """Run ``frames`` through a fresh system of ``config`` (filters drawn from ``seed``); one output per frame.
 
     Raises:
-        ConfigError: the filters refuse a setting of ``config``.
+        SettingsError: the filters refuse a setting of ``config``.
     """
     if not frames:
         return []
@@ -142,24 +144,27 @@ def replay(frames: Sequence[RecordedFrame], config: NeotaxisConfig, *, seed: int
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the flags of ``neotaxis replay``."""
     from bridge.daemon import add_agent_flags
+    from sims.settings import add_settings_flags
 
     parser.add_argument("file", type=Path, metavar="FILE.jsonl", help="the daemon's log (frame records) or a recording")
-    add_agent_flags(parser, default_network=None)
-    parser.add_argument("--config", type=Path, metavar="FILE.toml", help="configuration file ([system] is used)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the filters' initial weights (0)")
+    add_agent_flags(parser)
+    add_settings_flags(parser)
+    parser.add_argument("--seed", type=int, help="seed of the filters' initial weights, daemon.seed (default 0)")
 
 
 def run(args: argparse.Namespace) -> int:
     """Replay the file and print each frame's novelty and decision."""
-    from bridge.daemon import settings_from
+    from bridge.daemon import agent_flags
+    from sims.settings import read_settings
 
     try:
-        config = settings_from(args)
+        flags = {**agent_flags(args), "daemon.seed": ("--seed", args.seed)}
+        config = read_settings(args, Settings(), flags=flags).settings
         frames, dropped = read_frames(args.file)
         if not frames:
             raise ValueError(f"{args.file}: no sensor frames (records with readings) to replay")
-        outputs = replay(frames, config.system, seed=check_seed(args.seed))
-    except (ConfigError, ValueError) as error:
+        outputs = replay(frames, config.system, seed=config.daemon.seed)
+    except (SettingsError, ValueError) as error:
         print(f"neotaxis replay: {error}", file=sys.stderr)
         return 2
     for output in outputs:

@@ -1,14 +1,16 @@
-"""Scenario files: the paper's experiments as data (TOML), with command-line overrides.
+"""Scenario files: the paper's experiments as data (TOML), checked, with command-line overrides.
 
-A Table 1 scenario (``sims/scenarios/table1.toml``) has four tables:
+A Table 1 scenario (``sims/scenarios/table1.toml``, the format :data:`FORMATS` calls ``table1``) has four
+tables:
 
 * ``[world]``: the simulated robot and its sensors (sample period, jitter, noise in 8-bit steps,
   ambient, lobe, fall-off, wheel noise, geometry) and the lights' ``distance`` and ``intensity``.
 * ``[timing]``: ``lead_in`` (seconds of darkness before stage 1, not a stage), ``stage`` (seconds
-  between events), ``window`` (seconds after an event in which the response is scored) and
-  ``tolerance_deg`` (how close to a light a turn must end to face it).
+  between events), ``window`` (seconds after an event in which the response is scored),
+  ``tolerance_deg`` (how close to a light a turn must end to face it) and ``scan_stage`` (seconds per
+  stage in the scan experiment).
 * ``[kinds]``: named light kinds, each a table of :class:`sims.lights.LightSpec` fields
-  (``kind``, ``period``, ``duty``, ``pattern``...).
+  (``kind``, ``period``, ``duty``, ``pattern``, ``phase``, ``intensity``).
 * ``[[experiment]]``: ``number`` and ``stages``, a list of events. A stage switches the light
   ``light`` on (``kind``, ``relative_deg``; the light keeps shining afterwards) or, with
   ``switch = "off"``, switches an earlier light off. A light switched on is placed, just before its
@@ -20,52 +22,221 @@ A Table 1 scenario (``sims/scenarios/table1.toml``) has four tables:
 
 Stage ``k`` (1-based) has its event at ``lead_in + (k - 1) * stage`` seconds.
 
-Overrides are ``key=value`` strings with a dotted key into the file (``world.noise_lsb=2``,
-``timing.stage=12``, ``experiment.1.stages.2.bearing_deg.same=300``; list items by 0-based index)
-and a TOML value (strings may be bare). A key that does not exist is an error naming the valid ones.
+The pattern scenario (``sims/scenarios/patterns.toml``, format ``patterns``) has ``[world]``, a
+``[timing]`` of ``lead_in``, ``segment``, ``window``, ``jitter`` (a list) and ``forgetting``, and
+``[patterns]`` (see :mod:`sims.experiments.patterns`).
+
+Every file is checked against its format by the settings' validator (:func:`sims.settings.check`):
+unknown tables and keys are refused with the valid names, missing ones named, types and ranges
+checked (periods and distances positive, fractions within ``[0, 1]``, a stage list not empty), and
+the stages' meaning (a light switched off before it is switched on...); every error names the key
+(``timing.stage``, ``experiment.0.stages.1.kind``) and the file, or the ``--set`` that gave the value.
+
+Overrides (``--set``) are :class:`~sims.settings.Assignment` s with a dotted key into the file
+(``world.noise_lsb=2``, ``timing.stage=12``, ``experiment.1.stages.2.relative_deg.same=300``; list
+items by 0-based index) and a TOML value (strings may be bare); a key that is not in the file is an
+error naming the valid ones.
+
+The emulator holds its lights still (:func:`fixed_lights`): ``layout = "start"`` places each at its
+``relative_deg`` from the robot's starting heading, ``"chain"`` each one ``relative_deg`` further round
+from the light switched on before it.
 
 Example:
     >>> scenario = load_scenario(overrides=["world.noise_lsb=2"])
     >>> scenario.world["noise_lsb"]
-    2
+    2.0
     >>> [(v.experiment, v.placement, len(v.stages)) for v in scenario.variants()]
     [(1, None, 4), (2, 'different', 3), (2, 'same', 3), (3, 'different', 3), (3, 'same', 3)]
+    >>> load_scenario(overrides=["timing.stage=-1"])
+    Traceback (most recent call last):
+    ...
+    sims.settings.SettingsError: --set: timing.stage: expected a number (float) > 0, got -1
 """
 
 from __future__ import annotations
 
 import copy
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal, TypedDict
 
 import torch
 
+from neotorch.angles import wrap_angle
 from sims.drive import DifferentialDrive
 from sims.lights import LightSpec
 from sims.sensors import LightSensors
+from sims.settings import (
+    Assignment,
+    NonEmpty,
+    Range,
+    SettingsError,
+    assignment,
+    check_table,
+    read_file,
+    read_toml,
+)
 from sims.world import LightWorld
 
 __all__ = [
+    "FORMATS",
+    "LAYOUTS",
     "PLACEMENTS",
     "SCENARIOS",
     "Scenario",
     "Stage",
     "Variant",
     "apply_overrides",
+    "fixed_lights",
     "load_scenario",
-    "parse_value",
     "scenario_path",
+    "tables",
 ]
 
 #: The folder of the scenario files shipped with the project.
 SCENARIOS = Path(__file__).resolve().parent / "scenarios"
 #: Placements of a stage-3 copy: on a sensor that has never seen its kind, or on one that has.
 PLACEMENTS = ("different", "same")
-_OUTCOMES = ("turn", "none")
+#: How :func:`fixed_lights` places a run's lights in a world that does not move them.
+LAYOUTS = ("start", "chain")
+
+_POSITIVE = Range(0, low_open=True)
+_NON_NEGATIVE = Range(0)
+_FRACTION = Range(0, 1)
+
+
+class World(TypedDict):
+    """``[world]``: the simulated robot, its sensors and the lights' distance and brightness (see the files)."""
+
+    sample_period: Annotated[float, _POSITIVE]
+    sample_jitter: Annotated[float, _NON_NEGATIVE]
+    noise_lsb: Annotated[float, _NON_NEGATIVE]
+    ambient: Annotated[float, _FRACTION]
+    lobe_exponent: Annotated[float, _POSITIVE]
+    falloff_distance: Annotated[float, _POSITIVE]
+    wheel_noise: Annotated[float, _NON_NEGATIVE]
+    wheel_base: Annotated[float, _POSITIVE]
+    max_speed: Annotated[float, _POSITIVE]
+    distance: Annotated[float, _POSITIVE]
+    intensity: Annotated[float, _NON_NEGATIVE]
+
+
+class Table1Timing(TypedDict):
+    """``[timing]`` of a Table 1 scenario."""
+
+    lead_in: Annotated[float, _NON_NEGATIVE]
+    stage: Annotated[float, _POSITIVE]
+    window: Annotated[float, _POSITIVE]
+    tolerance_deg: Annotated[float, Range(0, 180, low_open=True)]
+    scan_stage: Annotated[float, _POSITIVE]
+
+
+class Kind(TypedDict, total=False):
+    """A light kind of ``[kinds]``: :class:`~sims.lights.LightSpec` fields (the scenario places the light)."""
+
+    kind: str
+    intensity: Annotated[float, _NON_NEGATIVE]
+    period: Annotated[float, _POSITIVE]
+    duty: Annotated[float, Range(0, 1, low_open=True)]
+    pattern: list[Annotated[float, _NON_NEGATIVE]]
+    phase: float
+
+
+Outcome = Literal["turn", "none"]
+
+
+class ByForgetting(TypedDict):
+    """An expectation per forgetting setting."""
+
+    on: Outcome
+    off: Outcome
+
+
+class ByPlacement(TypedDict):
+    """An expectation per placement of a stage-3 copy."""
+
+    different: Outcome | ByForgetting
+    same: Outcome | ByForgetting
+
+
+class Placed(TypedDict):
+    """A ``relative_deg`` per placement."""
+
+    different: float
+    same: float
+
+
+class _StageKeys(TypedDict):
+    name: str
+    light: str
+    expected: Outcome | ByForgetting | ByPlacement
+
+
+class StageTable(_StageKeys, total=False):
+    """One stage of ``[[experiment]]``: ``kind`` and ``relative_deg`` for a stage that switches a light on."""
+
+    kind: str
+    relative_deg: float | Placed
+    switch: Literal["on", "off"]
+
+
+class Experiment(TypedDict):
+    """One ``[[experiment]]``."""
+
+    number: int
+    stages: Annotated[list[StageTable], NonEmpty()]
+
+
+class Table1Format(TypedDict):
+    """A Table 1 scenario file (``sims/scenarios/table1.toml``)."""
+
+    world: World
+    timing: Table1Timing
+    kinds: dict[str, Kind]
+    experiment: Annotated[list[Experiment], NonEmpty()]
+
+
+class PatternsTiming(TypedDict):
+    """``[timing]`` of the pattern scenario."""
+
+    lead_in: Annotated[float, _NON_NEGATIVE]
+    segment: Annotated[float, _POSITIVE]
+    window: Annotated[float, _POSITIVE]
+    jitter: Annotated[list[Annotated[float, _NON_NEGATIVE]], NonEmpty()]
+    forgetting: bool
+
+
+class Patterns(TypedDict):
+    """``[patterns]``: flash codes (``"SSLL"``) shown in ``sequence``, with their durations in seconds."""
+
+    short: Annotated[float, _POSITIVE]
+    long: Annotated[float, _POSITIVE]
+    gap: Annotated[float, _NON_NEGATIVE]
+    codes: dict[str, str]
+    sequence: Annotated[list[str], NonEmpty()]
+
+
+class PatternsFormat(TypedDict):
+    """The pattern scenario file (``sims/scenarios/patterns.toml``)."""
+
+    world: World
+    timing: PatternsTiming
+    patterns: Patterns
+
+
+#: The scenario formats, by the name of the shipped file that has each.
+FORMATS: dict[str, type[Any]] = {"table1": Table1Format, "patterns": PatternsFormat}
+
+
+def tables(name: str) -> list[str]:
+    """The tables of the scenario format ``name`` (the first parts of its ``--set`` keys).
+
+    >>> tables("table1")
+    ['world', 'timing', 'kinds', 'experiment']
+    """
+    return list(FORMATS[name].__annotations__)
 
 
 def scenario_path(name: str) -> Path:
@@ -77,56 +248,67 @@ def scenario_path(name: str) -> Path:
     return path
 
 
-def parse_value(text: str) -> Any:
-    """A TOML value (``2``, ``0.5``, ``true``, ``[1, 2]``, ``"x"``), or the text itself (a bare string).
-
-    >>> parse_value("0.5"), parse_value("false"), parse_value("som")
-    (0.5, False, 'som')
-    """
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
-
-
-def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
-    """A copy of ``data`` with each ``key=value`` override applied (see the module docstring).
+def apply_overrides(data: dict[str, Any], overrides: Sequence[str | Assignment]) -> dict[str, Any]:
+    """A copy of ``data`` with each override (``KEY=VALUE`` text or an :class:`~sims.settings.Assignment`)
+    applied at its dotted key (see the module docstring).
 
     >>> apply_overrides({"world": {"noise_lsb": 1.0}}, ["world.noise_lsb=0.5"])
     {'world': {'noise_lsb': 0.5}}
     >>> apply_overrides({"world": {"noise_lsb": 1.0}}, ["world.noise=0.5"])
     Traceback (most recent call last):
     ...
-    ValueError: override 'world.noise=0.5': no key 'noise' in world; valid keys: noise_lsb
+    sims.settings.SettingsError: --set: world.noise: unknown key; valid keys: noise_lsb
     """
     result = copy.deepcopy(data)
     for override in overrides:
-        key, sep, text = override.partition("=")
-        if not sep or not key.strip():
-            raise ValueError(f"override {override!r}: expected key=value, e.g. world.noise_lsb=2")
-        parts = key.strip().split(".")
+        given = override if isinstance(override, Assignment) else assignment(override)
+        parts = given.key.split(".")
         node: Any = result
         for depth, part in enumerate(parts):
-            where = ".".join(parts[:depth]) or "the scenario"
-            last = depth == len(parts) - 1
+            key, inside = ".".join(parts[: depth + 1]), ".".join(parts[:depth]) or "the scenario"
             if isinstance(node, list):
                 if not part.isdigit() or int(part) >= len(node):
-                    raise ValueError(f"override {override!r}: {where} is a list of {len(node)}; use an index")
+                    problem = f"{inside} is a list of {len(node)}; use an index from 0 to {len(node) - 1}"
+                    raise SettingsError(key, problem, given.where)
                 index: Any = int(part)
             elif isinstance(node, dict):
                 if part not in node:
-                    raise ValueError(
-                        f"override {override!r}: no key {part!r} in {where}; "
-                        f"valid keys: {', '.join(sorted(node))}"
-                    )
+                    what = "table" if depth == 0 else "key"
+                    raise SettingsError(key, f"unknown {what}; valid {what}s: {', '.join(node)}", given.where)
                 index = part
             else:
-                raise TypeError(f"override {override!r}: {where} is a value, not a table")
-            if last:
-                node[index] = parse_value(text.strip())
+                raise SettingsError(key, f"{inside} is a value, not a table", given.where)
+            if depth == len(parts) - 1:
+                node[index] = copy.deepcopy(given.value)
             else:
                 node = node[index]
     return result
+
+
+def validate(
+    data: Any, name: str = "table1", source: str = "scenario", overrides: Sequence[Assignment] = ()
+) -> dict[str, Any]:
+    """``data`` checked against the scenario format ``name`` (:data:`FORMATS`): the checked data, or a
+    :class:`~sims.settings.SettingsError` naming the key and the ``--set`` that gave it (else ``source``).
+
+    >>> validate({"world": {}}, "patterns")
+    Traceback (most recent call last):
+    ...
+    sims.settings.SettingsError: scenario: timing: missing table; the file needs world, timing, patterns
+    """
+    try:
+        checked = check_table("", data, FORMATS[name])
+        scenario = Scenario(checked, source)
+        if "experiment" in checked:
+            scenario.variants()  # the stages' meaning: lights switched on and off in order, kinds known
+    except SettingsError as error:
+        by = [o for o in overrides if _within(error.key, o.key) or _within(o.key, error.key)]
+        raise error.came_in_by(by[-1].where if by else source) from None
+    return checked
+
+
+def _within(key: str, prefix: str) -> bool:
+    return key == prefix or key.startswith(prefix + ".")
 
 
 @dataclass(frozen=True)
@@ -166,23 +348,20 @@ class Variant:
     placements: tuple[tuple[float, int, float], ...] = ()
 
 
-def _pick(value: Any, key: str, what: str, valid: Sequence[str]) -> Any:
+def _pick(value: Any, key: str, where: str, valid: Sequence[str]) -> Any:
     if not isinstance(value, dict):
         return value
     if key not in value:
-        raise ValueError(f"{what}: no entry for {key!r}; give one for each of {', '.join(valid)}")
+        raise SettingsError(where, f"no entry for {key!r}; give one for each of {', '.join(valid)}")
     return value[key]
 
 
 class Scenario:
-    """A loaded scenario: the raw data (after overrides) and what is built from it."""
+    """A loaded scenario: its data (checked, overrides applied) and what is built from it."""
 
     def __init__(self, data: dict[str, Any], source: str) -> None:
         self.data = data
         self.source = source
-        for table in ("world", "timing"):
-            if not isinstance(data.get(table), dict):
-                raise TypeError(f"scenario {source}: needs a [{table}] table")
 
     @property
     def world(self) -> dict[str, Any]:
@@ -207,63 +386,62 @@ class Scenario:
         """A light of the named ``kind`` at world ``bearing_deg``, ``world.distance`` from the origin."""
         kinds = self.data.get("kinds", {})
         if kind not in kinds:
-            raise ValueError(
-                f"scenario {self.source}: unknown light kind {kind!r}; kinds: {', '.join(kinds)}"
+            raise SettingsError("kinds", f"no light kind {kind!r}; kinds: {', '.join(kinds)}")
+        try:
+            return LightSpec.from_dict(
+                {
+                    "intensity": float(self.world["intensity"]),
+                    **kinds[kind],
+                    "bearing_deg": float(bearing_deg),
+                    "distance": float(self.world["distance"]),
+                    "schedule": schedule,
+                    "name": name,
+                }
             )
-        return LightSpec.from_dict(
-            {
-                "intensity": float(self.world["intensity"]),
-                **kinds[kind],
-                "bearing_deg": float(bearing_deg),
-                "distance": float(self.world["distance"]),
-                "schedule": schedule,
-                "name": name,
-            }
-        )
+        except ValueError as error:
+            raise SettingsError(f"kinds.{kind}", str(error)) from error
 
     def variants(self) -> list[Variant]:
         """Every run of every ``[[experiment]]``: one per placement where a stage has placements."""
         runs = []
-        for experiment in self.data.get("experiment", []):
+        for index, experiment in enumerate(self.data.get("experiment", [])):
             stages = experiment["stages"]
             placed = any(isinstance(stage.get("relative_deg"), dict) for stage in stages)
             for placement in PLACEMENTS if placed else (None,):
-                runs.append(self._variant(int(experiment["number"]), placement, stages))
+                runs.append(self._variant(index, int(experiment["number"]), placement, stages))
         return runs
 
-    def _variant(self, number: int, placement: str | None, stages: Sequence[Mapping[str, Any]]) -> Variant:
+    def _variant(
+        self, index: int, number: int, placement: str | None, stages: Sequence[Mapping[str, Any]]
+    ) -> Variant:
         lead_in, gap = float(self.timing["lead_in"]), float(self.timing["stage"])
-        what = f"scenario {self.source}, experiment {number}"
         names: list[str] = []
         switched: dict[str, list[float]] = {}
         placed: dict[str, tuple[str, float]] = {}
         events = []
         for k, stage in enumerate(stages):
+            key = f"experiment.{index}.stages.{k}"
             time = lead_in + k * gap
             name, switch = str(stage["light"]), str(stage.get("switch", "on"))
             if switch == "on":
                 if name in placed:
-                    raise ValueError(f"{what}: light {name!r} is switched on twice")
-                bearing = float(
-                    _pick(stage["relative_deg"], placement or "", f"{what} stage {k + 1}", PLACEMENTS)
-                )
+                    raise SettingsError(key, f"light {name!r} is switched on twice")
+                missing = [field for field in ("kind", "relative_deg") if field not in stage]
+                if missing:
+                    raise SettingsError(f"{key}.{missing[0]}", "missing; a stage that switches a light on "
+                                        "needs kind and relative_deg")  # fmt: skip
+                bearing = float(_pick(stage["relative_deg"], placement or "", f"{key}.relative_deg", PLACEMENTS))
                 placed[name] = (str(stage["kind"]), bearing)
                 names.append(name)
                 switched[name] = [time, math.inf]
-            elif switch == "off":
-                if name not in switched or switched[name][1] != math.inf:
-                    raise ValueError(f"{what}: light {name!r} is switched off before it is switched on")
-                switched[name][1] = time
             else:
-                raise ValueError(f"{what} stage {k + 1}: switch must be 'on' or 'off', got {switch!r}")
+                if name not in switched or switched[name][1] != math.inf:
+                    raise SettingsError(key, f"light {name!r} is switched off before it is switched on")
+                switched[name][1] = time
             expected = stage["expected"]
             if isinstance(expected, dict) and set(expected) <= set(PLACEMENTS):
-                expected = _pick(expected, placement or "", f"{what} stage {k + 1} expected", PLACEMENTS)
-            by_forgetting = {
-                f: str(_pick(expected, f, f"{what} stage {k + 1}", ("on", "off"))) for f in ("on", "off")
-            }
-            if set(by_forgetting.values()) - set(_OUTCOMES):
-                raise ValueError(f"{what} stage {k + 1}: expected must be one of {_OUTCOMES}, got {expected}")
+                expected = _pick(expected, placement or "", f"{key}.expected", PLACEMENTS)
+            by_forgetting = {f: str(_pick(expected, f, f"{key}.expected", ("on", "off"))) for f in ("on", "off")}
             events.append(Stage(k + 1, str(stage["name"]), names.index(name), switch, time, by_forgetting))
         lights = tuple(
             self.light(placed[name][0], placed[name][1], ((switched[name][0], switched[name][1]),), name)
@@ -305,16 +483,43 @@ class Scenario:
         )
 
 
+
+def fixed_lights(variant: Variant, layout: str = "start") -> tuple[LightSpec, ...]:
+    """The lights of ``variant`` standing still in a world that does not move them (the emulator's).
+
+    ``"start"``: each light at its ``relative_deg`` from the robot's starting heading (the lights as the
+    variant holds them). ``"chain"``: each light switched on stands ``relative_deg`` further round from
+    the light switched on before it (the first from the starting heading), as a lab lays Table 1 out
+    for a robot that turns to face each light in turn: with the shipped Experiment 1, A at 90 degrees,
+    B at 180 and C at -90, so that a robot that faced each light meets the next one on its left sensor.
+
+    >>> variant = load_scenario().variants()[0]
+    >>> [light.bearing_deg for light in fixed_lights(variant)], [light.bearing_deg for light in fixed_lights(variant, "chain")]
+    ([90.0, 90.0, 90.0], [90.0, 180.0, -90.0])
+    """
+    if layout not in LAYOUTS:
+        raise ValueError(f"unknown layout {layout!r}; valid layouts: {', '.join(LAYOUTS)}")
+    if layout == "start":
+        return variant.lights
+    bearing, lights = 0.0, []
+    for light in variant.lights:  # in the order they are switched on
+        bearing = wrap_angle(bearing + float(light.bearing_deg or 0.0), 360.0)
+        lights.append(replace(light, bearing_deg=bearing))
+    return tuple(lights)
+
+
 def load_scenario(
-    path: str | Path | None = None, overrides: Sequence[str] = (), *, name: str = "table1"
+    path: str | Path | None = None, overrides: Sequence[str | Assignment] = (), *, name: str = "table1"
 ) -> Scenario:
-    """Read a scenario file (default: the shipped ``name``) and apply ``overrides``."""
+    """Read a scenario file (default: the shipped ``name``), apply ``overrides`` and check the result
+    against the format ``name`` (:func:`validate`).
+
+    Raises:
+        SettingsError: the file cannot be read or is not TOML, an override names no key of it, or a value
+            is refused (naming the key, and the file or the ``--set`` that gave it).
+    """
     file = Path(path) if path is not None else scenario_path(name)
-    try:
-        with file.open("rb") as handle:
-            data = tomllib.load(handle)
-    except FileNotFoundError as error:
-        raise ValueError(f"scenario file {str(file)!r} not found") from error
-    except tomllib.TOMLDecodeError as error:
-        raise ValueError(f"scenario file {str(file)!r} is not valid TOML: {error}") from error
-    return Scenario(apply_overrides(data, overrides), str(file))
+    source = f"scenario file {str(file)!r}"
+    assignments = [o if isinstance(o, Assignment) else assignment(o) for o in overrides]
+    data = read_toml(read_file(file, source), source)
+    return Scenario(validate(apply_overrides(data, assignments), name, source, assignments), str(file))

@@ -1,14 +1,24 @@
 """``neotaxis emulate``: the emulated serial robot, as a process of its own.
 
-    neotaxis emulate [--pty [--link PATH] | --tcp 127.0.0.1:PORT] [--scenario FILE] [--baud 9600]
-                     [--speed N] [--faults SPEC] [--record FILE.jsonl] [--seed N] [--hc11]
+    neotaxis emulate [--pty [--link PATH] | --tcp 127.0.0.1:PORT] [--scenario FILE] [--set KEY=VALUE ...]
+                     [--experiment N] [--layout start|chain] [--baud 9600] [--speed N] [--faults SPEC]
+                     [--record FILE.jsonl] [--report FILE.json] [--seed N] [--hc11]
 
 Plays the robot's side of protocol v1 over a real pseudo-terminal (the default) or a loopback TCP
-port, backed by the simulated light world of ``--scenario`` (default: Experiment 1 of
-``sims/scenarios/table1.toml``; ``--seed`` seeds the world's noise and the faults). The first line
-of stdout, flushed as soon as the port is ready, is what the host opens: the ``--link`` path, the
-pty's path, or ``socket://127.0.0.1:PORT``. Runs until SIGINT or SIGTERM, then exits 0 and prints
-the injected fault counts on stderr.
+port, backed by the simulated light world of Experiment ``--experiment`` (1) of ``--scenario``
+(default ``sims/scenarios/table1.toml``; ``--set`` changes a value of it, as for ``neotaxis
+experiment``; ``--seed`` seeds the world's noise and the faults). The lights stand still where
+``--layout`` puts them (:func:`sims.scenario.fixed_lights`): ``start`` (the default), each at its
+``relative_deg`` from the robot's starting heading; ``chain``, each ``relative_deg`` further round from
+the light switched on before it, as a lab lays Table 1 out for a robot that turns to face each light.
+
+The first line of stdout, flushed as soon as the port is ready, is what the host opens: the ``--link``
+path, the pty's path, or ``socket://127.0.0.1:PORT``. Runs until SIGINT or SIGTERM, then exits 0 and
+prints the injected fault counts on stderr (and, with ``--hc11``, the line ``firmware sha256=<hex>
+instructions=<n> cycles=<n> headroom=<x>``). ``--report FILE.json`` also writes them as data, when it
+stops: ``{"faults": {"to_robot": {...}, "to_host": {...}, "disconnects": n}, "firmware": null}``, with
+``--hc11`` ``"firmware": {"sha256", "instructions", "cycles", "headroom"}`` (:meth:`Hc11Backend.report
+<bridge.emulator.hc11.Hc11Backend.report>`; ``headroom`` is ``null`` before the board ran).
 """
 
 from __future__ import annotations
@@ -19,7 +29,7 @@ import signal
 import sys
 from pathlib import Path
 from types import FrameType
-from typing import TYPE_CHECKING, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 if TYPE_CHECKING:
     from bridge.emulator.hc11 import Hc11Backend
@@ -31,6 +41,8 @@ __all__ = ["configure", "run"]
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``emulate`` flags."""
+    from sims.scenario import LAYOUTS
+
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--pty", action="store_true", help="serve on a new pseudo-terminal (the default)")
     where.add_argument(
@@ -40,7 +52,19 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--link", type=Path, metavar="PATH", help="with --pty: a symbolic link kept pointing at the pty"
     )
     parser.add_argument(
-        "--scenario", type=Path, metavar="FILE", help="scenario TOML (default: Experiment 1 of table1)"
+        "--scenario", type=Path, metavar="FILE", help="scenario TOML (default: sims/scenarios/table1.toml)"
+    )
+    parser.add_argument(
+        "--set",
+        dest="settings",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a value of the scenario (world.noise_lsb=2, timing.lead_in=3.025); repeatable",
+    )
+    parser.add_argument("--experiment", type=int, default=1, help="which experiment of the scenario (1)")
+    parser.add_argument(
+        "--layout", choices=LAYOUTS, default="start", help="where the lights stand (see neotaxis emulate --help)"
     )
     parser.add_argument(
         "--baud", type=int, default=9600, help="baud rate the robot's bytes are paced at (9600)"
@@ -51,6 +75,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--record", type=Path, metavar="FILE.jsonl", help="write the ground truth, one line per frame"
+    )
+    parser.add_argument(
+        "--report", type=Path, metavar="FILE.json", help="write the fault counts and the firmware's report at exit"
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the world's noise and of the faults (0)")
     parser.add_argument(
@@ -87,13 +114,19 @@ def run(args: argparse.Namespace) -> int:
         address = parse_tcp_address(args.tcp) if args.tcp is not None else None
         import torch  # only once the flags are good: it takes a second or two to load
 
-        from bridge.config import check_seed
+        from bridge.daemon import check_in_a_folder
         from bridge.emulator.simulated import SimulatedRobot, experiment_world
+        from sims.settings import assignment, check_seed
 
-        try:
-            world = experiment_world(args.scenario, seed=check_seed(args.seed))
-        except OSError as error:  # (a missing file is a ValueError of its own)
-            raise ValueError(f"--scenario {args.scenario}: cannot be read ({error})") from error
+        check_in_a_folder("--report", args.report)  # found now, not when it stops
+
+        world = experiment_world(
+            args.scenario,
+            seed=check_seed(args.seed),
+            experiment=args.experiment,
+            layout=args.layout,
+            overrides=[assignment(text) for text in args.settings],
+        )
         torch.set_num_threads(1)  # one robot's tiny tensors: threads would only spin beside the host
         end, record = _open(args, address)
     except ValueError as error:
@@ -116,14 +149,29 @@ def run(args: argparse.Namespace) -> int:
         end.close()
         if record is not None:
             record.close()
-    summary = {
+    faults_injected = {
         "to_robot": emulator.to_robot.counts,
         "to_host": emulator.to_host.counts,
         "disconnects": emulator.disconnects,
     }
-    print(f"neotaxis emulate: faults injected {json.dumps(summary)}", file=sys.stderr)
+    print(f"neotaxis emulate: faults injected {json.dumps(faults_injected)}", file=sys.stderr)
+    firmware = hc11.report() if hc11 is not None else None
     if hc11 is not None:
         print(f"neotaxis emulate: {hc11.firmware_line()} headroom={hc11.headroom():.2f}", file=sys.stderr)
+    if args.report is not None:
+        return _write_report(args.report, {"faults": faults_injected, "firmware": firmware})
+    return 0
+
+
+def _write_report(path: Path, report: dict[str, Any]) -> int:
+    """Write the ``--report`` file (whole or not at all: a reader never sees half of it); 1 if it cannot be."""
+    partial = path.with_name(path.name + ".partial")
+    try:
+        partial.write_text(json.dumps(report) + "\n", encoding="utf-8")
+        partial.replace(path)
+    except OSError as error:
+        print(f"neotaxis emulate: --report {path}: cannot be written ({error})", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import torch
 
@@ -33,7 +34,7 @@ from bridge.hc11.registers import E_CLOCK_HZ, VECTOR_OC
 from bridge.hc11.robot import Hc11Robot
 from sims.world import LightWorld
 
-__all__ = ["Hc11Backend"]
+__all__ = ["Hc11Backend", "firmware_line"]
 
 #: robot seconds one call of :meth:`Hc11Backend.advance` runs at most
 MAX_ADVANCE_S = 0.02
@@ -41,6 +42,15 @@ MAX_ADVANCE_S = 0.02
 WHEEL_POLL_CYCLES = E_CLOCK_HZ // 1000
 TICK_VECTOR = VECTOR_OC[4]
 FULL_SCALE = 255
+
+
+def firmware_line(report: dict[str, Any]) -> str:
+    """The line ``firmware sha256=<hex> instructions=<n> cycles=<n>`` of a :meth:`Hc11Backend.report`.
+
+    >>> firmware_line({"sha256": "ab" * 32, "instructions": 5, "cycles": 9, "headroom": None})[:24]
+    'firmware sha256=abababab'
+    """
+    return f"firmware sha256={report['sha256']} instructions={report['instructions']} cycles={report['cycles']}"
 
 
 class Hc11Backend:
@@ -99,10 +109,22 @@ class Hc11Backend:
         """Robot seconds per wall second spent running the board (inf before any run)."""
         return self.robot.seconds / self._busy if self._busy > 0 else math.inf
 
-    def firmware_line(self) -> str:
-        """``firmware sha256=<hex> instructions=<n> cycles=<n>``: what the chip ran."""
+    def report(self) -> dict[str, str | int | float | None]:
+        """What the chip ran, as data: the ``sha256`` of the image's data bytes in address order, the
+        ``instructions`` and E-clock ``cycles`` it executed, and its :meth:`headroom` (``None`` before any run).
+        """
         board = self.robot.board
-        return f"firmware sha256={self.robot.image.sha256()} instructions={board.instructions} cycles={board.cpu.cycles}"
+        headroom = self.headroom()
+        return {
+            "sha256": self.robot.image.sha256(),
+            "instructions": board.instructions,
+            "cycles": board.cpu.cycles,
+            "headroom": headroom if math.isfinite(headroom) else None,
+        }
+
+    def firmware_line(self) -> str:
+        """``firmware sha256=<hex> instructions=<n> cycles=<n>``: what the chip ran (:meth:`report`)."""
+        return firmware_line(self.report())
 
     def _run_until(self, t: float) -> None:
         began = self._clock()

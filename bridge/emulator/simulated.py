@@ -12,7 +12,8 @@ is the point of protocol v1. A watchdog trip stops the simulated wheels at the n
 or command, whichever the link sees first.
 
 :func:`experiment_world` builds the world of a scenario file (``sims/scenarios/*.toml``, the format
-of :mod:`sims.scenario`); without one, Experiment 1 of ``table1.toml``.
+of :mod:`sims.scenario`); without one, Experiment 1 of ``table1.toml``, its lights standing still
+where a layout puts them (:func:`sims.scenario.fixed_lights`).
 
 >>> robot = SimulatedRobot(experiment_world(seed=0))
 >>> from bridge.protocol import Direction, FrameDecoder
@@ -26,7 +27,9 @@ Truth(robot_ms=100, heading_deg=0.0, lights=(False, False, False), wheels=(0.0, 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
 
@@ -35,31 +38,37 @@ from bridge.emulator.pacing import Pacer
 from bridge.protocol.robot_link import RobotLink
 from sims.world import LightWorld
 
+if TYPE_CHECKING:
+    from sims.settings import Assignment
+
 __all__ = ["SimulatedRobot", "experiment_world"]
 
 WHEEL_SCALE = 127
 
 
-def experiment_world(scenario: str | Path | None = None, *, seed: int = 0, experiment: int = 1) -> LightWorld:
-    """The one-world light world of ``experiment`` in a scenario file (default: ``table1.toml``).
+def experiment_world(
+    scenario: str | Path | None = None,
+    *,
+    seed: int = 0,
+    experiment: int = 1,
+    layout: str = "start",
+    overrides: Sequence[str | Assignment] = (),
+) -> LightWorld:
+    """The one-world light world of ``experiment`` in a scenario file (default: ``table1.toml``) with
+    ``overrides``, its lights laid out by ``layout``.
 
     Raises:
         ValueError: the file is missing or invalid, or has no such experiment (the valid ones are listed).
     """
-    from sims.scenario import load_scenario
+    from sims.scenario import fixed_lights, load_scenario
 
-    loaded = load_scenario(scenario)
+    loaded = load_scenario(scenario, overrides)
     variants = loaded.variants()
     chosen = [v for v in variants if v.experiment == experiment]
-    if not variants:
-        raise ValueError(
-            f"scenario {loaded.source}: no [[experiment]] tables; the emulator reads the Table 1 format "
-            "(sims/scenarios/table1.toml)"
-        )
     if not chosen:
         numbers = sorted({v.experiment for v in variants})
         raise ValueError(f"scenario {loaded.source}: no experiment {experiment}; experiments: {numbers}")
-    return loaded.make_world([chosen[0].lights], [seed])
+    return loaded.make_world([fixed_lights(chosen[0], layout)], [seed])
 
 
 class SimulatedRobot:

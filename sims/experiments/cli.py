@@ -3,13 +3,21 @@
 ::
 
     neotaxis experiment table1 [--network som|tkm|kmeans|gas|gwr|all] [--forgetting on|off|both] [--seeds N]
-                               [--profile paper|default] [--scenario FILE] [--set key=value] [--json] [--plot DIR]
+                               [--profile paper|default] [--scenario FILE] [--config FILE.toml]
+                               [--set KEY=VALUE ...] [--json] [--plot DIR]
     neotaxis experiment patterns [--json]
     neotaxis experiment scan [--json]
 
 ``--json`` prints only JSON on stdout (the human-readable table goes to stderr); a progress bar is
-drawn on stderr when it is a terminal. ``--set`` is repeatable: ``world.noise_lsb=2`` changes the
-scenario, ``system.confirm=1`` or ``agent.settle=0`` one setting of the system or the agent.
+drawn on stderr when it is a terminal.
+
+Settings (:mod:`sims.settings`) start from the ``--profile``'s; ``--config`` and ``--set`` change them:
+``--set system.confirm=1`` or ``--set agent.settle=0`` one setting of the system or the agent,
+``--set world.noise_lsb=2`` or ``--set timing.stage=12`` a value of the scenario (:mod:`sims.scenario`).
+``system.network`` and ``system.forgetting``, when given, narrow the sweep as ``--network`` and
+``--forgetting`` do (the flags win). Settings an experiment does not use (the daemon's and the link's,
+``agent.turn_rate_dps``: the simulated robot turns at its own rate; for ``patterns``, the agent's and
+``system.forgetting``: the robot stands still, and forgetting is the scenario's) are named on stderr.
 """
 
 from __future__ import annotations
@@ -17,15 +25,21 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 import torch
 
-from neotorch.neotaxis import NETWORKS, network
-from sims.experiments.runner import PROFILES, progress, split_overrides
-from sims.scenario import Scenario, load_scenario
+from sims.experiments.runner import PROFILES, profile, progress
+from sims.scenario import Scenario, load_scenario, tables
+from sims.settings import (
+    Settings,
+    add_settings_flags,
+    network_choices,
+    network_name,
+    read_settings,
+)
 
 __all__ = ["configure", "run"]
 
@@ -36,26 +50,19 @@ EXPERIMENTS = ("table1", "patterns", "scan")
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the flags of ``neotaxis experiment``."""
-    network("som")  # fills the registry, so that --network lists every network
     parser.add_argument("which", choices=EXPERIMENTS, help="which experiment to run")
     parser.add_argument(
         "--network",
-        default="all",
-        choices=[*NETWORKS, "all"],
-        help="clustering network (all: som, tkm, kmeans and gwr)",
+        choices=[*network_choices(), "all"],
+        help="clustering network (all: som, tkm, kmeans and gwr; the default, unless system.network is set)",
     )
-    parser.add_argument("--forgetting", default="both", choices=("on", "off", "both"))
+    parser.add_argument(
+        "--forgetting", choices=("on", "off", "both"), help="(default both, unless system.forgetting is set)"
+    )
     parser.add_argument("--seeds", type=int, default=20, help="seeds per row (default 20)")
     parser.add_argument("--profile", default="default", choices=PROFILES)
     parser.add_argument("--scenario", type=Path, default=None, help="scenario TOML file")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario value, or system.KEY / agent.KEY; repeatable",
-    )
+    add_settings_flags(parser, scenario=True)
     parser.add_argument("--json", action="store_true", help="print JSON only on stdout")
     parser.add_argument("--plot", type=Path, default=None, metavar="DIR", help="write figures into DIR")
 
@@ -71,12 +78,18 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.seeds < 1:
             raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
-        networks = list(TABLE_NETWORKS) if args.network == "all" else [args.network]
-        forgettings = ["on", "off"] if args.forgetting == "both" else [args.forgetting]
-        scenario_overrides, system, agent = split_overrides(args.overrides)
         name = "patterns" if args.which == "patterns" else "table1"
-        scenario = load_scenario(args.scenario, scenario_overrides, name=name)
-        output: Any = _run(args, scenario, networks, forgettings, system, agent, text)
+        resolved = read_settings(args, profile(args.profile), scenario_tables=list(tables(name)))
+        settings = resolved.settings
+        networks = _sweep(args.network, "system.network", resolved.given, settings.system.network)
+        if networks == ["all"]:
+            networks = list(TABLE_NETWORKS)
+        forgettings = _sweep(args.forgetting, "system.forgetting", resolved.given, settings.system.forgetting)
+        if forgettings == ["both"]:
+            forgettings = ["on", "off"]
+        scenario = load_scenario(args.scenario, resolved.scenario, name=name)
+        _note_unused(args.which, resolved.given)
+        output: Any = _run(args, scenario, [network_name(n) for n in networks], forgettings, settings, text)
     except (ValueError, TypeError) as error:
         print(f"neotaxis experiment: {error}", file=sys.stderr)
         return 2
@@ -86,13 +99,30 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(flag: str | None, key: str, given: Mapping[str, str], value: str | bool) -> list[str]:
+    """What a sweep flag chose: the flag, else the setting ``key`` if it was given, else the flag's default."""
+    if flag is not None:
+        return [flag]
+    if key in given:
+        return [value if isinstance(value, str) else "on" if value else "off"]
+    return ["all" if key == "system.network" else "both"]
+
+
+def _note_unused(which: str, given: Mapping[str, str]) -> None:
+    """Name on stderr the settings given that this experiment does not use."""
+    unused = [k for k in given if k.partition(".")[0] in ("daemon", "link") or k == "agent.turn_rate_dps"]
+    if which == "patterns":
+        unused += [k for k in given if k.startswith("agent.") and k not in unused or k == "system.forgetting"]
+    if unused:
+        print(f"neotaxis experiment: not used by {which}: {', '.join(unused)}", file=sys.stderr)
+
+
 def _run(
     args: argparse.Namespace,
     scenario: Scenario,
     networks: list[str],
     forgettings: list[str],
-    system: dict[str, Any],
-    agent: dict[str, Any],
+    settings: Settings,
     text: Any,
 ) -> Any:
     if args.which == "table1":
@@ -104,19 +134,11 @@ def _run(
             if args.plot is not None:
                 from sims.experiments.plots import plot_batch
 
-                for path in plot_batch(b, args.plot, threshold=settings_threshold(args.profile, system)):
+                for path in plot_batch(b, args.plot, threshold=settings.system.threshold):
                     print(f"wrote {path}", file=sys.stderr)
 
         rows = run_table1(
-            scenario,
-            networks,
-            forgettings,
-            args.seeds,
-            profile=args.profile,
-            system=system,
-            agent=agent,
-            on_batch=batch,
-            on_frame=frame,
+            scenario, networks, forgettings, args.seeds, settings=settings, on_batch=batch, on_frame=frame
         )
         print(
             f"Table 1, profile {args.profile}, noise {scenario.noise_lsb} LSB, {args.seeds} seeds", file=text
@@ -134,9 +156,7 @@ def _run(
             count[0] += 1
             bar(count[0])
 
-        pattern_rows = run_patterns(
-            scenario, networks, args.seeds, profile=args.profile, system=system, on_batch=step
-        )
+        pattern_rows = run_patterns(scenario, networks, args.seeds, settings=settings, on_batch=step)
         print(format_patterns(pattern_rows), file=text)
         return [row.to_dict() for row in pattern_rows]
     from sims.experiments.scan import format_scan, run_scan, scan_scenario
@@ -147,9 +167,7 @@ def _run(
         networks,
         forgettings,
         args.seeds,
-        profile=args.profile,
-        system=system,
-        agent=agent,
+        settings=settings,
         on_frame=_sweep_bar(scan_scenario(scenario), 2 * len(networks) * len(forgettings), "scan"),
     )
     print(format_scan(counts), file=text)
@@ -174,10 +192,3 @@ def _sweep_bar(scenario: Scenario, batches: int, label: str) -> Callable[[int], 
         bar(min(state["batch"] * frames + k, frames * batches))
 
     return on_frame
-
-
-def settings_threshold(profile: str, system: dict[str, Any]) -> float:
-    """The boredom threshold the run uses (for the plots)."""
-    from sims.experiments.runner import settings
-
-    return settings(profile, "som", True, system=system).system.threshold

@@ -15,15 +15,16 @@ Whether the TKM and K-means beat the SOM is whatever comes out.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import torch
 
 from neotorch.neotaxis import Neotaxis
-from sims.experiments.runner import settings
+from sims.experiments.runner import for_batch, profile
 from sims.lights import LightSpec, pattern_durations
 from sims.scenario import Scenario
+from sims.settings import Settings
 
 __all__ = ["PatternRow", "format_patterns", "pattern_lights", "run_patterns"]
 
@@ -93,11 +94,16 @@ def run_patterns(
     networks: Sequence[str],
     seeds: int,
     *,
-    profile: str = "default",
-    system: dict[str, Any] | None = None,
+    settings: Settings | None = None,
     on_batch: Callable[[], None] | None = None,
 ) -> list[PatternRow]:
-    """The pattern table for ``networks``, ``seeds`` seeds per network and jitter setting."""
+    """The pattern table for ``networks``, ``seeds`` seeds per network and jitter setting.
+
+    The system's settings are those of ``settings`` (default: the default
+    :func:`~sims.experiments.runner.profile`) with the network and the scenario's ``timing.forgetting``;
+    the robot stands still, so the agent's settings play no part.
+    """
+    base = settings if settings is not None else profile("default")
     segments = _segments(scenario)
     lights = pattern_lights(scenario)
     window = float(scenario.timing["window"])
@@ -108,8 +114,8 @@ def run_patterns(
         for jitter in scenario.timing["jitter"]:
             world_data = dict(scenario.data, world={**scenario.world, "sample_jitter": float(jitter)})
             world = Scenario(world_data, scenario.source).make_world([lights] * seeds, list(range(seeds)))
-            config = settings(profile, network, forgetting, system=system).system
-            neotaxis = Neotaxis(seeds, world.sensors, replace(config), seeds=list(range(seeds)))
+            config = for_batch(base, network, forgetting).system
+            neotaxis = Neotaxis(seeds, world.sensors, config, seeds=list(range(seeds)))
             times, called = [], []
             while True:
                 frame = world.sample()

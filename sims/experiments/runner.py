@@ -5,11 +5,11 @@ one :class:`~sims.world.LightWorld`, one :class:`~neotorch.neotaxis.Neotaxis` ho
 filters, one :class:`~neotorch.agent.Agent`. Robot ``b``'s filters are drawn from its own seed, and the
 world's random streams are keyed by it, so a run does not depend on the batch it is in.
 
-Profiles (``--profile``): ``default`` is the project's documented configuration
+Profiles (``--profile``, :func:`profile`): ``default`` is the project's documented configuration
 (:class:`~neotorch.neotaxis.NeotaxisConfig` and :class:`~neotorch.agent.AgentConfig` defaults);
 ``paper`` is the paper's constants and comparator as written (their ``paper()`` constructors). The
-network and the forgetting setting are the only things a sweep varies; ``system.KEY=VALUE`` and
-``agent.KEY=VALUE`` overrides change one setting of either for exploration.
+settings of ``--config`` and ``--set`` (:mod:`sims.settings`) start from the profile's. The network and
+the forgetting setting are the only things a sweep varies (:func:`for_batch`).
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ import math
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields, replace
-from typing import Any
 
 import torch
 from torch import Tensor
@@ -26,67 +25,32 @@ from torch import Tensor
 from neotorch.agent import Agent, AgentConfig
 from neotorch.neotaxis import Neotaxis, NeotaxisConfig
 from sims.lights import LightSpec
-from sims.scenario import Scenario, parse_value
+from sims.scenario import Scenario
+from sims.settings import Settings
 from sims.sim_robot import SimRobot
 
-__all__ = ["PROFILES", "Recording", "Settings", "progress", "settings", "simulate", "split_overrides"]
+__all__ = ["PROFILES", "Recording", "for_batch", "profile", "progress", "simulate"]
 
 #: The profiles a sweep can run.
 PROFILES = ("default", "paper")
 
 
-@dataclass(frozen=True)
-class Settings:
-    """The configuration of one batch: the system's and the agent's (turn rate filled in later)."""
+def profile(name: str) -> Settings:
+    """The settings of the profile ``name``: its system and agent (the other tables at their defaults).
 
-    system: NeotaxisConfig
-    agent: AgentConfig
-
-
-def _setting(cls: type, key: str, value: Any) -> Any:
-    """``value``, once ``key`` is known to name a field of the settings class ``cls``."""
-    names = [f.name for f in fields(cls)]
-    if key not in names:
-        raise ValueError(f"no setting {key!r} in {cls.__name__}; valid: {', '.join(names)}")
-    return value
-
-
-def split_overrides(overrides: Sequence[str]) -> tuple[list[str], dict[str, Any], dict[str, Any]]:
-    """Split ``key=value`` overrides into scenario ones and ``system.``/``agent.`` settings.
-
-    >>> split_overrides(["world.noise_lsb=2", "system.confirm=3", "agent.settle=0.5"])
-    (['world.noise_lsb=2'], {'confirm': 3}, {'settle': 0.5})
+    >>> profile("paper").system.confirm, profile("default").system.confirm
+    (1, 6)
     """
-    scenario, system, agent = [], {}, {}
-    for override in overrides:
-        key, _, text = override.partition("=")
-        head, _, rest = key.strip().partition(".")
-        if head == "system":
-            system[rest] = _setting(NeotaxisConfig, rest, parse_value(text.strip()))
-        elif head == "agent":
-            agent[rest] = _setting(AgentConfig, rest, parse_value(text.strip()))
-        else:
-            scenario.append(override)
-    return scenario, system, agent
+    if name not in PROFILES:
+        raise ValueError(f"unknown profile {name!r}; valid profiles: {', '.join(PROFILES)}")
+    if name == "paper":
+        return Settings(system=NeotaxisConfig.paper(), agent=AgentConfig.paper())
+    return Settings(system=NeotaxisConfig(), agent=AgentConfig())
 
 
-def settings(
-    profile: str,
-    network: str,
-    forgetting: bool,
-    *,
-    system: dict[str, Any] | None = None,
-    agent: dict[str, Any] | None = None,
-) -> Settings:
-    """The settings of ``profile`` for one network and forgetting setting, with overrides applied."""
-    if profile not in PROFILES:
-        raise ValueError(f"unknown profile {profile!r}; valid profiles: {', '.join(PROFILES)}")
-    base = NeotaxisConfig.paper() if profile == "paper" else NeotaxisConfig()
-    moves = AgentConfig.paper() if profile == "paper" else AgentConfig()
-    return Settings(
-        replace(base, network=network, forgetting=forgetting, **(system or {})),
-        replace(moves, **(agent or {})),
-    )
+def for_batch(settings: Settings, network: str, forgetting: bool) -> Settings:
+    """``settings`` for one batch of a sweep: its network and forgetting setting."""
+    return replace(settings, system=replace(settings.system, network=network, forgetting=forgetting))
 
 
 @dataclass(frozen=True)

@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
+from sims.experiments.runner import profile
 from sims.experiments.scoring import Turn, turns_of
 from sims.experiments.table1 import Batch, Row, run_table1
 from sims.scenario import Scenario, Variant, apply_overrides
+from sims.settings import Settings
 
 __all__ = ["ScanRow", "already_seen", "format_scan", "fragile", "run_scan", "scan_scenario"]
 
@@ -85,15 +87,15 @@ def run_scan(
     forgettings: Sequence[str],
     seeds: int,
     *,
-    profile: str = "default",
-    system: dict[str, Any] | None = None,
-    agent: dict[str, Any] | None = None,
+    settings: Settings | None = None,
     on_frame: Callable[[int], None] | None = None,
 ) -> tuple[list[ScanRow], list[Row]]:
     """Scan off and on; returns the already-seen counts and the fragile rows with the scan on.
 
-    Both run with stages of ``timing.scan_stage`` seconds.
+    Both run with stages of ``timing.scan_stage`` seconds, with ``settings`` (default: the default
+    :func:`~sims.experiments.runner.profile`) and the agent's ``scan_on_novelty`` off and on.
     """
+    base = settings if settings is not None else profile("default")
     scenario = scan_scenario(scenario)
     tolerance = float(scenario.timing["tolerance_deg"])
     counts: list[ScanRow] = []
@@ -120,9 +122,7 @@ def run_scan(
             networks,
             forgettings,
             seeds,
-            profile=profile,
-            system=system,
-            agent={**(agent or {}), "scan_on_novelty": scan},
+            settings=replace(base, agent=replace(base.agent, scan_on_novelty=scan)),
             on_batch=count,
             on_frame=on_frame,
         )

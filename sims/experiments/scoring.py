@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 from torch import Tensor
 
-__all__ = ["OBSERVATIONS", "Turn", "observe", "turns_of"]
+__all__ = ["OBSERVATIONS", "Turn", "first_turn", "observe", "turns_of"]
 
 #: The possible observations of a stage.
 OBSERVATIONS = ("turn", "none", "other")
@@ -48,14 +48,19 @@ class Turn:
     offsets: tuple[float, ...]
 
 
+def first_turn(turns: Sequence[Turn], *, event: float, window: float) -> Turn | None:
+    """The first of ``turns`` that starts within ``window`` seconds of ``event`` (``None``: none does)."""
+    return next((t for t in sorted(turns, key=lambda t: t.start) if event <= t.start < event + window), None)
+
+
 def observe(
     turns: Sequence[Turn], *, event: float, window: float, light: int, tolerance_deg: float = 45.0
 ) -> str:
     """The observation of the stage whose event at ``event`` seconds concerns light ``light``."""
-    for turn in sorted(turns, key=lambda t: t.start):
-        if event <= turn.start < event + window:
-            return "turn" if abs(turn.offsets[light]) <= math.radians(tolerance_deg) else "other"
-    return "none"
+    turn = first_turn(turns, event=event, window=window)
+    if turn is None:
+        return "none"
+    return "turn" if abs(turn.offsets[light]) <= math.radians(tolerance_deg) else "other"
 
 
 def turns_of(time: Tensor, started: Tensor, done: Tensor, offsets: Tensor) -> list[list[Turn]]:

@@ -15,9 +15,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from sims.experiments.runner import Recording, Settings, settings, simulate
+from sims.experiments.runner import Recording, for_batch, profile, simulate
 from sims.experiments.scoring import observe, turns_of
 from sims.scenario import Scenario, Variant
+from sims.settings import Settings
 
 __all__ = ["Row", "format_rows", "run_table1"]
 
@@ -103,23 +104,24 @@ def run_table1(
     forgettings: Sequence[str],
     seeds: int,
     *,
-    profile: str = "default",
-    system: dict[str, Any] | None = None,
-    agent: dict[str, Any] | None = None,
+    settings: Settings | None = None,
     on_batch: Callable[[Batch], None] | None = None,
     on_frame: Callable[[int], None] | None = None,
 ) -> list[Row]:
     """All rows for ``networks`` x ``forgettings`` (``"on"``/``"off"``), ``seeds`` seeds each.
 
-    One batch per network and forgetting setting; ``on_batch`` sees each batch's recording (plots).
+    One batch per network and forgetting setting, each with ``settings`` (default: the default
+    :func:`~sims.experiments.runner.profile`) for that network and forgetting setting; ``on_batch`` sees
+    each batch's recording (plots).
     """
+    base = settings if settings is not None else profile("default")
     variants = scenario.variants()
     runs = [(variant, seed) for variant in variants for seed in range(seeds)]
     duration = max(variant.end for variant in variants)
     rows: list[Row] = []
     for network in networks:
         for forgetting in forgettings:
-            config: Settings = settings(profile, network, forgetting == "on", system=system, agent=agent)
+            config = for_batch(base, network, forgetting == "on")
             recording = simulate(
                 scenario,
                 [variant.lights for variant, _ in runs],

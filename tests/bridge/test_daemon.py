@@ -26,11 +26,11 @@ from processes import ENV, ROOT, emulator
 
 from bridge.checkpoint import CheckpointWriter, load_checkpoint, restore, snapshot
 from bridge.cli import main
-from bridge.config import ConfigError, parse_config
 from bridge.daemon import Daemon, build_agent
 from bridge.serial_robot import SerialRobot
 from bridge.telemetry import TelemetryLog, open_log, read_records
 from neotorch.neotaxis import Neotaxis, NeotaxisConfig
+from sims.settings import Settings, SettingsError, resolve
 
 RUN_TIMEOUT_S = 90.0
 COUNTER_KEYS = ("crc_errors", "framing_errors", "oversize", "unknown_type", "seq_gaps", "reconnects", "robot_flags")
@@ -298,8 +298,8 @@ def test_system_settings_the_filters_refuse_are_a_configuration_error() -> None:
         ("[system]\ntau = -1\n", "system: tau: expected a finite number > 0, got -1.0"),
         ("[system]\nunits = 1000000000000\n", "system: the filters cannot be built with these settings"),
     ]:
-        with pytest.raises(ConfigError, match=re.escape(message)):
-            build_agent(parse_config(text), 4, bearings)
+        with pytest.raises(SettingsError, match=re.escape(message)):
+            build_agent(resolve(Settings(), config_text=text).settings, 4, bearings)
 
 
 def test_a_checkpoint_with_no_folder_to_go_in_is_refused_at_start(
@@ -339,7 +339,7 @@ def test_a_final_checkpoint_that_cannot_be_written_is_reported(
     writer = CheckpointWriter(folder / "state.pt")
     folder.rmdir()  # the folder went away while the daemon ran
     robot = QuietRobot()
-    agent = build_agent(parse_config(""), 4, torch.tensor([0.0, 1.5, 3.1, 4.7], dtype=torch.float64))
+    agent = build_agent(Settings(), 4, torch.tensor([0.0, 1.5, 3.1, 4.7], dtype=torch.float64))
     Daemon(cast(SerialRobot, robot), agent, TelemetryLog(None), writer=writer).close()
     assert robot.closed and writer.errors == 1
     assert f"neotaxis run: checkpoint failed: {folder / 'state.pt'}: " in capsys.readouterr().err
@@ -347,7 +347,7 @@ def test_a_final_checkpoint_that_cannot_be_written_is_reported(
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full (a file that is always full)")
 def test_a_log_that_will_not_take_records_is_reported_once_and_counted(capsys: pytest.CaptureFixture[str]) -> None:
-    agent = build_agent(parse_config(""), 4, torch.tensor([0.0, 1.5, 3.1, 4.7], dtype=torch.float64))
+    agent = build_agent(Settings(), 4, torch.tensor([0.0, 1.5, 3.1, 4.7], dtype=torch.float64))
     robot = QuietRobot()
     full = open("/dev/full", "a", encoding="utf-8")  # noqa: SIM115 (closed below: closing it fails too)
     try:

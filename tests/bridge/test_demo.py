@@ -1,19 +1,18 @@
-"""``neotaxis demo``: the scoring of stages by hand, the demo's layout and TOML, and the JSON it prints (a real run)."""
+"""``neotaxis demo``: the scoring of stages by hand, its settings and scenario checked first, and the JSON it prints (a real run)."""
 
 from __future__ import annotations
 
 import json
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import pytest
 from processes import ENV
 
 from bridge.cli import main
-from bridge.demo import demo_scenario, score, settled_headings, to_toml, wrap_deg
-from sims.scenario import SCENARIOS, Scenario, Stage, load_scenario
+from bridge.demo import off_the_grid, score, settled_headings
+from sims.scenario import SCENARIOS, Stage
 
 
 def stage(number: int, light: int, time: float, on: str = "turn", off: str = "turn") -> Stage:
@@ -63,29 +62,9 @@ def test_settled_headings_are_where_the_robot_came_to_rest() -> None:
     assert settled_headings(rows) == {0: 0.0, 50: 22.0, 100: 22.0, 150: 22.0, 200: 22.0}
 
 
-@pytest.mark.parametrize(("angle", "wrapped"), [(0.0, 0.0), (180.0, 180.0), (-180.0, 180.0), (190.0, -170.0), (-541.0, 179.0)])
-def test_wrap_deg(angle: float, wrapped: float) -> None:
-    assert wrap_deg(angle) == pytest.approx(wrapped)
-
-
-def test_demo_layout_of_the_shipped_experiment_and_its_toml_round_trip() -> None:
-    data = demo_scenario(load_scenario().data)
-    assert [e["number"] for e in data["experiment"]] == [1]
-    assert [s.get("relative_deg") for s in data["experiment"][0]["stages"]] == [90.0, 180.0, -90.0, None]
-    assert tomllib.loads(to_toml(data)) == data
-    variant = Scenario(data, "demo").variants()[0]
-    assert [light.bearing_deg for light in variant.lights] == [90.0, 180.0, -90.0]
-    with pytest.raises(ValueError, match="no experiment 5"):
-        demo_scenario(load_scenario().data, experiment=5)
-    with pytest.raises(ValueError, match="relative_deg as one number"):
-        demo_scenario(load_scenario().data, experiment=2)
-
-
-def test_to_toml_refuses_what_it_cannot_write() -> None:
-    with pytest.raises(ValueError, match="must be a table"):
-        to_toml({"x": 1})
-    with pytest.raises(ValueError, match="cannot write"):
-        to_toml({"x": {"y": float("nan")}})
+@pytest.mark.parametrize(("lead_in", "moved"), [(3.0, 3.025), (3.025, 3.025), (3.049, 3.025), (0.0, 0.025), (2.05, 2.075)])
+def test_the_lead_in_is_moved_half_a_sample_period_off_the_grid(lead_in: float, moved: float) -> None:
+    assert off_the_grid(lead_in, 0.05) == moved
 
 
 def test_demo_json(tmp_path: Path) -> None:
@@ -117,7 +96,7 @@ def test_demo_bad_arguments(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
         assert main(["demo", "--speed", speed]) == 2
         assert f"--speed: expected a positive finite number up to 1000, got {float(speed)}" in capsys.readouterr().err
     assert main(["demo", "--seed", str(-(2**63) - 1)]) == 2
-    assert f"--seed: expected an integer from -2**63 to 2**63 - 1, got {-(2**63) - 1}" in capsys.readouterr().err
+    assert f"--seed: daemon.seed: expected an integer from -2**63 to 2**63 - 1, got {-(2**63) - 1}" in capsys.readouterr().err
     assert main(["demo", "--scenario", str(tmp_path / "none.toml")]) == 2
     out = capsys.readouterr()
     assert "not found" in out.err and out.out == ""
@@ -142,10 +121,10 @@ def test_an_emulator_that_cannot_start_is_reported_with_its_reason(
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (("window = 4.0", 'window = "4 s"'), "scenario [timing] window: expected a finite number, got '4 s'"),
-        (("sample_period = 0.05", "sample_period = nan"), "scenario [world] sample_period: expected a finite number"),
-        (("lead_in = 3.025", 'lead_in = "x"'), "scenario [timing] lead_in: expected a finite number, got 'x'"),
-        (("wheel_base = 0.12", 'wheel_base = "x"'), "scenario [world] wheel_base: expected a finite number, got 'x'"),
+        (("window = 4.0", 'window = "4 s"'), "timing.window: expected a number (float) > 0, got '4 s' (str)"),
+        (("sample_period = 0.05", "sample_period = nan"), "world.sample_period: expected a number (float) > 0, got nan"),
+        (("lead_in = 3.025", 'lead_in = "x"'), "timing.lead_in: expected a number (float) >= 0, got 'x' (str)"),
+        (("wheel_base = 0.12", 'wheel_base = "x"'), "world.wheel_base: expected a number (float) > 0, got 'x' (str)"),
     ],
 )
 def test_a_scenario_number_that_is_not_one_is_refused_before_the_run(
@@ -157,7 +136,7 @@ def test_a_scenario_number_that_is_not_one_is_refused_before_the_run(
     scenario.write_text(text.replace(edit[0], edit[1], 1))
     assert main(["demo", "--scenario", str(scenario)]) == 2
     err = capsys.readouterr().err
-    assert f"neotaxis demo: {message}" in err and "starting the emulated robot" not in err
+    assert f"neotaxis demo: scenario file {str(scenario)!r}: {message}" in err and "starting the emulated robot" not in err
 
 
 def test_one_file_for_the_log_and_the_record_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -61,8 +61,8 @@ def test_scenario_world_and_unknown_experiment() -> None:
     assert world.batch_size == 1
     with pytest.raises(ValueError, match=r"no experiment 9; experiments: \[1, 2, 3\]"):
         experiment_world(experiment=9)
-    with pytest.raises(ValueError, match=r"no \[\[experiment\]\] tables"):
-        experiment_world(SCENARIOS / "patterns.toml")
+    with pytest.raises(ValueError, match=r"patterns.toml': kinds: missing table; the file needs world, timing, kinds, experiment"):
+        experiment_world(SCENARIOS / "patterns.toml")  # the emulator reads the Table 1 format
     with pytest.raises(ValueError, match="not found"):
         experiment_world("/nonexistent.toml")
 

@@ -206,5 +206,6 @@ def test_a_port_or_file_that_cannot_be_opened_exits_2_with_a_message(tmp_path: P
         }[flag]
         done = emulate_to_the_end(flag, value)
     assert (done.returncode, done.stdout) == (2, "")
-    assert f"neotaxis emulate: {flag} {value}: " in done.stderr and "Traceback" not in done.stderr
+    said = f"scenario file {value!r}: " if flag == "--scenario" else f"{flag} {value}: "
+    assert f"neotaxis emulate: {said}" in done.stderr and "Traceback" not in done.stderr
     assert not list(tmp_path.iterdir())  # nothing left behind

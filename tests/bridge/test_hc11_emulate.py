@@ -3,6 +3,7 @@ a SerialRobot at real speed (the board runs about one to two times faster than t
 
 from __future__ import annotations
 
+import json
 import re
 import subprocess
 import sys
@@ -19,11 +20,10 @@ from bridge.serial_robot import SerialRobot
 
 
 def test_firmware_behind_a_pty_turns_the_simulated_robot(tmp_path: Path) -> None:
-    link, record = tmp_path / "robot", tmp_path / "truth.jsonl"
-    with emulator(tmp_path, "--hc11", "--pty", "--link", str(link), "--record", str(record)) as (
-        url,
-        process,
-    ):
+    link, record, report = tmp_path / "robot", tmp_path / "truth.jsonl", tmp_path / "report.json"
+    with emulator(
+        tmp_path, "--hc11", "--pty", "--link", str(link), "--record", str(record), "--report", str(report)
+    ) as (url, process):
         with SerialRobot(url) as robot:
             assert (robot.batch_size, robot.sensors) == (1, 4)
             stamps = read_frames(robot, 30, wheels=(-0.5, 0.5))
@@ -42,6 +42,13 @@ def test_firmware_behind_a_pty_turns_the_simulated_robot(tmp_path: Path) -> None
     assert line is not None, stderr
     assert line.group(1) == load_srecords(IMAGE).sha256()
     assert int(line.group(2)) > 0 and int(line.group(3)) > 2_000_000 * 1.5
+    firmware = json.loads(report.read_text())["firmware"]  # the same, as data
+    assert (firmware["sha256"], firmware["instructions"], firmware["cycles"]) == (
+        line.group(1),
+        int(line.group(2)),
+        int(line.group(3)),
+    )
+    assert firmware["headroom"] > 0
 
 
 def test_hc11_refuses_another_baud_rate() -> None:
@@ -57,8 +64,10 @@ def test_hc11_refuses_another_baud_rate() -> None:
     assert done.returncode == 2 and "9600" in done.stderr
 
 
-def test_demo_needs_the_firmware_line_from_the_emulator() -> None:
-    from bridge.demo import firmware_report
+def test_demo_needs_the_report_of_the_emulator(tmp_path: Path) -> None:
+    from bridge.demo import emulator_report
 
-    with pytest.raises(RuntimeError, match="firmware line"):
-        firmware_report("neotaxis emulate: faults injected {}")
+    errors = tmp_path / "emulator.stderr"
+    errors.write_text("neotaxis emulate: faults injected {}\n")
+    with pytest.raises(RuntimeError, match="wrote no report .*: neotaxis emulate: faults injected"):
+        emulator_report(tmp_path / "report.json", errors)

@@ -123,7 +123,7 @@ def test_a_seed_the_generators_do_not_take_is_a_clear_error(tmp_path: Path, caps
     path = write(tmp_path / "log.jsonl", stream(5))
     assert main(["replay", str(path), "--seed", str(2**64)]) == 2
     out = capsys.readouterr()
-    assert out.out == "" and f"neotaxis replay: --seed: expected an integer from -2**63 to 2**63 - 1, got {2**64}" in out.err
+    assert out.out == "" and f"neotaxis replay: --seed: daemon.seed: expected an integer from -2**63 to 2**63 - 1, got {2**64}" in out.err
     assert main(["replay", str(path), "--seed", str(-(2**63))]) == 0
 
 

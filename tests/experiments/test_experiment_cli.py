@@ -97,9 +97,14 @@ def test_patterns_and_scan_json(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_bad_settings_exit_2_with_a_message(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["experiment", "table1", "--set", "world.nosie=1"]) == 2
-    assert "no key 'nosie' in world" in capsys.readouterr().err
+    assert "--set: world.nosie: unknown key; valid keys: sample_period, sample_jitter, noise_lsb," in capsys.readouterr().err
     assert main(["experiment", "table1", "--set", "system.tua=1"]) == 2
-    assert "no setting 'tua' in NeotaxisConfig" in capsys.readouterr().err
+    assert "--set: system.tua: unknown key; valid keys: network, tuned_network, units," in capsys.readouterr().err
+    assert main(["experiment", "patterns", "--set", "kinds.fast.period=1"]) == 2  # a Table 1 table
+    err = capsys.readouterr().err
+    assert "--set: kinds.fast.period: unknown table 'kinds'; valid tables: daemon, link, system, agent, world, timing, patterns" in err
+    assert main(["experiment", "table1", "--set", "timing.window=0"]) == 2
+    assert "--set: timing.window: expected a number (float) > 0, got 0" in capsys.readouterr().err
 
 
 def test_plot_writes_the_trajectory_and_novelty_figures(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from sims.experiments.runner import settings, simulate
+from sims.experiments.runner import for_batch, profile, simulate
 from sims.experiments.table1 import run_table1
 from sims.scenario import load_scenario
 
@@ -28,7 +28,7 @@ def test_experiment_1_with_forgetting_turns_towards_each_stimulus_kmeans() -> No
 def test_runs_are_deterministic_and_a_seed_runs_as_it_does_alone() -> None:
     scenario = load_scenario(overrides=["timing.stage=5.0"])
     variant = scenario.variants()[0]
-    config = settings("default", "som", True)
+    config = for_batch(profile("default"), "som", True)
     batch = simulate(
         scenario, [variant.lights] * 3, [4, 5, 6], config, 12.0, placements=[variant.placements] * 3
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 import torch
@@ -17,8 +18,10 @@ from sims.scenario import (
     Stage,
     Variant,
     apply_overrides,
+    fixed_lights,
     load_scenario,
 )
+from sims.settings import SettingsError
 
 DEG = math.pi / 180
 
@@ -119,11 +122,63 @@ def test_overrides_change_values_and_reject_unknown_keys() -> None:
     scenario = load_scenario(overrides=["timing.stage=12", "experiment.0.stages.1.kind=fast"])
     assert scenario.timing["stage"] == 12
     assert scenario.variants()[0].lights[1].period == 0.2
-    with pytest.raises(ValueError, match="no key 'stages' in experiment.0.stages.1"):
+    with pytest.raises(ValueError, match=r"^--set: experiment\.0\.stages\.1\.stages: unknown key; valid keys: name,"):
         apply_overrides(scenario.data, ["experiment.0.stages.1.stages=1"])
-    with pytest.raises(ValueError, match="expected key=value"):
+    with pytest.raises(ValueError, match="expected KEY=VALUE"):
         apply_overrides(scenario.data, ["world.noise_lsb"])
-    with pytest.raises(ValueError, match="is a list of 3"):
+    with pytest.raises(ValueError, match=r"experiment\.7: experiment is a list of 3; use an index from 0 to 2"):
         apply_overrides(scenario.data, ["experiment.7.number=1"])
     with pytest.raises(ValueError, match="not found"):
         load_scenario("/nonexistent/scenario.toml")
+
+
+TABLE1 = (SCENARIOS / "table1.toml").read_text()
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (("[kinds]", "[kind]"), "kinds: missing table; the file needs world, timing, kinds, experiment"),
+        (("stage = 10.0", "stage = 10.0\nstages = 3"), "timing.stages: unknown key; valid keys: lead_in, stage, window,"),
+        (("lead_in = 3.025", "lead_in = -1"), "timing.lead_in: expected a number (float) >= 0, got -1"),
+        (("distance = 1.0            #", "distance = 1e400          #"), "world.distance: expected a number (float) > 0, got inf"),
+        (("number = 1\nstages = [", "number = 1\nstages = []\nx = ["), "experiment.0.stages: expected a list of at least one item, got []"),
+        (("number = 2\n", "numbr = 2\n"), "experiment.1.numbr: unknown key; valid keys: number, stages"),
+        (('kind = "fast", relative_deg', 'kind = "rapid", relative_deg'), "kinds: no light kind 'rapid'; kinds: constant, slow, fast"),
+        (('kind = "fast", relative_deg = 90.0, ', 'kind = "fast", '), "experiment.0.stages.2.relative_deg: missing;"),
+        (('switch = "off"', 'switch = "of"'), "experiment.0.stages.3.switch: expected one of 'on', 'off', got 'of' (str)"),
+        (('light = "A", switch = "off"', 'light = "D", switch = "off"'), "experiment.0.stages.3: light 'D' is switched off before"),
+        (('expected = { on = "turn", off = "none" }', 'expected = { on = "turn", of = "none" }'),
+         "experiment.0.stages.3.expected: expected one of 'turn', 'none' or a table of on, off or a table of different"),
+        (('fast = { kind = "flashing", period = 0.2', 'fast = { kind = "flashing", period = -0.2'),
+         "kinds.fast.period: expected a number (float) > 0, got -0.2"),
+    ],
+)
+def test_a_scenario_file_is_checked_naming_the_file_and_the_key(
+    tmp_path: Path, edit: tuple[str, str], message: str
+) -> None:
+    assert edit[0] in TABLE1
+    path = tmp_path / "scenario.toml"
+    path.write_text(TABLE1.replace(edit[0], edit[1], 1))
+    with pytest.raises(SettingsError) as caught:
+        load_scenario(path)
+    assert str(caught.value).startswith(f"scenario file {str(path)!r}: {message}"), str(caught.value)
+
+
+def test_a_bad_value_from_set_is_blamed_on_set_and_an_empty_stage_list_refused() -> None:
+    with pytest.raises(SettingsError, match=r"^--set: world.noise_lsb: expected a number \(float\) >= 0, got 'abc' \(str\)$"):
+        load_scenario(overrides=["world.noise_lsb=abc"])
+    with pytest.raises(SettingsError, match=r"^--set: experiment.1.stages: expected a list of at least one item, got \[\]$"):
+        load_scenario(overrides=["experiment.1.stages=[]"])
+    with pytest.raises(SettingsError, match=r"^--set: timing.jitter: unknown key"):
+        load_scenario(overrides=["timing.jitter=[0.0]"])  # a key of the pattern format, not of Table 1's
+    assert load_scenario(overrides=["timing.jitter=[0.0]"], name="patterns").timing["jitter"] == [0.0]
+
+
+def test_the_emulators_layouts_place_the_lights_still() -> None:
+    variant = load_scenario(overrides=["experiment.0.stages.1.relative_deg=135"]).variants()[0]
+    assert [light.bearing_deg for light in fixed_lights(variant)] == [90.0, 135.0, 90.0]
+    assert [light.bearing_deg for light in fixed_lights(variant, "chain")] == [90.0, -135.0, -45.0]
+    assert fixed_lights(variant, "chain")[1].schedule == variant.lights[1].schedule
+    with pytest.raises(ValueError, match="valid layouts: start, chain"):
+        fixed_lights(variant, "ring")
