@@ -381,12 +381,18 @@ class Scenario:
         return float(self.world["noise_lsb"])
 
     def light(
-        self, kind: str, bearing_deg: float, schedule: tuple[tuple[float, float], ...], name: str
+        self,
+        kind: str,
+        bearing_deg: float,
+        schedule: tuple[tuple[float, float], ...],
+        name: str,
+        key: str = "kind",
     ) -> LightSpec:
-        """A light of the named ``kind`` at world ``bearing_deg``, ``world.distance`` from the origin."""
+        """A light of the named ``kind`` (given at ``key``, for errors) at world ``bearing_deg``,
+        ``world.distance`` from the origin."""
         kinds = self.data.get("kinds", {})
         if kind not in kinds:
-            raise SettingsError("kinds", f"no light kind {kind!r}; kinds: {', '.join(kinds)}")
+            raise SettingsError(key, f"no light kind {kind!r}; kinds: {', '.join(kinds)}")
         try:
             return LightSpec.from_dict(
                 {
@@ -417,7 +423,7 @@ class Scenario:
         lead_in, gap = float(self.timing["lead_in"]), float(self.timing["stage"])
         names: list[str] = []
         switched: dict[str, list[float]] = {}
-        placed: dict[str, tuple[str, float]] = {}
+        placed: dict[str, tuple[str, float, str]] = {}
         events = []
         for k, stage in enumerate(stages):
             key = f"experiment.{index}.stages.{k}"
@@ -431,7 +437,7 @@ class Scenario:
                     raise SettingsError(f"{key}.{missing[0]}", "missing; a stage that switches a light on "
                                         "needs kind and relative_deg")  # fmt: skip
                 bearing = float(_pick(stage["relative_deg"], placement or "", f"{key}.relative_deg", PLACEMENTS))
-                placed[name] = (str(stage["kind"]), bearing)
+                placed[name] = (str(stage["kind"]), bearing, f"{key}.kind")
                 names.append(name)
                 switched[name] = [time, math.inf]
             else:
@@ -444,7 +450,7 @@ class Scenario:
             by_forgetting = {f: str(_pick(expected, f, f"{key}.expected", ("on", "off"))) for f in ("on", "off")}
             events.append(Stage(k + 1, str(stage["name"]), names.index(name), switch, time, by_forgetting))
         lights = tuple(
-            self.light(placed[name][0], placed[name][1], ((switched[name][0], switched[name][1]),), name)
+            self.light(placed[name][0], placed[name][1], ((switched[name][0], switched[name][1]),), name, placed[name][2])
             for name in names
         )
         placements = tuple(

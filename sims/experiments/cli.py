@@ -7,6 +7,12 @@
                                [--set KEY=VALUE ...] [--json] [--plot DIR]
     neotaxis experiment patterns [--json]
     neotaxis experiment scan [--json]
+    neotaxis experiment exposure [--json]
+
+``table1``, ``patterns`` and ``scan`` are :mod:`~sims.experiments.table1`, :mod:`~sims.experiments.patterns`
+and :mod:`~sims.experiments.scan`; ``exposure`` (:mod:`~sims.experiments.exposure`) measures what the
+sensor that Table 1's ``same`` copies land on had seen of their kind, and what it made of them. All take
+the flags shown for ``table1`` (``patterns`` has no forgetting sweep: its scenario sets it).
 
 ``--json`` prints only JSON on stdout (the human-readable table goes to stderr); a progress bar is
 drawn on stderr when it is a terminal.
@@ -45,7 +51,7 @@ __all__ = ["configure", "run"]
 
 #: The networks of ``--network all``: Table 1's three, and Grow When Required (the paper's proposed remedy).
 TABLE_NETWORKS = ("som", "tkm", "kmeans", "gwr")
-EXPERIMENTS = ("table1", "patterns", "scan")
+EXPERIMENTS = ("table1", "patterns", "scan", "exposure")
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -159,6 +165,13 @@ def _run(
         pattern_rows = run_patterns(scenario, networks, args.seeds, settings=settings, on_batch=step)
         print(format_patterns(pattern_rows), file=text)
         return [row.to_dict() for row in pattern_rows]
+    if args.which == "exposure":
+        from sims.experiments.exposure import format_exposure, run_exposure
+
+        frame = _sweep_bar(scenario, len(networks) * len(forgettings), "exposure")
+        exposure = run_exposure(scenario, networks, forgettings, args.seeds, settings=settings, on_frame=frame)
+        print(format_exposure(exposure), file=text)
+        return [row.to_dict() for row in exposure]
     from sims.experiments.scan import format_scan, run_scan, scan_scenario
     from sims.experiments.table1 import format_rows
 

@@ -144,3 +144,20 @@ def test_progress_bar_only_on_a_terminal(
     bar(10)
     err = capsys.readouterr().err
     assert "sweep [###############...............] 5/10" in err and err.endswith("10/10\n")
+
+
+def test_exposure_json_names_the_same_sensor_and_what_it_saw(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["experiment", "exposure", "--network", "kmeans", "--forgetting", "on", "--seeds", "2", "--json", *SHORT]
+    assert main(argv) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [(r["network"], r["forgetting"], r["experiment"], r["sensor"], r["runs"]) for r in rows] == [
+        ("kmeans", "on", 2, 1, 2),  # the copy lands on the left sensor (relative_deg.same = 90)
+        ("kmeans", "on", 3, 1, 2),
+    ]
+    # the first copy is stage 2's light in Experiment 2 and stage 1's in Experiment 3: at most one and two
+    # 6 s stages of 20 frames a second before the copy's event
+    assert 0 <= rows[0]["frames_seen_min"] <= rows[0]["frames_seen_median"] <= rows[0]["frames_seen_max"] <= 120
+    assert 0 <= rows[1]["frames_seen_min"] <= rows[1]["frames_seen_max"] <= 240
+    for r in rows:
+        assert r["span"] == 16 and 0 <= r["novel_frames_median"] <= 16
+        assert 0.0 <= r["novelty_min_mean"] <= r["novelty_mean"] <= 1.0

@@ -144,7 +144,7 @@ TABLE1 = (SCENARIOS / "table1.toml").read_text()
         (("distance = 1.0            #", "distance = 1e400          #"), "world.distance: expected a number (float) > 0, got inf"),
         (("number = 1\nstages = [", "number = 1\nstages = []\nx = ["), "experiment.0.stages: expected a list of at least one item, got []"),
         (("number = 2\n", "numbr = 2\n"), "experiment.1.numbr: unknown key; valid keys: number, stages"),
-        (('kind = "fast", relative_deg', 'kind = "rapid", relative_deg'), "kinds: no light kind 'rapid'; kinds: constant, slow, fast"),
+        (('kind = "fast", relative_deg', 'kind = "rapid", relative_deg'), "experiment.0.stages.2.kind: no light kind 'rapid'; kinds: constant, slow, fast"),
         (('kind = "fast", relative_deg = 90.0, ', 'kind = "fast", '), "experiment.0.stages.2.relative_deg: missing;"),
         (('switch = "off"', 'switch = "of"'), "experiment.0.stages.3.switch: expected one of 'on', 'off', got 'of' (str)"),
         (('light = "A", switch = "off"', 'light = "D", switch = "off"'), "experiment.0.stages.3: light 'D' is switched off before"),
