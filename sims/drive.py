@@ -13,7 +13,7 @@ direction is the mean heading ``theta + dtheta / 2``::
 
     x'     = x + v dt sinc(dtheta / 2) cos(theta + dtheta / 2)
     y'     = y + v dt sinc(dtheta / 2) sin(theta + dtheta / 2)
-    theta' = wrap(theta + dtheta)                     (wrap into [-pi, pi))
+    theta' = wrap(theta + dtheta)                     (wrap into [-pi, pi): neotorch.angles.wrap_angle)
 
 This one formula is the straight line when ``v_l = v_r`` (``dtheta = 0``) and rotation in place when
 ``v_l = -v_r`` (``v = 0``), with no branch and no division by a small ``omega``.
@@ -37,12 +37,9 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-__all__ = ["DifferentialDrive", "arc_step", "wrap_angle"]
+from neotorch.angles import wrap_angle
 
-
-def wrap_angle(angle: Tensor) -> Tensor:
-    """Angles wrapped into ``[-pi, pi)``."""
-    return torch.remainder(angle + math.pi, 2.0 * math.pi) - math.pi
+__all__ = ["DifferentialDrive", "arc_step"]
 
 
 def arc_step(pose: Tensor, speeds: Tensor, wheel_base: float, dt: Tensor) -> Tensor:
@@ -66,7 +63,7 @@ def arc_step(pose: Tensor, speeds: Tensor, wheel_base: float, dt: Tensor) -> Ten
         (
             pose[:, 0] + chord * torch.cos(mean_heading),
             pose[:, 1] + chord * torch.sin(mean_heading),
-            wrap_angle(pose[:, 2] + turn),
+            wrap_angle(pose[:, 2] + turn, half_turn="negative"),
         ),
         dim=1,
     )

@@ -8,9 +8,10 @@ from typing import Self
 import torch
 from torch import Tensor, nn
 
+from neotorch.angles import wrap_angle
 from neotorch.robot import SensorFrame
 from sims import random
-from sims.drive import DifferentialDrive, arc_step, wrap_angle
+from sims.drive import DifferentialDrive, arc_step
 from sims.lights import LightBank, LightSpec
 from sims.sensors import FULL_SCALE, LightSensors, quantise
 
@@ -147,7 +148,7 @@ class LightWorld(nn.Module):
                     f"initial_pose must have shape (3,) or ({batch}, 3), got {tuple(given.shape)}"
                 )
             pose += given
-        pose[:, 2] = wrap_angle(pose[:, 2])
+        pose[:, 2] = wrap_angle(pose[:, 2], half_turn="negative")
         self.register_buffer("seeds", seed_tensor)
         self.register_buffer("keys", torch.stack([random.stream_key(seed_tensor, s) for s in _STREAMS], -1))
         self.register_buffer("initial_pose", pose)
@@ -294,7 +295,7 @@ class LightWorld(nn.Module):
         """``(B, L)`` float64 radians in ``[-pi, pi)``: each light's direction from the robot, relative to
         its true heading (positive: to the left). For scoring turns."""
         offset = self.lights.position - self.pose[:, None, :2]
-        return wrap_angle(torch.atan2(offset[..., 1], offset[..., 0]) - self.pose[:, 2:3])
+        return wrap_angle(torch.atan2(offset[..., 1], offset[..., 0]) - self.pose[:, 2:3], half_turn="negative")
 
     def extra_repr(self) -> str:
         return (

@@ -9,7 +9,8 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sims.drive import DifferentialDrive, arc_step, wrap_angle
+from neotorch.angles import wrap_angle
+from sims.drive import DifferentialDrive, arc_step
 
 F64 = torch.float64
 
@@ -87,7 +88,7 @@ def test_heading_wraps_into_half_open_interval() -> None:
     _, _, theta = one((0.0, 0.0, 3.0), -0.2, 0.2, 0.12, 1.0)  # 3 + 3.333 rad
     assert -math.pi <= theta < math.pi
     assert theta == pytest.approx(3.0 + 0.4 / 0.12 - 2 * math.pi, abs=1e-12)
-    wrapped = wrap_angle(torch.tensor([math.pi, -math.pi, 7.0], dtype=F64))
+    wrapped = wrap_angle(torch.tensor([math.pi, -math.pi, 7.0], dtype=F64), half_turn="negative")
     assert wrapped.tolist() == pytest.approx([-math.pi, -math.pi, 7.0 - 2 * math.pi])
 
 
