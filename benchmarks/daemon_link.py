@@ -42,6 +42,7 @@ from bridge.protocol.messages import Hello, Sensors, Wheels
 from bridge.serial_robot import wheel_command
 from bridge.telemetry import TelemetryLog, read_records
 from neotorch.robot import SensorFrame
+from sims.sensors import FULL_SCALE
 from sims.settings import Settings, with_values
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -108,7 +109,7 @@ def processing_per_frame(network: str, frames: int = 1200) -> tuple[float, int]:
         state["k"] += 1
         events = link.receive(wire[k], 0.05 * k)
         sample = next(e for e in events if isinstance(e, Sample))
-        readings = torch.tensor([sample.readings], dtype=torch.get_default_dtype()) / 255
+        readings = torch.tensor([sample.readings], dtype=torch.get_default_dtype()) / FULL_SCALE
         step = agent.step(SensorFrame(readings, torch.tensor([sample.robot_s], dtype=torch.float64)))
         left, right = (wheel_command(float(v)) for v in step.wheels[0])
         link.send(Wheels(left=left, right=right))

@@ -53,11 +53,10 @@ import torch
 from bridge.daemon import build_system
 from bridge.telemetry import read_records
 from neotorch.neotaxis import NeotaxisConfig
+from sims.sensors import FULL_SCALE
 from sims.settings import Settings, SettingsError
 
 __all__ = ["RecordedFrame", "configure", "read_frames", "replay", "run"]
-
-FULL_SCALE = 255
 
 
 @dataclass(frozen=True)

@@ -43,10 +43,10 @@ from bridge.protocol.host_link import (
 from bridge.protocol.messages import Flags, HelloRequest, Stop, Wheels
 from bridge.serial_port import Backoff, Disconnected, open_with_backoff
 from neotorch.robot import SensorFrame
+from sims.sensors import FULL_SCALE
 
 __all__ = ["Reconnect", "SerialRobot", "wheel_command"]
 
-FULL_SCALE = 255  #: an 8-bit A/D count at full scale
 WHEEL_SCALE = 127  #: a WHEELS value at full speed
 
 

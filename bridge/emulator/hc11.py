@@ -32,6 +32,7 @@ import torch
 from bridge.emulator.backend import Truth
 from bridge.hc11.registers import E_CLOCK_HZ, VECTOR_OC
 from bridge.hc11.robot import Hc11Robot
+from sims.sensors import FULL_SCALE
 from sims.world import LightWorld
 
 __all__ = ["Hc11Backend", "firmware_line"]
@@ -41,7 +42,6 @@ MAX_ADVANCE_S = 0.02
 #: E cycles between looks at the motor pins (1 ms)
 WHEEL_POLL_CYCLES = E_CLOCK_HZ // 1000
 TICK_VECTOR = VECTOR_OC[4]
-FULL_SCALE = 255
 
 
 def firmware_line(report: dict[str, Any]) -> str:
