@@ -62,6 +62,31 @@ def test_settled_headings_are_where_the_robot_came_to_rest() -> None:
     assert settled_headings(rows) == {0: 0.0, 50: 22.0, 100: 22.0, 150: 22.0, 200: 22.0}
 
 
+def test_the_emulator_lays_the_demo_world_out_and_takes_scenario_values() -> None:
+    from bridge.emulator.simulated import experiment_world
+
+    world = experiment_world(layout="chain", overrides=["timing.lead_in=4.025", "world.intensity=0.5"])
+    assert world.lights.position[0].flatten().tolist() == pytest.approx([0.0, 1.0, -1.0, 0.0, 0.0, -1.0], abs=1e-12)
+    assert world.lights.intensity[0].tolist() == [0.5, 0.5, 0.5]  # A at 90 degrees, B at 180, C at -90
+    assert float(world.lights.schedule[0, 0, 0, 0]) == 4.025  # A switched on after the lead-in
+    assert experiment_world().lights.position[0].flatten().tolist() == pytest.approx([0.0, 1.0] * 3, abs=1e-12)
+
+
+def test_emulate_refuses_settings_that_are_not_the_scenarios(tmp_path: Path) -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "bridge", "emulate", "--set", "system.tau=5"],
+        check=False,
+        capture_output=True,
+        text=True,
+        env=ENV,
+        timeout=60,
+    )
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr == (
+        "neotaxis emulate: --set: system: unknown table; valid tables: world, timing, kinds, experiment\n"
+    )
+
+
 @pytest.mark.parametrize(("lead_in", "moved"), [(3.0, 3.025), (3.025, 3.025), (3.049, 3.025), (0.0, 0.025), (2.05, 2.075)])
 def test_the_lead_in_is_moved_half_a_sample_period_off_the_grid(lead_in: float, moved: float) -> None:
     assert off_the_grid(lead_in, 0.05) == moved

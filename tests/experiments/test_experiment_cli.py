@@ -29,7 +29,8 @@ SHORT = ["--set", "timing.stage=6.0", "--set", "timing.lead_in=2.0", "--set", "t
 def test_table1_json_has_24_rows_per_network_with_the_issue_fields(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    code = main(["experiment", "table1", "--network", "kmeans", "--seeds", "2", "--json", *SHORT])
+    # system.network narrows the sweep as --network does
+    code = main(["experiment", "table1", "--set", "system.network=kmeans", "--seeds", "2", "--json", *SHORT])
     captured = capsys.readouterr()
     assert code == 0
     rows = json.loads(captured.out)
@@ -123,12 +124,16 @@ def test_plot_writes_the_trajectory_and_novelty_figures(
             "--plot",
             str(tmp_path),
             *SHORT,
+            "--set",
+            "daemon.port=/dev/ttyUSB0",  # a setting of the daemon's: named as not used
         ]
     )
     assert code == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["novelty_kmeans_on.png", "trajectory_kmeans_on.png"]
     assert all(p.stat().st_size > 10_000 for p in tmp_path.iterdir())
-    assert "Table 1, profile default" in capsys.readouterr().out  # without --json the table is on stdout
+    out = capsys.readouterr()
+    assert "Table 1, profile default" in out.out  # without --json the table is on stdout
+    assert "neotaxis experiment: not used by table1: daemon.port" in out.err
 
 
 def test_progress_bar_only_on_a_terminal(
