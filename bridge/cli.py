@@ -1,10 +1,17 @@
 """The ``neotaxis`` command: one entry point, one module per subcommand.
 
-Each subcommand lives in the module named in :data:`COMMANDS`, which defines
+Each subcommand lives in the module named in :data:`COMMANDS`, beside the code it runs, which defines
 ``configure(parser: argparse.ArgumentParser) -> None`` (adds its flags) and
 ``run(args: argparse.Namespace) -> int`` (does the work, returns the exit code).
 Only the module of the command being run is imported, so ``neotaxis --help``
 stays fast and a command never pays for another's dependencies.
+
+Why the front door stands in ``bridge``: imports point one way, ``bridge`` -> ``sims`` -> ``neotorch``
+(the bridge drives the agent and emulates its robot in the simulator's world; the simulator runs the
+agent; the library knows neither). ``bridge`` is the top of that order, so it is the one package whose
+module may name every command, the simulator's (``experiment``) as well as its own, without an import
+that runs back up. What the commands share sits as low as its users need: the settings that
+``experiment``, ``run``, ``demo`` and ``replay`` read (``--config``, ``--set``) in :mod:`sims.settings`.
 """
 
 from __future__ import annotations
@@ -18,7 +25,7 @@ from collections.abc import Sequence
 COMMANDS: dict[str, tuple[str, str]] = {
     "figure1": ("neotorch.figure1", "the paper's Figure 1: habituation curves for two values of alpha"),
     "emulate": ("bridge.emulator.command", "the emulated serial robot on a pseudo-terminal or loopback TCP port"),
-    "experiment": ("sims.experiments.cli", "the paper's experiments on the simulator: table1, patterns, scan"),
+    "experiment": ("sims.experiments.cli", "the paper's experiments on the simulator: table1, patterns, scan, exposure"),
     "run": ("bridge.daemon", "the bridge daemon: the neotaxis agent driving a robot on a serial port"),
     "replay": ("bridge.replay", "a recorded sensor stream (the daemon's frame records) through any filter, offline"),
     "demo": ("bridge.demo", "Experiment 1 through the serial path: the emulated robot driven by the daemon, scored"),

@@ -64,7 +64,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--experiment", type=int, default=1, help="which experiment of the scenario (1)")
     parser.add_argument(
-        "--layout", choices=LAYOUTS, default="start", help="where the lights stand (see neotaxis emulate --help)"
+        "--layout",
+        choices=LAYOUTS,
+        default="start",
+        help="start: each light at its relative_deg from the starting heading (default); chain: each relative_deg "
+        "further round from the light switched on before it (the demo's)",
     )
     parser.add_argument(
         "--baud", type=int, default=9600, help="baud rate the robot's bytes are paced at (9600)"
