@@ -88,6 +88,7 @@ __all__ = [
     "Resolved",
     "Settings",
     "SettingsError",
+    "add_set_flag",
     "add_settings_flags",
     "assignment",
     "check",
@@ -608,14 +609,20 @@ def add_settings_flags(parser: argparse.ArgumentParser, *, scenario: bool = Fals
     parser.add_argument(
         "--config", type=Path, metavar="FILE.toml", help="settings file: [daemon], [link], [system], [agent]"
     )
-    keys = "system.KEY, agent.KEY, daemon.KEY, link.KEY" + (", or a scenario key (world.noise_lsb)" if scenario else "")
+    add_set_flag(
+        parser, "system.KEY, agent.KEY, daemon.KEY, link.KEY" + (", or a scenario key (world.noise_lsb)" if scenario else "")
+    )
+
+
+def add_set_flag(parser: argparse.ArgumentParser, keys: str) -> None:
+    """``--set KEY=VALUE`` (repeatable, into ``args.settings``) for the ``keys`` described."""
     parser.add_argument(
         "--set",
         dest="settings",
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help=f"one setting, a TOML value: {keys}; repeatable, later ones win",
+        help=f"one value, read as a TOML value: {keys}; repeatable, later ones win",
     )
 
 
