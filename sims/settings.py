@@ -88,7 +88,6 @@ __all__ = [
     "Resolved",
     "Settings",
     "SettingsError",
-    "add_set_flag",
     "add_settings_flags",
     "assignment",
     "check",
@@ -609,13 +608,7 @@ def add_settings_flags(parser: argparse.ArgumentParser, *, scenario: bool = Fals
     parser.add_argument(
         "--config", type=Path, metavar="FILE.toml", help="settings file: [daemon], [link], [system], [agent]"
     )
-    add_set_flag(
-        parser, "system.KEY, agent.KEY, daemon.KEY, link.KEY" + (", or a scenario key (world.noise_lsb)" if scenario else "")
-    )
-
-
-def add_set_flag(parser: argparse.ArgumentParser, keys: str) -> None:
-    """``--set KEY=VALUE`` (repeatable, into ``args.settings``) for the ``keys`` described."""
+    keys = "system.KEY, agent.KEY, daemon.KEY, link.KEY" + (", or a scenario key (world.noise_lsb)" if scenario else "")
     parser.add_argument(
         "--set",
         dest="settings",

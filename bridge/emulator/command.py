@@ -41,9 +41,7 @@ __all__ = ["configure", "run"]
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``emulate`` flags."""
-    from sims.scenario import LAYOUTS
-    from sims.settings import add_set_flag
-
+    # nothing of sims here: it loads torch, and flags are checked (and --help shown) before it is needed
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--pty", action="store_true", help="serve on a new pseudo-terminal (the default)")
     where.add_argument(
@@ -55,11 +53,18 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--scenario", type=Path, metavar="FILE", help="scenario TOML (default: sims/scenarios/table1.toml)"
     )
-    add_set_flag(parser, "a value of the scenario (world.noise_lsb=2, timing.lead_in=3.025)")
+    parser.add_argument(
+        "--set",
+        dest="settings",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a value of the scenario only (world.noise_lsb=2, timing.lead_in=3.025), read as a TOML value; repeatable",
+    )
     parser.add_argument("--experiment", type=int, default=1, help="which experiment of the scenario (1)")
     parser.add_argument(
         "--layout",
-        choices=LAYOUTS,
+        metavar="start|chain",
         default="start",
         help="start: each light at its relative_deg from the starting heading (default); chain: each relative_deg "
         "further round from the light switched on before it (the demo's)",
