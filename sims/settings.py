@@ -341,6 +341,8 @@ def check(key: str, value: Any, hint: Any) -> Any:
         return value
     members = _members(hint)
     if members is not None:
+        if value is None and type(None) in typing.get_args(hint):
+            return None  # only the Python door can give it (TOML has no null): "unset", as the default
         return _check_union(key, value, hint, members)
     if origin is Literal:
         if value in typing.get_args(hint) and not isinstance(value, bool | dict | list):
@@ -436,10 +438,7 @@ def _check_fields(instance: Any) -> None:
     """Check every field of a frozen settings dataclass where it is made (the Python door), converting in place."""
     hints = typing.get_type_hints(type(instance), include_extras=True)
     for f in dataclasses.fields(instance):
-        value, hint = getattr(instance, f.name), hints[f.name]
-        if value is None and type(None) in typing.get_args(hint):
-            continue  # an optional setting left unset
-        object.__setattr__(instance, f.name, check(f.name, value, hint))
+        object.__setattr__(instance, f.name, check(f.name, getattr(instance, f.name), hints[f.name]))
 
 
 # ---------------------------------------------------------------------------------------------------------
