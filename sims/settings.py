@@ -39,6 +39,14 @@ overflow timers); bounds written as ``Annotated[float, Range(...)]`` are checked
 table's class checks its values together (``confirm <= span``), once, and what it refuses is reported
 under the table's name.
 
+**Adding a setting or a bound**: a setting is a field of its table's class with a type hint; a bound is
+``Annotated[T, Range(low, high, low_open=..., high_open=..., why="...")]`` on that hint (the messages
+state it, and ``why`` after it; :class:`DaemonSettings` and :class:`LinkSettings` show how), a list that
+must not be empty ``Annotated[list[T], NonEmpty()]``. A scenario table is a ``TypedDict`` of
+:mod:`sims.scenario` (its keys required; optional ones in a ``total=False`` class), checked by the same
+:func:`check`. The dataclass tables also check themselves where they are made, so the Python door
+(``DaemonSettings(baudrate=0)``) refuses what the file and ``--set`` refuse.
+
 **Errors** are :class:`SettingsError`, one line: ``WHERE: KEY: PROBLEM``, where ``WHERE`` is the door
 (``--set``, a flag such as ``--network``, ``configuration file 'run.toml'``) and ``PROBLEM`` says what
 was expected and what came: ``--set: system.tau: expected a number (float), got 'abc' (str)``. The
