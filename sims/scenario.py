@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import copy
 import math
+import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -91,6 +92,7 @@ __all__ = [
     "apply_overrides",
     "fixed_lights",
     "load_scenario",
+    "make_world",
     "scenario_path",
     "tables",
 ]
@@ -189,13 +191,37 @@ class Experiment(TypedDict):
     stages: Annotated[list[StageTable], NonEmpty()]
 
 
-class Table1Format(TypedDict):
-    """A Table 1 scenario file (``sims/scenarios/table1.toml``)."""
+#: a range ``[low, high]`` of a value a family draws (the two numbers and their order are checked by
+#: :class:`sims.family.Family`)
+Bounds = Annotated[list[float], NonEmpty()]
 
+
+class FamilyTable(TypedDict, total=False):
+    """``[family]``: the ranges a family of fair scenarios draws this scenario's values from (see
+    :mod:`sims.family`): ranges of ``[world]``, ``[timing]`` and ``[kinds.K]`` values under the same
+    keys, each light's ``bearing_offset_deg``, the flashing kinds' ``flash_phase``, the probability of the
+    ``mirror`` image and the ``faster`` rules ``[first key, second key, ratio]``."""
+
+    world: dict[str, Bounds]
+    timing: dict[str, Bounds]
+    kinds: dict[str, dict[str, Bounds]]
+    bearing_offset_deg: Bounds
+    flash_phase: Bounds
+    mirror: Annotated[float, _FRACTION]
+    faster: list[list[str | float]]
+
+
+class _Table1Tables(TypedDict):
     world: World
     timing: Table1Timing
     kinds: dict[str, Kind]
     experiment: Annotated[list[Experiment], NonEmpty()]
+
+
+class Table1Format(_Table1Tables, total=False):
+    """A Table 1 scenario file (``sims/scenarios/table1.toml``); ``[family]`` is optional."""
+
+    family: FamilyTable
 
 
 class PatternsTiming(TypedDict):
@@ -234,9 +260,9 @@ def tables(name: str) -> list[str]:
     """The tables of the scenario format ``name`` (the first parts of its ``--set`` keys).
 
     >>> tables("table1")
-    ['world', 'timing', 'kinds', 'experiment']
+    ['world', 'timing', 'kinds', 'experiment', 'family']
     """
-    return list(FORMATS[name].__annotations__)
+    return list(typing.get_type_hints(FORMATS[name]))
 
 
 def scenario_path(name: str) -> Path:
@@ -334,18 +360,14 @@ class Stage:
 
 @dataclass(frozen=True)
 class Variant:
-    """One run of an experiment: its lights (with their schedules), its stages, and when it ends (s).
-
-    ``placements`` holds, per light, ``(time, light, radians from the robot's heading)``: where to
-    place it just before it is switched on.
-    """
+    """One run of an experiment: its lights (with their schedules, each placed relative to the robot at its
+    switch-on), its stages, and when it ends (s)."""
 
     experiment: int
     placement: str | None
     lights: tuple[LightSpec, ...]
     stages: tuple[Stage, ...]
     end: float
-    placements: tuple[tuple[float, int, float], ...] = ()
 
 
 def _pick(value: Any, key: str, where: str, valid: Sequence[str]) -> Any:
@@ -383,13 +405,14 @@ class Scenario:
     def light(
         self,
         kind: str,
-        bearing_deg: float,
+        relative_deg: float,
         schedule: tuple[tuple[float, float], ...],
         name: str,
         key: str = "kind",
     ) -> LightSpec:
-        """A light of the named ``kind`` (given at ``key``, for errors) at world ``bearing_deg``,
-        ``world.distance`` from the origin."""
+        """A light of the named ``kind`` (given at ``key``, for errors), placed at each switch-on
+        ``relative_deg`` from the robot's true heading, ``world.distance`` from it
+        (:attr:`~sims.lights.LightSpec.relative_deg`)."""
         kinds = self.data.get("kinds", {})
         if kind not in kinds:
             raise SettingsError(key, f"no light kind {kind!r}; kinds: {', '.join(kinds)}")
@@ -398,7 +421,7 @@ class Scenario:
                 {
                     "intensity": float(self.world["intensity"]),
                     **kinds[kind],
-                    "bearing_deg": float(bearing_deg),
+                    "relative_deg": float(relative_deg),
                     "distance": float(self.world["distance"]),
                     "schedule": schedule,
                     "name": name,
@@ -453,10 +476,7 @@ class Scenario:
             self.light(placed[name][0], placed[name][1], ((switched[name][0], switched[name][1]),), name, placed[name][2])
             for name in names
         )
-        placements = tuple(
-            (switched[name][0], names.index(name), math.radians(placed[name][1])) for name in names
-        )
-        return Variant(number, placement, lights, tuple(events), lead_in + len(stages) * gap, placements)
+        return Variant(number, placement, lights, tuple(events), lead_in + len(stages) * gap)
 
     def make_world(
         self,
@@ -466,38 +486,62 @@ class Scenario:
         device: torch.device | str | None = None,
     ) -> LightWorld:
         """The batched world: world ``b`` holds ``lights[b]`` and seed ``seeds[b]``."""
-        w = self.world
-        drive = DifferentialDrive(
-            wheel_base=float(w["wheel_base"]),
-            max_speed=float(w["max_speed"]),
-            wheel_noise=float(w["wheel_noise"]),
+        return make_world([self] * len(seeds), lights, seeds, device=device)
+
+
+def make_world(
+    scenarios: Sequence[Scenario],
+    lights: Sequence[Sequence[LightSpec]],
+    seeds: Sequence[int],
+    *,
+    device: torch.device | str | None = None,
+) -> LightWorld:
+    """One batched world of runs of several scenarios: world ``b`` has the ``[world]`` values of
+    ``scenarios[b]`` (its noise, ambient light, wheel noise and sampling jitter; the robot's geometry
+    and the sample period must be the same in all), holds ``lights[b]`` and has seed ``seeds[b]``.
+
+    >>> shipped, noisy = load_scenario(), load_scenario(overrides=["world.noise_lsb=2"])
+    >>> make_world([shipped, noisy], [[], []], [0, 1]).noise_lsb.tolist()
+    [1.0, 2.0]
+    """
+    worlds = [scenario.world for scenario in scenarios]
+    periods = {float(w["sample_period"]) for w in worlds}
+    if len(periods) != 1:
+        raise ValueError(f"the runs of one batch need one sample period, got {sorted(periods)}")
+    drives = [
+        DifferentialDrive(
+            wheel_base=float(w["wheel_base"]), max_speed=float(w["max_speed"]), wheel_noise=float(w["wheel_noise"])
         )
-        sensors = LightSensors(
+        for w in worlds
+    ]
+    sensors = [
+        LightSensors(
             lobe_exponent=float(w["lobe_exponent"]),
             falloff_distance=float(w["falloff_distance"]),
             ambient=float(w["ambient"]),
             noise_lsb=float(w["noise_lsb"]),
         )
-        return LightWorld(
-            lights,
-            seeds=list(seeds),
-            drive=drive,
-            sensors=sensors,
-            sample_period=float(w["sample_period"]),
-            sample_jitter=float(w["sample_jitter"]),
-            device=device,
-        )
-
+        for w in worlds
+    ]
+    return LightWorld(
+        lights,
+        seeds=list(seeds),
+        drive=drives,
+        sensors=sensors,
+        sample_period=periods.pop(),
+        sample_jitter=[float(w["sample_jitter"]) for w in worlds],
+        device=device,
+    )
 
 
 def fixed_lights(variant: Variant, layout: str = "start") -> tuple[LightSpec, ...]:
     """The lights of ``variant`` standing still in a world that does not move them (the emulator's).
 
-    ``"start"``: each light at its ``relative_deg`` from the robot's starting heading (the lights as the
-    variant holds them). ``"chain"``: each light switched on stands ``relative_deg`` further round from
-    the light switched on before it (the first from the starting heading), as a lab lays Table 1 out
-    for a robot that turns to face each light in turn: with the shipped Experiment 1, A at 90 degrees,
-    B at 180 and C at -90, so that a robot that faced each light meets the next one on its left sensor.
+    ``"start"``: each light at its ``relative_deg`` from the robot's starting heading. ``"chain"``: each
+    light switched on stands ``relative_deg`` further round from the light switched on before it (the
+    first from the starting heading), as a lab lays Table 1 out for a robot that turns to face each light
+    in turn: with the shipped Experiment 1, A at 90 degrees, B at 180 and C at -90, so that a robot that
+    faced each light meets the next one on its left sensor.
 
     >>> variant = load_scenario().variants()[0]
     >>> [light.bearing_deg for light in fixed_lights(variant)], [light.bearing_deg for light in fixed_lights(variant, "chain")]
@@ -505,12 +549,11 @@ def fixed_lights(variant: Variant, layout: str = "start") -> tuple[LightSpec, ..
     """
     if layout not in LAYOUTS:
         raise ValueError(f"unknown layout {layout!r}; valid layouts: {', '.join(LAYOUTS)}")
-    if layout == "start":
-        return variant.lights
     bearing, lights = 0.0, []
     for light in variant.lights:  # in the order they are switched on
-        bearing = wrap_angle(bearing + float(light.bearing_deg or 0.0), 360.0)
-        lights.append(replace(light, bearing_deg=bearing))
+        relative = float(light.relative_deg or 0.0)
+        bearing = relative if layout == "start" else wrap_angle(bearing + relative, 360.0)
+        lights.append(replace(light, relative_deg=None, bearing_deg=bearing))
     return tuple(lights)
 
 

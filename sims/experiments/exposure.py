@@ -73,8 +73,7 @@ def _first_copy(variant: Variant) -> int:
 
 def _sensor(variant: Variant, bearings: Sequence[float]) -> int:
     """The sensor the placed copy lands on: the one whose bearing is nearest to its placement."""
-    light = variant.stages[-1].light
-    angle = math.degrees(next(a for _, index, a in variant.placements if index == light))
+    angle = float(variant.lights[variant.stages[-1].light].relative_deg or 0.0)
     return min(range(len(bearings)), key=lambda s: abs(wrap_angle(angle - bearings[s], 360.0)))
 
 

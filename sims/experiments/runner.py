@@ -25,7 +25,7 @@ from torch import Tensor
 from neotorch.agent import Agent, AgentConfig
 from neotorch.neotaxis import Neotaxis, NeotaxisConfig
 from sims.lights import LightSpec
-from sims.scenario import Scenario
+from sims.scenario import Scenario, make_world
 from sims.settings import Settings
 from sims.sim_robot import SimRobot
 
@@ -100,24 +100,22 @@ def progress(total: int, label: str) -> Callable[[int], None]:
 
 
 def simulate(
-    scenario: Scenario,
+    scenario: Scenario | Sequence[Scenario],
     lights: Sequence[Sequence[LightSpec]],
     seeds: Sequence[int],
     config: Settings,
     duration: float,
     *,
-    placements: Sequence[Sequence[tuple[float, int, float]]] = (),
     on_frame: Callable[[int], None] | None = None,
 ) -> Recording:
     """Run ``len(seeds)`` robots, robot ``b`` in a world holding ``lights[b]``, for ``duration`` seconds.
 
-    ``placements[b]`` lists ``(time, light, bearing)``: light ``light`` of world ``b`` is moved to
-    ``bearing`` radians from the robot's true heading (``world.distance`` away) at the last frame
-    before ``time``.
+    ``scenario`` gives the worlds' ``[world]`` values: one scenario for all, or one per robot (the draws
+    of a family in one batch, :func:`sims.scenario.make_world`). Lights placed relative to the robot
+    are placed by the world at their switch-on.
     """
-    world = scenario.make_world(lights, seeds)
-    pending = sorted({(t, light) for per_world in placements for t, light, _ in per_world})
-    distance = float(scenario.world["distance"])
+    scenarios = [scenario] * len(seeds) if isinstance(scenario, Scenario) else list(scenario)
+    world = make_world(scenarios, lights, seeds)
     robot = SimRobot(world)
     system = Neotaxis(robot.batch_size, robot.sensors, config.system, seeds=list(seeds))
     agent = Agent(
@@ -129,16 +127,6 @@ def simulate(
     try:
         for k in range(frames):
             frame = robot.read()
-            upcoming = float(frame.timestamp.max()) + world.sample_period
-            while pending and pending[0][0] <= upcoming:
-                when, light = pending.pop(0)
-                bearing = torch.zeros(robot.batch_size, dtype=torch.float64)
-                where = torch.zeros(robot.batch_size, dtype=torch.bool)
-                for b, per_world in enumerate(placements):
-                    for t, index, angle in per_world:
-                        if (t, index) == (when, light):
-                            bearing[b], where[b] = angle, True
-                world.place_light(light, bearing, distance, where)
             step = agent.step(frame)
             robot.drive(step.wheels)
             values = {

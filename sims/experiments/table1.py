@@ -128,7 +128,6 @@ def run_table1(
                 [seed for _, seed in runs],
                 config,
                 duration,
-                placements=[variant.placements for variant, _ in runs],
                 on_frame=on_frame,
             )
             batch = Batch(network, forgetting, runs, recording)

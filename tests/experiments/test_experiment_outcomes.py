@@ -29,13 +29,9 @@ def test_runs_are_deterministic_and_a_seed_runs_as_it_does_alone() -> None:
     scenario = load_scenario(overrides=["timing.stage=5.0"])
     variant = scenario.variants()[0]
     config = for_batch(profile("default"), "som", True)
-    batch = simulate(
-        scenario, [variant.lights] * 3, [4, 5, 6], config, 12.0, placements=[variant.placements] * 3
-    )
-    again = simulate(
-        scenario, [variant.lights] * 3, [4, 5, 6], config, 12.0, placements=[variant.placements] * 3
-    )
-    alone = simulate(scenario, [variant.lights], [5], config, 12.0, placements=[variant.placements])
+    batch = simulate(scenario, [variant.lights] * 3, [4, 5, 6], config, 12.0)
+    again = simulate(scenario, [variant.lights] * 3, [4, 5, 6], config, 12.0)
+    alone = simulate(scenario, [variant.lights], [5], config, 12.0)
     for name in ("heading", "novelty", "turn", "readings"):
         assert torch.equal(getattr(batch, name), getattr(again, name))
         assert torch.equal(getattr(batch, name)[:, 1:2], getattr(alone, name))

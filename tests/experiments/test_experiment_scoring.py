@@ -79,7 +79,7 @@ def test_table1_scenario_has_five_runs_and_the_stated_placements() -> None:
     assert list(runs) == [(1, None), (2, "different"), (2, "same"), (3, "different"), (3, "same")]
     assert scenario.noise_lsb >= 1.0
     for (_, placement), variant in runs.items():
-        relative = [round(math.degrees(bearing)) for _, _, bearing in variant.placements]
+        relative = [light.relative_deg for light in variant.lights]
         assert relative[:2] == [90, 90]
         if placement is not None:
             assert relative[2] == (180 if placement == "different" else 90)
