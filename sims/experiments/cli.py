@@ -3,8 +3,8 @@
 ::
 
     neotaxis experiment table1 [--network som|tkm|kmeans|gas|gwr|all] [--forgetting on|off|both] [--seeds N]
-                               [--profile paper|default] [--scenario FILE] [--config FILE.toml]
-                               [--set KEY=VALUE ...] [--json] [--plot DIR]
+                               [--seed-start K] [--profile paper|default] [--scenario FILE]
+                               [--config FILE.toml] [--set KEY=VALUE ...] [--json] [--plot DIR]
     neotaxis experiment patterns [--json]
     neotaxis experiment scan [--json]
     neotaxis experiment exposure [--json]
@@ -42,6 +42,7 @@ from sims.scenario import Scenario, load_scenario, tables
 from sims.settings import (
     Settings,
     add_settings_flags,
+    check_seed,
     network_choices,
     network_name,
     read_settings,
@@ -66,6 +67,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--forgetting", choices=("on", "off", "both"), help="(default both, unless system.forgetting is set)"
     )
     parser.add_argument("--seeds", type=int, default=20, help="seeds per row (default 20)")
+    parser.add_argument(
+        "--seed-start", type=int, default=0, metavar="K", help="the first seed (default 0): seeds K to K + N - 1"
+    )
     parser.add_argument("--profile", default="default", choices=PROFILES)
     parser.add_argument("--scenario", type=Path, default=None, help="scenario TOML file")
     add_settings_flags(parser, scenario=True)
@@ -84,6 +88,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.seeds < 1:
             raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+        check_seed(args.seed_start, "--seed-start")
+        check_seed(args.seed_start + args.seeds - 1, "--seed-start + --seeds - 1")
         name = "patterns" if args.which == "patterns" else "table1"
         resolved = read_settings(args, profile(args.profile), scenario_tables=list(tables(name)))
         settings = resolved.settings
@@ -144,11 +150,16 @@ def _run(
                     print(f"wrote {path}", file=sys.stderr)
 
         rows = run_table1(
-            scenario, networks, forgettings, args.seeds, settings=settings, on_batch=batch, on_frame=frame
+            scenario,
+            networks,
+            forgettings,
+            args.seeds,
+            seed_start=args.seed_start,
+            settings=settings,
+            on_batch=batch,
+            on_frame=frame,
         )
-        print(
-            f"Table 1, profile {args.profile}, noise {scenario.noise_lsb} LSB, {args.seeds} seeds", file=text
-        )
+        print(f"Table 1, profile {args.profile}, noise {scenario.noise_lsb} LSB, {_seeds(args)}", file=text)
         print(format_rows(rows), file=text)
         return [row.to_dict() for row in rows]
     if args.which == "patterns":
@@ -162,14 +173,18 @@ def _run(
             count[0] += 1
             bar(count[0])
 
-        pattern_rows = run_patterns(scenario, networks, args.seeds, settings=settings, on_batch=step)
+        pattern_rows = run_patterns(
+            scenario, networks, args.seeds, seed_start=args.seed_start, settings=settings, on_batch=step
+        )
         print(format_patterns(pattern_rows), file=text)
         return [row.to_dict() for row in pattern_rows]
     if args.which == "exposure":
         from sims.experiments.exposure import format_exposure, run_exposure
 
         frame = _sweep_bar(scenario, len(networks) * len(forgettings), "exposure")
-        exposure = run_exposure(scenario, networks, forgettings, args.seeds, settings=settings, on_frame=frame)
+        exposure = run_exposure(
+            scenario, networks, forgettings, args.seeds, seed_start=args.seed_start, settings=settings, on_frame=frame
+        )
         print(format_exposure(exposure), file=text)
         return [row.to_dict() for row in exposure]
     from sims.experiments.scan import format_scan, run_scan, scan_scenario
@@ -180,6 +195,7 @@ def _run(
         networks,
         forgettings,
         args.seeds,
+        seed_start=args.seed_start,
         settings=settings,
         on_frame=_sweep_bar(scan_scenario(scenario), 2 * len(networks) * len(forgettings), "scan"),
     )
@@ -190,6 +206,13 @@ def _run(
         "already_seen": [c.to_dict() for c in counts],
         "fragile_rows": [r.to_dict() for r in fragile_rows],
     }
+
+
+def _seeds(args: argparse.Namespace) -> str:
+    """The seeds run, as the table's title says them."""
+    if args.seed_start == 0:
+        return f"{args.seeds} seeds"
+    return f"{args.seeds} seeds from {args.seed_start}"
 
 
 def _sweep_bar(scenario: Scenario, batches: int, label: str) -> Callable[[int], None]:

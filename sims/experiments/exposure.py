@@ -124,6 +124,7 @@ def run_exposure(
     forgettings: Sequence[str],
     seeds: int,
     *,
+    seed_start: int = 0,
     settings: Settings,
     on_frame: Callable[[int], None] | None = None,
 ) -> list[ExposureRow]:
@@ -133,7 +134,16 @@ def run_exposure(
     def collect(batch: Batch) -> None:
         rows.extend(exposure_rows(batch, scenario, settings))
 
-    run_table1(scenario, networks, forgettings, seeds, settings=settings, on_batch=collect, on_frame=on_frame)
+    run_table1(
+        scenario,
+        networks,
+        forgettings,
+        seeds,
+        seed_start=seed_start,
+        settings=settings,
+        on_batch=collect,
+        on_frame=on_frame,
+    )
     return rows
 
 

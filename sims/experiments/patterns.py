@@ -94,10 +94,12 @@ def run_patterns(
     networks: Sequence[str],
     seeds: int,
     *,
+    seed_start: int = 0,
     settings: Settings | None = None,
     on_batch: Callable[[], None] | None = None,
 ) -> list[PatternRow]:
-    """The pattern table for ``networks``, ``seeds`` seeds per network and jitter setting.
+    """The pattern table for ``networks``, ``seeds`` seeds per network and jitter setting, from
+    ``seed_start`` on.
 
     The system's settings are those of ``settings`` (default: the default
     :func:`~sims.experiments.runner.profile`) with the network and the scenario's ``timing.forgetting``;
@@ -109,13 +111,14 @@ def run_patterns(
     window = float(scenario.timing["window"])
     duration = segments[-1][1] + float(scenario.timing["segment"])
     forgetting = bool(scenario.timing["forgetting"])
+    robots = list(range(seed_start, seed_start + seeds))
     rows = []
     for network in networks:
         for jitter in scenario.timing["jitter"]:
             world_data = dict(scenario.data, world={**scenario.world, "sample_jitter": float(jitter)})
-            world = Scenario(world_data, scenario.source).make_world([lights] * seeds, list(range(seeds)))
+            world = Scenario(world_data, scenario.source).make_world([lights] * seeds, robots)
             config = for_batch(base, network, forgetting).system
-            neotaxis = Neotaxis(seeds, world.sensors, config, seeds=list(range(seeds)))
+            neotaxis = Neotaxis(seeds, world.sensors, config, seeds=robots)
             times, called = [], []
             while True:
                 frame = world.sample()

@@ -87,6 +87,7 @@ def run_scan(
     forgettings: Sequence[str],
     seeds: int,
     *,
+    seed_start: int = 0,
     settings: Settings | None = None,
     on_frame: Callable[[int], None] | None = None,
 ) -> tuple[list[ScanRow], list[Row]]:
@@ -122,6 +123,7 @@ def run_scan(
             networks,
             forgettings,
             seeds,
+            seed_start=seed_start,
             settings=replace(base, agent=replace(base.agent, scan_on_novelty=scan)),
             on_batch=count,
             on_frame=on_frame,

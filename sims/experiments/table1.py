@@ -104,11 +104,13 @@ def run_table1(
     forgettings: Sequence[str],
     seeds: int,
     *,
+    seed_start: int = 0,
     settings: Settings | None = None,
     on_batch: Callable[[Batch], None] | None = None,
     on_frame: Callable[[int], None] | None = None,
 ) -> list[Row]:
-    """All rows for ``networks`` x ``forgettings`` (``"on"``/``"off"``), ``seeds`` seeds each.
+    """All rows for ``networks`` x ``forgettings`` (``"on"``/``"off"``), ``seeds`` seeds each, from
+    ``seed_start`` on (a robot's run depends only on its seed, not on the others run with it).
 
     One batch per network and forgetting setting, each with ``settings`` (default: the default
     :func:`~sims.experiments.runner.profile`) for that network and forgetting setting; ``on_batch`` sees
@@ -116,7 +118,7 @@ def run_table1(
     """
     base = settings if settings is not None else profile("default")
     variants = scenario.variants()
-    runs = [(variant, seed) for variant in variants for seed in range(seeds)]
+    runs = [(variant, seed) for variant in variants for seed in range(seed_start, seed_start + seeds)]
     duration = max(variant.end for variant in variants)
     rows: list[Row] = []
     for network in networks:
@@ -149,10 +151,18 @@ def run_table1(
 
 
 _ACTIONS = {"turn": "turns towards it", "none": "does not respond"}
+#: Why a copy on the sensor that has seen its kind is expected to turn the robot with forgetting only: the
+#: table rows of the paper speak of a different sensor; its text of both.
+SAME_SENSOR = (
+    "same sensor: a turn with forgetting only (the paper: \"Whether or not the robot responded to this "
+    "depended on whether or not the forgetting mechanism was switched on and which sensor it was on -- if "
+    "it was a sensor which had not previously seen it, the robot responded.\")"
+)
 
 
 def format_rows(rows: Sequence[Row]) -> str:
-    """The reproduced table as text, beside the paper's expected action, one line per row."""
+    """The reproduced table as text, beside the paper's expected action, one line per row (and, under
+    rows of a copy on the same sensor, the reason for their expectation)."""
     header = f"{'exp':>3} {'forget':>6} {'stage':<22} {'placement':<9} {'network':<7} {'paper':<17} {'matched':>7}  observed"
     lines = [header, "-" * len(header)]
     for r in rows:
@@ -163,4 +173,6 @@ def format_rows(rows: Sequence[Row]) -> str:
             f"{r.experiment:>3} {r.forgetting:>6} {f'{r.stage} {r.stage_name}':<22} {r.placement or '':<9} "
             f"{r.network:<7} {_ACTIONS[r.expected]:<17} {r.matched:>7.2f}  {counts}"
         )
+    if any(r.placement == "same" for r in rows):
+        lines.append(SAME_SENSOR)
     return "\n".join(lines)

@@ -48,6 +48,19 @@ def test_table1_json_has_24_rows_per_network_with_the_issue_fields(
     assert [r["stage"] for r in rows if r["experiment"] == 1 and r["forgetting"] == "on"] == [1, 2, 3, 4]
 
 
+def test_seed_start_runs_the_seeds_from_k_as_they_run_among_others(capsys: pytest.CaptureFixture[str]) -> None:
+    def observed(*flags: str) -> list[list[str]]:
+        base = ["experiment", "table1", "--network", "tkm", "--forgetting", "on", "--json", *SHORT]
+        assert main([*base, *flags]) == 0
+        return [row["observed"] for row in json.loads(capsys.readouterr().out)]
+
+    together = observed("--seeds", "3", "--seed-start", "1000")
+    assert observed("--seeds", "1", "--seed-start", "1002") == [o[2:] for o in together]
+    assert main(["experiment", "patterns", "--seeds", "1", "--seed-start", "-1", "--network", "kmeans", "--json"]) == 0
+    assert main(["experiment", "table1", "--seeds", "2", "--seed-start", str(2**63 - 1)]) == 2
+    assert "--seed-start + --seeds - 1: expected an integer" in capsys.readouterr().err
+
+
 def test_patterns_and_scan_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert (
         main(

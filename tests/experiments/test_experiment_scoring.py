@@ -83,8 +83,9 @@ def test_table1_scenario_has_five_runs_and_the_stated_placements() -> None:
         assert relative[:2] == [90, 90]
         if placement is not None:
             assert relative[2] == (180 if placement == "different" else 90)
-            outcome = "turn" if placement == "different" else "none"
-            assert variant.stages[2].expected == {"on": outcome, "off": outcome}
+            # a copy on a sensor that has seen its kind is answered only once that has been forgotten
+            off = "turn" if placement == "different" else "none"
+            assert variant.stages[2].expected == {"on": "turn", "off": off}
     off = runs[(1, None)].stages[3]
     assert (off.switch, off.expected) == ("off", {"on": "turn", "off": "none"})
     lead_in, stage = float(scenario.timing["lead_in"]), float(scenario.timing["stage"])
