@@ -9,21 +9,31 @@ Needs matplotlib (the ``plot`` extra); drawn headless (Agg).
 * ``novelty_<network>_<forgetting>.png``: every run (variant) of one seed, novelty per sensor over
   time, with the stages as bands, the boredom threshold, and a tick where each comparator-driven turn
   started.
+* ``robustness_<network>.png`` (:func:`plot_robustness`): Table 1 over the draws of a family, the
+  fraction of seeds each row matched on each draw.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from sims.experiments.table1 import Batch
 
-__all__ = ["plot_batch"]
+if TYPE_CHECKING:
+    from sims.experiments.robustness import DrawResult
+
+__all__ = ["plot_batch", "plot_robustness"]
 
 _SENSORS = ("front", "left", "back", "right")
 
 
-def plot_batch(batch: Batch, directory: Path, *, seed: int = 0, threshold: float = 0.4) -> list[Path]:
-    """Write the two figures of ``batch`` for ``seed`` into ``directory``; returns their paths."""
+def plot_batch(
+    batch: Batch, directory: Path, *, seed: int | None = None, threshold: float = 0.4, name: str = ""
+) -> list[Path]:
+    """Write the two figures of ``batch`` for ``seed`` (default: its lowest) into ``directory``, their file
+    names ending in ``name`` (default: the network and forgetting setting); returns their paths."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -31,10 +41,12 @@ def plot_batch(batch: Batch, directory: Path, *, seed: int = 0, threshold: float
 
     directory.mkdir(parents=True, exist_ok=True)
     rec = batch.recording
+    seeds = sorted({s for _, s in batch.runs})
+    seed = seeds[0] if seed is None else seed
     robots = [(b, v) for b, (v, s) in enumerate(batch.runs) if s == seed]
     if not robots:
-        raise ValueError(f"seed {seed} is not in this batch (seeds 0..{max(s for _, s in batch.runs)})")
-    tag = f"{batch.network}_{batch.forgetting}"
+        raise ValueError(f"seed {seed} is not in this batch (seeds {seeds[0]}..{seeds[-1]})")
+    tag = name or f"{batch.network}_{batch.forgetting}"
     written = []
 
     # Figure 4: experiment 1's stages as polar heading traces
@@ -106,4 +118,40 @@ def plot_batch(batch: Batch, directory: Path, *, seed: int = 0, threshold: float
     fig.savefig(path, dpi=110)
     plt.close(fig)
     written.append(path)
+    return written
+
+
+def plot_robustness(results: Sequence[DrawResult], networks: Sequence[str], directory: Path) -> list[Path]:
+    """Write, per network, the fraction of seeds each row of Table 1 matched on each draw (a map of rows
+    against draws, the rows below 0.90 marked) into ``directory``; returns the paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    directory.mkdir(parents=True, exist_ok=True)
+    written = []
+    for network in networks:
+        rows = results[0].rows[network]
+        rates = [[result.rows[network][k].matched for result in results] for k in range(len(rows))]
+        fig, ax = plt.subplots(figsize=(4.5 + 0.32 * len(results), 0.9 + 0.26 * len(rows)))
+        ax.imshow(rates, vmin=0.0, vmax=1.0, cmap="RdYlGn", aspect="auto")
+        for k, per_draw in enumerate(rates):
+            for d, rate in enumerate(per_draw):
+                if rate < 0.9:
+                    ax.text(d, k, f"{rate:.1f}", ha="center", va="center", fontsize=6)
+        labels = [
+            f"{r.experiment}/{r.forgetting} {r.stage} {r.stage_name}{' ' + r.placement if r.placement else ''}"
+            for r in rows
+        ]
+        ax.set_yticks(range(len(rows)), labels, fontsize=7)
+        ax.set_xticks(range(len(results)), [str(r.draw.index) for r in results], fontsize=7)
+        ax.set_xlabel("draw of the family")
+        kept = sum(all(row.matched >= 0.9 for row in result.rows[network]) for result in results)
+        ax.set_title(f"{network}: fraction of seeds matched; whole table on {kept} of {len(results)} draws", fontsize=9)
+        fig.tight_layout()
+        path = directory / f"robustness_{network}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
     return written

@@ -20,7 +20,7 @@ from sims.experiments.scoring import observe, turns_of
 from sims.scenario import Scenario, Variant
 from sims.settings import Settings
 
-__all__ = ["Row", "format_rows", "run_table1"]
+__all__ = ["Batch", "Row", "format_rows", "markdown_rows", "rows_of", "run_table1"]
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,9 @@ class Batch:
     recording: Recording
 
 
-def _rows(batch: Batch, scenario: Scenario) -> list[Row]:
+def rows_of(batch: Batch, scenario: Scenario) -> list[Row]:
+    """The rows of one batch (its network and forgetting setting, every variant it ran), scored with the
+    window and tolerance of ``scenario``."""
     rec = batch.recording
     turns = turns_of(rec.time, rec.turn != 0, rec.turn_done, rec.offsets)
     window = float(scenario.timing["window"])
@@ -135,7 +137,7 @@ def run_table1(
             batch = Batch(network, forgetting, runs, recording)
             if on_batch is not None:
                 on_batch(batch)
-            rows.extend(_rows(batch, scenario))
+            rows.extend(rows_of(batch, scenario))
     order = {"on": 0, "off": 1}
     rows.sort(
         key=lambda r: (
@@ -175,4 +177,26 @@ def format_rows(rows: Sequence[Row]) -> str:
         )
     if any(r.placement == "same" for r in rows):
         lines.append(SAME_SENSOR)
+    return "\n".join(lines)
+
+
+def markdown_rows(rows: Sequence[Row]) -> str:
+    """The reproduced table as Markdown: one line per row of the table, one column per network (the
+    fraction of seeds matched, bold below 0.90), beside the paper's expected action."""
+    networks = list(dict.fromkeys(r.network for r in rows))
+    cells: dict[tuple[int, str, int, str | None], dict[str, Row]] = {}
+    for r in rows:
+        cells.setdefault((r.experiment, r.forgetting, r.stage, r.placement), {})[r.network] = r
+    lines = [
+        "| exp | forgetting | stage | placement | paper | " + " | ".join(networks) + " |",
+        "|" + " --- |" * (5 + len(networks)),
+    ]
+    for (experiment, forgetting, stage, placement), by_network in cells.items():
+        first = next(iter(by_network.values()))
+        rates = [by_network[n].matched if n in by_network else math.nan for n in networks]
+        shown = [f"{m:.2f}" if m >= 0.9 else f"**{m:.2f}**" for m in rates]
+        lines.append(
+            f"| {experiment} | {forgetting} | {stage} {first.stage_name} | {placement or ''} | "
+            f"{_ACTIONS[first.expected]} | " + " | ".join(shown) + " |"
+        )
     return "\n".join(lines)
