@@ -1,6 +1,6 @@
 """Grow When Required inside a novelty filter: the cost of one step at capacity 12, 100 and 1000.
 
-Each case is ``NoveltyFilter(GrowWhenRequired(dim, max_units=C), Habituation(C, tau 3.33, alpha 1.05,
+Each case is ``NoveltyFilter(GrowWhenRequired(C, dim), Habituation(C, tau 3.33, alpha 1.05,
 recovery_tau 150))`` with ``filters=B``, stepped through the public API (input checks on) in float32, beside a
 ``NoveltyFilter(OnlineKMeans(C, dim))`` of the same size as the fixed-size reference point. The inputs are
 uniform on ``[0, 1)^dim``, seeded; every network first learns ``--grow`` inputs so that it is timed
@@ -49,7 +49,7 @@ def inputs(batch: int, dim: int, steps: int, seed: int, dtype: torch.dtype = tor
 def check_batch_equals_separate(capacity: int = 12, dim: int = 6, batch: int = 4, steps: int = 400) -> None:
     """Raise SystemExit unless ``batch`` filters in one network step exactly as ``batch`` separate ones."""
     def network(filters: int) -> GrowWhenRequired:
-        return GrowWhenRequired(dim, max_units=capacity, max_age=10, filters=filters, dtype=torch.float64)
+        return GrowWhenRequired(capacity, dim, max_age=10, filters=filters, dtype=torch.float64)
 
     together = network(batch)
     alone = [network(1) for _ in range(batch)]
@@ -90,7 +90,7 @@ def main(argv: Sequence[str] = ()) -> None:
         grown: dict[tuple[int, int], GrowWhenRequired] = {}
         for dim, batch in itertools.product(args.dim, args.batch):
             stream = inputs(batch, dim, args.grow + 256, seed=dim * 1000 + batch)
-            gwr = GrowWhenRequired(dim, max_units=capacity, filters=batch)
+            gwr = GrowWhenRequired(capacity, dim, filters=batch)
             kmeans = OnlineKMeans(capacity, dim, filters=batch, generator=torch.Generator().manual_seed(0))
             models = {"gwr": novelty_filter(gwr), "kmeans": novelty_filter(kmeans)}
             for name, model in models.items():

@@ -1,7 +1,7 @@
 """neotorch: habituation-based novelty detection as online PyTorch modules (Marsland, Nehmzow & Shapiro, 2000)."""
 
 from neotorch.agent import Agent, AgentConfig, AgentStep
-from neotorch.clusterer import Clusterer, ClusterStep, PrototypeClusterer
+from neotorch.clusterer import Clusterer, ClusterStep, PrototypeClusterer, RingClusterer
 from neotorch.grow_when_required import GrowWhenRequired
 from neotorch.habituation import Habituation
 from neotorch.lag_vector import LagVector
@@ -30,6 +30,7 @@ __all__ = [
     "NoveltyResult",
     "OnlineKMeans",
     "PrototypeClusterer",
+    "RingClusterer",
     "RingSOM",
     "Robot",
     "SensorFrame",

@@ -87,6 +87,18 @@ def check_non_negative(name: str, value: float) -> float:
     return number
 
 
+def check_fraction(name: str, value: float) -> float:
+    """``value`` as a float, if ``0 < value <= 1`` (a learning rate, a threshold); otherwise ValueError.
+
+    >>> check_fraction("lr", 0.25)
+    0.25
+    """
+    number = float(value)
+    if not 0 < number <= 1:
+        raise ValueError(f"{name}: expected a number in (0, 1], got {value!r}")
+    return number
+
+
 def check_count(name: str, value: int, minimum: int = 1) -> int:
     """``value``, if it is an int >= ``minimum``; otherwise ValueError.
 

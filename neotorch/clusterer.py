@@ -9,7 +9,7 @@ import torch
 from torch import Tensor, nn
 
 from neotorch._grad_mode import without_grad
-from neotorch._validation import check_count, check_input
+from neotorch._validation import check_count, check_fraction, check_input
 
 
 class ClusterStep(NamedTuple):
@@ -333,7 +333,7 @@ class PrototypeClusterer(Clusterer):
         dtype: torch.dtype | None = None,
     ) -> None:
         super().__init__(units, dim, filters=filters, generator=generator, device=device, dtype=dtype)
-        self.lr = check_rate("lr", lr)
+        self.lr = check_fraction("lr", lr)
         learns = neighbourhood.to(device=self.weight.device, dtype=torch.bool)
         if tuple(learns.shape) != (units, units) or not bool(learns.diagonal().all()):
             raise ValueError(
@@ -401,13 +401,42 @@ class PrototypeClusterer(Clusterer):
         return f"{super().extra_repr()}, lr={self.lr}"
 
 
-def check_rate(name: str, value: float) -> float:
-    """``value`` as a float, if ``0 < value <= 1``; otherwise ValueError.
 
-    >>> check_rate("lr", 0.25)
-    0.25
+class RingClusterer(PrototypeClusterer):
+    """A :class:`PrototypeClusterer` whose units form a ring: the winner and the units within ``radius`` of it learn.
+
+    Unit 0 and unit ``units - 1`` are neighbours (:func:`ring_mask`). The base of the ring SOM and the Temporal
+    Kohonen Map, which differ in how they choose the winner and the direction of the move.
+
+    Args:
+        units, dim, lr, filters, generator, device, dtype: as for :class:`PrototypeClusterer`.
+        radius: how many units on each side of the winner learn with it (an int >= 0; 0: the winner only).
     """
-    number = float(value)
-    if not 0 < number <= 1:
-        raise ValueError(f"{name}: expected a rate in (0, 1], got {value!r}")
-    return number
+
+    def __init__(
+        self,
+        units: int,
+        dim: int,
+        *,
+        lr: float,
+        radius: int,
+        filters: int = 1,
+        generator: torch.Generator | None = None,
+        device: torch.device | str | None = None,
+        dtype: torch.dtype | None = None,
+    ) -> None:
+        reach = check_count("radius", radius, minimum=0)
+        super().__init__(
+            units,
+            dim,
+            neighbourhood=ring_mask(check_count("units", units), reach),
+            lr=lr,
+            filters=filters,
+            generator=generator,
+            device=device,
+            dtype=dtype,
+        )
+        self.radius = reach
+
+    def extra_repr(self) -> str:
+        return f"{super().extra_repr()}, radius={self.radius}"

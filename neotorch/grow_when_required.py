@@ -8,8 +8,8 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
-from neotorch._validation import check_count, check_positive
-from neotorch.clusterer import Clusterer, check_rate, squared_distances
+from neotorch._validation import check_count, check_fraction, check_positive
+from neotorch.clusterer import Clusterer, squared_distances
 from neotorch.habituation import Habituation
 
 #: the largest ``max_age``: an edge may reach ``max_age + 1`` (for one moment) in the int16 ``edge_age``
@@ -27,18 +27,6 @@ def firing_step(tau: float, alpha: float) -> tuple[float, float]:
     counter = Habituation(1, tau=tau, alpha=alpha, forgetting=False, dtype=torch.float64)
     decay, offset = counter.coefficients(torch.ones(1, dtype=torch.float64))
     return float(decay), float(offset)
-
-
-def check_threshold(name: str, value: float) -> float:
-    """``value`` as a float, if ``0 < value <= 1``; otherwise ValueError.
-
-    >>> check_threshold("activity_threshold", 0.9)
-    0.9
-    """
-    number = float(value)
-    if not 0 < number <= 1:
-        raise ValueError(f"{name}: expected a threshold in (0, 1], got {value!r}")
-    return number
 
 
 class _Plan(NamedTuple):
@@ -59,7 +47,7 @@ class _Plan(NamedTuple):
 class GrowWhenRequired(Clusterer):
     r"""Grow When Required: a network of nodes and edges that inserts a node when no node matches well enough.
 
-    Each filter holds up to ``max_units`` nodes in fixed-capacity slots (``active`` marks the ones in use) and
+    Each filter holds up to ``units`` nodes in fixed-capacity slots (``active`` marks the ones in use) and
     an undirected graph of aged edges between them. It starts empty; the first two inputs of a filter become
     its first two nodes, joined by an edge of age 0 (those two steps adapt and habituate nothing, and each
     winner is new). From then on, one training step with input ``x``, for every filter at once:
@@ -101,12 +89,12 @@ class GrowWhenRequired(Clusterer):
     edges, counters); :meth:`reset_parameters` empties it.
 
     Everything runs batched over filters (masks, gathers and scatters); a step touches one row of the edge
-    table and the entries of its column that may change, so its cost grows with ``max_units``, not its square.
+    table and the entries of its column that may change, so its cost grows with ``units``, not its square.
 
     Args:
+        units: the capacity, slots per filter (>= 2). The network grows only as far as the inputs need;
+            memory is ``filters * units^2`` int16 edge ages plus ``filters * units * dim`` weights.
         dim: input dimension (6 for the robot's lag vector).
-        max_units: the capacity, slots per filter (>= 2). The network grows only as far as the inputs need;
-            memory is ``filters * max_units^2`` int16 edge ages plus ``filters * max_units * dim`` weights.
         activity_threshold: ``a_T`` in ``(0, 1]``: a node whose activity is below it matches badly. An input
             at distance ``d`` from every node has activity ``exp(-d)``, so ``a_T = 0.9`` asks for a node
             within 0.105 of each input (readings normalised to ``[0, 1]``); lower values make fewer, coarser
@@ -133,18 +121,18 @@ class GrowWhenRequired(Clusterer):
         - output: ``(filters,)`` long, the winners.
 
     Buffers:
-        - ``weight`` ``(filters, max_units, dim)``: node positions (0 in slots never used).
-        - ``active`` ``(filters, max_units)`` bool: the slots holding a node; starts all False.
-        - ``firing`` ``(filters, max_units)``: the firing counters ``h``, habituation values starting at 1.
-        - ``edge_age`` ``(filters, max_units, max_units)`` int16, symmetric: the age of the edge ``i``-``j``,
+        - ``weight`` ``(filters, units, dim)``: node positions (0 in slots never used).
+        - ``active`` ``(filters, units)`` bool: the slots holding a node; starts all False.
+        - ``firing`` ``(filters, units)``: the firing counters ``h``, habituation values starting at 1.
+        - ``edge_age`` ``(filters, units, units)`` int16, symmetric: the age of the edge ``i``-``j``,
           ``-1`` where there is none (and on the diagonal).
-        - ``fired`` ``(filters, max_units)`` bool: whether the node in the slot has won (False on free slots).
+        - ``fired`` ``(filters, units)`` bool: whether the node in the slot has won (False on free slots).
         - ``refused_insertions`` ``(filters,)`` long: steps at which a node was due but the capacity was full.
 
     Example (the first two inputs make nodes 0 and 1; 0.1 twice trains node 0 and its neighbour; 0.6 matches
     node 1 badly after node 1 has fired, so node 2 goes in halfway between them and takes the edges)::
 
-        >>> gwr = GrowWhenRequired(1, max_units=4, activity_threshold=0.8, firing_threshold=0.9)
+        >>> gwr = GrowWhenRequired(units=4, dim=1, activity_threshold=0.8, firing_threshold=0.9)
         >>> [int(gwr(torch.tensor([[v]]))) for v in (0.0, 1.0, 0.1, 0.1, 0.6)]
         [0, 1, 0, 0, 2]
         >>> gwr.active
@@ -169,9 +157,9 @@ class GrowWhenRequired(Clusterer):
 
     def __init__(
         self,
-        dim: int,
+        units: int = 100,
+        dim: int = 6,
         *,
-        max_units: int = 100,
         activity_threshold: float = 0.9,
         firing_threshold: float = 0.1,
         lr_winner: float = 0.1,
@@ -185,13 +173,13 @@ class GrowWhenRequired(Clusterer):
         device: torch.device | str | None = None,
         dtype: torch.dtype | None = None,
     ) -> None:
-        units = check_count("max_units", max_units, minimum=2)
+        check_count("units", units, minimum=2)
         super().__init__(units, dim, filters=filters, generator=generator, device=device, dtype=dtype)
-        self.activity_threshold = check_threshold("activity_threshold", activity_threshold)
+        self.activity_threshold = check_fraction("activity_threshold", activity_threshold)
         self._match_distance2 = math.log(self.activity_threshold) ** 2
-        self.firing_threshold = check_threshold("firing_threshold", firing_threshold)
-        self.lr_winner = check_rate("lr_winner", lr_winner)
-        self.lr_neighbour = check_rate("lr_neighbour", lr_neighbour)
+        self.firing_threshold = check_fraction("firing_threshold", firing_threshold)
+        self.lr_winner = check_fraction("lr_winner", lr_winner)
+        self.lr_neighbour = check_fraction("lr_neighbour", lr_neighbour)
         self.tau_winner = check_positive("tau_winner", tau_winner)
         self.tau_neighbour = check_positive("tau_neighbour", tau_neighbour)
         self.alpha = check_positive("alpha", alpha)
@@ -214,7 +202,7 @@ class GrowWhenRequired(Clusterer):
     # ----------------------------------------------------------------------------------------- public API
 
     def neighbours(self, winner: Tensor) -> Tensor:
-        """``(filters, max_units)`` bool: the nodes joined to each filter's ``winner`` by an edge."""
+        """``(filters, units)`` bool: the nodes joined to each filter's ``winner`` by an edge."""
         return self._edge_row(winner).ge(0)
 
     def reset_parameters(self, generator: torch.Generator | None = None) -> None:
@@ -232,11 +220,10 @@ class GrowWhenRequired(Clusterer):
 
     def extra_repr(self) -> str:
         return (
-            f"dim={self.dim}, max_units={self.units}, activity_threshold={self.activity_threshold}, "
+            f"{super().extra_repr()}, activity_threshold={self.activity_threshold}, "
             f"firing_threshold={self.firing_threshold}, lr_winner={self.lr_winner}, "
             f"lr_neighbour={self.lr_neighbour}, tau_winner={self.tau_winner}, "
-            f"tau_neighbour={self.tau_neighbour}, alpha={self.alpha}, max_age={self.max_age}, "
-            f"filters={self.filters}"
+            f"tau_neighbour={self.tau_neighbour}, alpha={self.alpha}, max_age={self.max_age}"
         )
 
     # ------------------------------------------------------------------------------------------ the step
@@ -326,7 +313,7 @@ class GrowWhenRequired(Clusterer):
     # ------------------------------------------------------------------------------------- edge helpers
 
     def _edge_row(self, node: Tensor) -> Tensor:
-        """``(filters, max_units)``: a copy of row ``node[f]`` of each filter's edge table."""
+        """``(filters, units)``: a copy of row ``node[f]`` of each filter's edge table."""
         index = node.view(-1, 1, 1).expand(-1, 1, self.units)
         return self.edge_age.gather(1, index).squeeze(1)
 
@@ -351,7 +338,7 @@ class GrowWhenRequired(Clusterer):
         self.edge_age.view(self.filters, units * units).scatter_(1, index, ages)
 
     def _deactivate_isolated(self, candidates: Tensor) -> None:
-        """Free the slots among ``candidates`` ``(filters, max_units)`` bool whose node has no edge left."""
+        """Free the slots among ``candidates`` ``(filters, units)`` bool whose node has no edge left."""
         filt, node = candidates.nonzero(as_tuple=True)
         keeps = self.edge_age[filt, node].ge(0).any(1)
         self.active.index_put_((filt, node), keeps)

@@ -151,7 +151,7 @@ def grow_when_required(
 ) -> Clusterer:
     """:class:`~neotorch.GrowWhenRequired`, ``units`` as its capacity; ``options`` are its other settings."""
     return GrowWhenRequired(
-        dim, max_units=units, filters=filters, generator=generator, device=device, dtype=dtype, **options
+        units, dim, filters=filters, generator=generator, device=device, dtype=dtype, **options
     )
 
 

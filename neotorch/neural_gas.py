@@ -9,8 +9,8 @@ from typing import Self
 import torch
 from torch import Tensor
 
-from neotorch._validation import check_positive
-from neotorch.clusterer import Clusterer, check_rate, squared_distances
+from neotorch._validation import check_fraction, check_positive
+from neotorch.clusterer import Clusterer, squared_distances
 
 
 def rank_rates(units: int, lr: float, decay: float) -> list[float]:
@@ -76,7 +76,7 @@ class NeuralGas(Clusterer):
         dtype: torch.dtype | None = None,
     ) -> None:
         super().__init__(units, dim, filters=filters, generator=generator, device=device, dtype=dtype)
-        self.lr = check_rate("lr", lr)
+        self.lr = check_fraction("lr", lr)
         self.decay = check_positive("decay", decay)
         self.register_buffer("_rank_rates", self._rate_table(), persistent=False)
 

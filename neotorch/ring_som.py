@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import torch
 
-from neotorch._validation import check_count
-from neotorch.clusterer import PrototypeClusterer, ring_mask
+from neotorch.clusterer import RingClusterer
 
 
-class RingSOM(PrototypeClusterer):
+class RingSOM(RingClusterer):
     r"""A Kohonen self-organising map whose units form a ring, learning with constant rate and neighbourhood.
 
     The winner ``k`` is the unit with the smallest squared distance ``d_i = ||x - w_i||^2`` (ties: lower index).
@@ -61,18 +60,6 @@ class RingSOM(PrototypeClusterer):
         device: torch.device | str | None = None,
         dtype: torch.dtype | None = None,
     ) -> None:
-        reach = check_count("radius", radius, minimum=0)
         super().__init__(
-            units,
-            dim,
-            neighbourhood=ring_mask(check_count("units", units), reach),
-            lr=lr,
-            filters=filters,
-            generator=generator,
-            device=device,
-            dtype=dtype,
+            units, dim, lr=lr, radius=radius, filters=filters, generator=generator, device=device, dtype=dtype
         )
-        self.radius = reach
-
-    def extra_repr(self) -> str:
-        return f"{super().extra_repr()}, radius={self.radius}"

@@ -6,11 +6,11 @@ import torch
 from torch import Tensor
 
 from neotorch._grad_mode import without_grad
-from neotorch._validation import check_count, check_positive
-from neotorch.clusterer import PrototypeClusterer, ring_mask, squared_distances
+from neotorch._validation import check_positive
+from neotorch.clusterer import RingClusterer, squared_distances
 
 
-class TemporalKohonenMap(PrototypeClusterer):
+class TemporalKohonenMap(RingClusterer):
     r"""A ring of leaky-integrator units: recent inputs bias which unit wins now.
 
     Every unit keeps a leaky activity and the winner is the unit with the largest one (ties: lower index):
@@ -77,18 +77,9 @@ class TemporalKohonenMap(PrototypeClusterer):
         device: torch.device | str | None = None,
         dtype: torch.dtype | None = None,
     ) -> None:
-        reach = check_count("radius", radius, minimum=0)
         super().__init__(
-            units,
-            dim,
-            neighbourhood=ring_mask(check_count("units", units), reach),
-            lr=lr,
-            filters=filters,
-            generator=generator,
-            device=device,
-            dtype=dtype,
+            units, dim, lr=lr, radius=radius, filters=filters, generator=generator, device=device, dtype=dtype
         )
-        self.radius = reach
         self.gamma = float(gamma)
         if not 0 <= self.gamma < 1:
             raise ValueError(f"gamma: expected a leak in [0, 1), got {gamma!r}")
@@ -122,4 +113,4 @@ class TemporalKohonenMap(PrototypeClusterer):
         return self._best(self.activity.mul(self.gamma).add_(self._kernel(x)[1]), largest=True)
 
     def extra_repr(self) -> str:
-        return f"{super().extra_repr()}, gamma={self.gamma}, radius={self.radius}, width={self.width}"
+        return f"{super().extra_repr()}, gamma={self.gamma}, width={self.width}"

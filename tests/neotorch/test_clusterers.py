@@ -201,7 +201,7 @@ def test_ring_neighbour_table_excludes_the_unit_itself() -> None:
     [
         (lambda: RingSOM(units=0), "units: expected an int >= 1, got 0"),
         (lambda: RingSOM(dim=2.5), "dim: expected an int >= 1"),  # type: ignore[arg-type]
-        (lambda: RingSOM(lr=0.0), r"lr: expected a rate in \(0, 1\]"),
+        (lambda: RingSOM(lr=0.0), r"lr: expected a number in \(0, 1\]"),
         (lambda: RingSOM(radius=-1), "radius: expected an int >= 0"),
         (lambda: OnlineKMeans(filters=0), "filters"),
         (lambda: TemporalKohonenMap(gamma=1.0), r"gamma: expected a leak in \[0, 1\)"),

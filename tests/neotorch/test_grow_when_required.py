@@ -31,11 +31,11 @@ def network(
     edges: dict[tuple[int, int], int],
     firing: dict[int, float],
     *,
-    max_units: int = 5,
+    units: int = 5,
     **settings: Any,
 ) -> GrowWhenRequired:
     """A one-filter, 1-D network: nodes at ``positions`` (slot -> w), ``edges`` ((i, j) -> age), counters."""
-    gwr = GrowWhenRequired(1, max_units=max_units, dtype=F64, **settings)
+    gwr = GrowWhenRequired(units, 1, dtype=F64, **settings)
     with torch.no_grad():
         for slot, w in positions.items():
             gwr.weight[0, slot, 0] = w
@@ -63,7 +63,7 @@ def weights(gwr: GrowWhenRequired) -> list[float]:
 
 
 def test_the_first_two_inputs_become_the_first_two_nodes_untouched() -> None:
-    gwr = GrowWhenRequired(2, max_units=3, dtype=F64)
+    gwr = GrowWhenRequired(3, 2, dtype=F64)
     a, b = torch.tensor([[0.2, 0.4]], dtype=F64), torch.tensor([[0.9, 0.1]], dtype=F64)
     assert not gwr.active.any() and int(gwr.winner(a)) == 0  # the slot the input would take
     first = gwr.step(a)
@@ -84,7 +84,7 @@ def test_the_first_two_inputs_become_the_first_two_nodes_untouched() -> None:
 
 def test_insertion_goes_halfway_into_the_lowest_free_slot_and_rewires_the_edges() -> None:
     # nodes in slots 0 and 2; slot 1 is the lowest free one
-    gwr = network({0: 0.0, 2: 1.0}, {(0, 2): 3}, {0: 0.05, 2: 0.5}, max_units=4)
+    gwr = network({0: 0.0, 2: 1.0}, {(0, 2): 3}, {0: 0.05, 2: 0.5}, units=4)
     x = x1(0.4)  # s = 0 (distance 0.4), t = 2; activity exp(-0.4) = 0.67 < 0.9 and h_s = 0.05 < 0.1
     assert int(gwr.winner(x)) == 1
     step = gwr.step(x)
@@ -151,7 +151,7 @@ def test_old_edges_of_the_winner_go_and_isolated_nodes_are_deactivated() -> None
 
 
 def test_a_full_network_refuses_the_insertion_counts_it_and_adapts_instead() -> None:
-    gwr = network({0: 0.0, 1: 1.0, 2: 2.0}, {(0, 1): 0, (1, 2): 0}, {0: 0.05, 1: 0.05, 2: 0.05}, max_units=3)
+    gwr = network({0: 0.0, 1: 1.0, 2: 2.0}, {(0, 1): 0, (1, 2): 0}, {0: 0.05, 1: 0.05, 2: 0.05}, units=3)
     x = x1(-0.5)  # activity exp(-0.5) < 0.9 and h_s = 0.05 < 0.1: an insertion is due, but no slot is free
     assert int(gwr.winner(x)) == 0
     step = gwr.step(x)
@@ -163,7 +163,7 @@ def test_a_full_network_refuses_the_insertion_counts_it_and_adapts_instead() -> 
 
 
 def test_an_insertion_waits_until_the_best_node_has_fired_enough() -> None:
-    gwr = GrowWhenRequired(1, max_units=4, dtype=F64)
+    gwr = GrowWhenRequired(4, 1, dtype=F64)
     for value in (0.0, 1.0):
         gwr(x1(value))
     x = x1(0.4)  # activity exp(-0.4) < 0.9 from the start; h_s < 0.1 only after node 0 has won ten times
@@ -174,13 +174,13 @@ def test_an_insertion_waits_until_the_best_node_has_fired_enough() -> None:
 
 def test_filters_at_different_stages_step_together_as_they_would_alone() -> None:
     xs = torch.rand(60, 3, 2, generator=torch.Generator().manual_seed(1), dtype=F64)
-    settings: dict[str, Any] = {"max_units": 6, "max_age": 3, "firing_threshold": 0.6, "dtype": F64}
-    singles = [GrowWhenRequired(2, **settings) for _ in range(3)]  # empty, grown, one node
+    settings: dict[str, Any] = {"units": 6, "max_age": 3, "firing_threshold": 0.6, "dtype": F64}
+    singles = [GrowWhenRequired(dim=2, **settings) for _ in range(3)]  # empty, grown, one node
     for x in xs[:25, 1:2]:
         singles[1](x)
     singles[2](xs[0, 2:3])
     assert [int(single.active.sum()) for single in singles] == [0, 6, 1]
-    batch = GrowWhenRequired(2, **settings, filters=3)
+    batch = GrowWhenRequired(dim=2, **settings, filters=3)
     batch.load_state_dict(
         {name: torch.cat([single.state_dict()[name] for single in singles]) for name in batch.state_dict()}
     )
@@ -196,7 +196,7 @@ def test_filters_at_different_stages_step_together_as_they_would_alone() -> None
 
 
 def test_inside_a_novelty_filter_a_reused_slot_starts_afresh_and_habituates_as_it_wins() -> None:
-    gwr = network({0: 0.0, 2: 1.0}, {(0, 2): 3}, {0: 0.05, 2: 0.5}, max_units=4)
+    gwr = network({0: 0.0, 2: 1.0}, {(0, 2): 3}, {0: 0.05, 2: 0.5}, units=4)
     nf = NoveltyFilter(gwr, Habituation(4, tau=3.33, alpha=ALPHA, dtype=F64))
     with torch.no_grad():  # slot 1 held a node once, which had won and habituated
         nf.habituation.efficacy[0, 1] = 0.3
@@ -210,7 +210,7 @@ def test_inside_a_novelty_filter_a_reused_slot_starts_afresh_and_habituates_as_i
 
 
 def test_a_novelty_filter_over_a_growing_network_reports_each_new_node_as_new() -> None:
-    gwr = GrowWhenRequired(1, max_units=8, activity_threshold=0.95, firing_threshold=0.8, dtype=F64)
+    gwr = GrowWhenRequired(8, 1, activity_threshold=0.95, firing_threshold=0.8, dtype=F64)
     nf = NoveltyFilter(gwr, Habituation(8, tau=3.33, alpha=ALPHA, dtype=F64))
     xs = torch.tensor([0.0, 1.0, 0.0, 0.0, 0.3, 0.3, 0.3], dtype=F64).view(-1, 1, 1)
     results = nf.forward_sequence(xs)
@@ -236,7 +236,7 @@ def test_eval_freezes_the_network_and_names_the_slot_a_novel_input_would_take() 
 
 
 def test_buffers_have_fixed_shapes_and_the_edge_ages_are_int16() -> None:
-    gwr = GrowWhenRequired(3, max_units=7, filters=2)
+    gwr = GrowWhenRequired(7, 3, filters=2)
     shapes = {name: tuple(value.shape) for name, value in gwr.state_dict().items()}
     for x in torch.rand(30, 2, 3, generator=torch.Generator().manual_seed(2)):
         gwr(x)
@@ -248,7 +248,7 @@ def test_buffers_have_fixed_shapes_and_the_edge_ages_are_int16() -> None:
 
 
 def test_reset_parameters_empties_the_network_and_reset_state_keeps_it() -> None:
-    gwr = GrowWhenRequired(1, max_units=3, dtype=F64)
+    gwr = GrowWhenRequired(3, 1, dtype=F64)
     for value in (0.0, 1.0, 0.1):
         gwr(x1(value))
     grown = gwr.weight.clone()
@@ -262,12 +262,12 @@ def test_reset_parameters_empties_the_network_and_reset_state_keeps_it() -> None
 @pytest.mark.parametrize(
     ("settings", "message"),
     [
-        ({"max_units": 1}, "max_units: expected an int >= 2, got 1"),
+        ({"units": 1}, "units: expected an int >= 2, got 1"),
         ({"dim": 0}, "dim: expected an int >= 1, got 0"),
-        ({"activity_threshold": 0.0}, "activity_threshold: expected a threshold in (0, 1], got 0.0"),
-        ({"firing_threshold": 1.5}, "firing_threshold: expected a threshold in (0, 1], got 1.5"),
-        ({"lr_winner": 0.0}, "lr_winner: expected a rate in (0, 1], got 0.0"),
-        ({"lr_neighbour": 2.0}, "lr_neighbour: expected a rate in (0, 1], got 2.0"),
+        ({"activity_threshold": 0.0}, "activity_threshold: expected a number in (0, 1], got 0.0"),
+        ({"firing_threshold": 1.5}, "firing_threshold: expected a number in (0, 1], got 1.5"),
+        ({"lr_winner": 0.0}, "lr_winner: expected a number in (0, 1], got 0.0"),
+        ({"lr_neighbour": 2.0}, "lr_neighbour: expected a number in (0, 1], got 2.0"),
         ({"tau_winner": -1.0}, "tau_winner: expected a finite number > 0, got -1.0"),
         ({"tau_neighbour": math.inf}, "tau_neighbour: expected a finite number > 0, got inf"),
         ({"alpha": 0.0}, "alpha: expected a finite number > 0, got 0.0"),
@@ -284,7 +284,7 @@ def test_bad_settings_raise_value_error_saying_expected_and_got(settings: dict[s
 
 
 def test_bad_input_raises_value_error_and_changes_nothing() -> None:
-    gwr = GrowWhenRequired(2, max_units=4, filters=2)
+    gwr = GrowWhenRequired(4, 2, filters=2)
     before = {name: value.clone() for name, value in gwr.state_dict().items()}
     cases: list[tuple[Any, str]] = [
         (torch.zeros(2, 3), "expected shape (2, 2) (filters, dim), got (2, 3)"),
@@ -302,16 +302,16 @@ def test_bad_input_raises_value_error_and_changes_nothing() -> None:
 
 
 def test_with_alpha_below_one_the_counters_stop_at_zero() -> None:
-    gwr = GrowWhenRequired(1, max_units=3, alpha=0.5, firing_threshold=0.01, dtype=F64)
+    gwr = GrowWhenRequired(3, 1, alpha=0.5, firing_threshold=0.01, dtype=F64)
     for value in (0.0, 1.0) + (0.1,) * 20:
         gwr(x1(value))
     assert float(gwr.firing[0, 0]) == 0.0 and bool((gwr.firing >= 0).all())
 
 
 def test_repr_names_the_settings() -> None:
-    text = repr(GrowWhenRequired(6))
-    assert text.startswith("GrowWhenRequired(dim=6, max_units=100, activity_threshold=0.9")
-    assert "max_age=50, filters=1" in text
+    text = repr(GrowWhenRequired(dim=6))
+    assert text.startswith("GrowWhenRequired(units=100, dim=6, filters=1, activity_threshold=0.9")
+    assert text.endswith("max_age=50)")
 
 
 def test_the_readme_example_runs_and_says_what_it_claims() -> None:
@@ -333,9 +333,9 @@ def test_the_readme_example_runs_and_says_what_it_claims() -> None:
     st.floats(min_value=0.05, max_value=1.0),
 )
 def test_the_graph_stays_consistent(
-    seed: int, dim: int, max_units: int, max_age: int, activity_threshold: float, firing_threshold: float
+    seed: int, dim: int, units: int, max_age: int, activity_threshold: float, firing_threshold: float
 ) -> None:
-    gwr = GrowWhenRequired(dim, max_units=max_units, max_age=max_age, activity_threshold=activity_threshold,
+    gwr = GrowWhenRequired(units, dim, max_age=max_age, activity_threshold=activity_threshold,
                            firing_threshold=firing_threshold, filters=3, dtype=F64)
     xs = torch.rand(40, 3, dim, generator=torch.Generator().manual_seed(seed), dtype=F64)
     for t, x in enumerate(xs):
