@@ -42,7 +42,7 @@ from bridge.protocol.host_link import HostLink, Sample
 from bridge.protocol.messages import Hello, Sensors, Wheels
 from bridge.serial_robot import wheel_command
 from bridge.telemetry import TelemetryLog, read_records
-from neotorch.robot import SensorFrame
+from neotorch.neotaxis.robot import SensorFrame
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -4,7 +4,7 @@
 each with the neotaxis system (four lag vectors and ring-SOM filters, the comparator) and the agent, run the
 loop the experiments run: ``robot.read()``, ``agent.step(frame)``, ``robot.drive(wheels)``. Reported: robot-steps
 (one robot, one frame) per second of wall time, and the time per frame split between the simulator (read and
-drive) and the agent. The simulator and the agent are the experiments' own code (``sims``, ``neotorch.agent``);
+drive) and the agent. The simulator and the agent are the experiments' own code (``sims``, ``neotorch.neotaxis.agent``);
 nothing here has a NumPy twin, so there is no reference check, only the loop's cost.
 """
 
@@ -19,8 +19,8 @@ from dataclasses import replace
 import torch
 
 from benchmarks.report import Result
-from neotorch.agent import Agent
 from neotorch.neotaxis import Neotaxis
+from neotorch.neotaxis.agent import Agent
 from sims import SimRobot
 from sims.experiments.runner import settings
 from sims.experiments.scenario import load_scenario

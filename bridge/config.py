@@ -12,7 +12,7 @@ Four tables, every key optional; a key left out keeps its default:
 ``[system]``
     any field of :class:`neotorch.neotaxis.NeotaxisConfig` (``network``, ``forgetting``, ``threshold``...).
 ``[agent]``
-    any field of :class:`neotorch.agent.AgentConfig`; ``turn_rate_dps`` is the robot's turning rate at
+    any field of :class:`neotorch.neotaxis.AgentConfig`; ``turn_rate_dps`` is the robot's turning rate at
     full turning speed, a calibration of the robot.
 
 Validation: an unknown table or key, or a value of the wrong type, is a :class:`ConfigError` naming
@@ -49,8 +49,8 @@ from typing import Any
 
 import torch
 
-from neotorch.agent import AgentConfig
 from neotorch.neotaxis import Neotaxis, NeotaxisConfig
+from neotorch.neotaxis.agent import AgentConfig
 
 __all__ = [
     "DEFAULT_NETWORK",

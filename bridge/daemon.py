@@ -6,7 +6,7 @@
                  [--log FILE.jsonl] [--checkpoint FILE] [--checkpoint-every SECONDS] [--steps N]
 
 One cycle per sensor frame, at the robot's own sensor rate (the robot samples on its timer; the
-daemon waits for each frame): the frame goes to the agent (:class:`neotorch.agent.Agent`), its wheel
+daemon waits for each frame): the frame goes to the agent (:class:`neotorch.neotaxis.Agent`), its wheel
 command goes straight back to the robot (every cycle, zero speeds included, so the robot's watchdog
 fires only when the daemon is gone), and then the cycle is written down: a ``frame`` record, a
 ``decision`` record when the agent acted, ``link`` records for link events, ``counters`` at least
@@ -53,7 +53,7 @@ from bridge.config import (
 from bridge.protocol.host_link import Handshake, LinkChange, RequestFailed, RobotReset, Sample
 from bridge.serial_robot import Reconnect, RobotEvent, SerialRobot
 from bridge.telemetry import StatusLine, TelemetryLog, open_log
-from neotorch.agent import DWELL, HOLD, READY, TURN, Agent, AgentStep
+from neotorch.neotaxis.agent import DWELL, HOLD, READY, TURN, Agent, AgentStep
 
 __all__ = [
     "Daemon",
@@ -358,9 +358,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def add_agent_flags(parser: argparse.ArgumentParser, default_network: str | None) -> None:
     """``--network`` and ``--forgetting`` (shared by ``run``, ``replay`` and ``demo``)."""
-    from neotorch.neotaxis import NETWORKS, network
+    from neotorch.neotaxis import NETWORKS
 
-    network("som")  # fills the registry
     parser.add_argument(
         "--network",
         choices=[*NETWORKS, *NETWORK_ALIASES],

@@ -1,4 +1,4 @@
-"""A robot on a serial line, as the neotaxis agent sees it: :class:`neotorch.robot.Robot` with ``B = 1``.
+"""A robot on a serial line, as the neotaxis agent sees it: :class:`neotorch.neotaxis.Robot` with ``B = 1``.
 
 :class:`SerialRobot` speaks protocol v1 (``docs/protocol.md``) through :class:`~bridge.serial_port.SerialPort`
 and :class:`~bridge.protocol.host_link.HostLink`. Opening it opens the port and waits for the
@@ -42,7 +42,7 @@ from bridge.protocol.host_link import (
 )
 from bridge.protocol.messages import Flags, HelloRequest, Stop, Wheels
 from bridge.serial_port import Backoff, Disconnected, open_with_backoff
-from neotorch.robot import SensorFrame
+from neotorch.neotaxis.robot import SensorFrame
 
 __all__ = ["Reconnect", "SerialRobot", "wheel_command"]
 

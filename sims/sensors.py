@@ -14,7 +14,7 @@ then::
     count_s = clamp(round(255 * value_s + sigma * z_s), 0, 255)        (round half to even)
 
 with ``z_s`` a standard normal (seeded, see :mod:`sims.random`) and ``sigma`` the noise in 8-bit steps;
-a reading is ``count_s / 255`` as in :mod:`neotorch.robot`.
+a reading is ``count_s / 255`` as in :mod:`neotorch.neotaxis.robot`.
 
 Example: a light of intensity 0.8 one metre ahead of the forward sensor (``d0 = 1``: fall-off 1/2):
     >>> import torch

@@ -1,11 +1,11 @@
-"""The simulated robot: :class:`neotorch.robot.Robot` over a :class:`~sims.world.LightWorld`."""
+"""The simulated robot: :class:`neotorch.neotaxis.Robot` over a :class:`~sims.world.LightWorld`."""
 
 from __future__ import annotations
 
 import torch
 from torch import Tensor
 
-from neotorch.robot import SensorFrame
+from neotorch.neotaxis.robot import SensorFrame
 from sims.world import LightWorld
 
 __all__ = ["SimRobot"]

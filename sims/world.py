@@ -8,7 +8,7 @@ from typing import Self
 import torch
 from torch import Tensor, nn
 
-from neotorch.robot import SensorFrame
+from neotorch.neotaxis.robot import SensorFrame
 from sims import random
 from sims.drive import DifferentialDrive, arc_step, wrap_angle
 from sims.lights import LightBank, LightSpec

@@ -23,8 +23,8 @@ import statistics
 
 import torch
 
-from neotorch.agent import TURN
 from neotorch.neotaxis import NeotaxisConfig
+from neotorch.neotaxis.agent import TURN
 from sims.experiments.runner import split_overrides
 from sims.experiments.scenario import load_scenario
 from sims.experiments.table1 import Batch, run_table1

@@ -23,7 +23,7 @@ from typing import Any
 
 import torch
 
-from neotorch.neotaxis import NETWORKS, network
+from neotorch.neotaxis import NETWORKS
 from sims.experiments.runner import PROFILES, progress, split_overrides
 from sims.experiments.scenario import Scenario, load_scenario
 
@@ -36,7 +36,6 @@ EXPERIMENTS = ("table1", "patterns", "scan")
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the flags of ``neotaxis experiment``."""
-    network("som")  # fills the registry, so that --network lists every network
     parser.add_argument("which", choices=EXPERIMENTS, help="which experiment to run")
     parser.add_argument(
         "--network",

@@ -2,11 +2,11 @@
 
 One call of :func:`simulate` runs ``B`` worlds (every run of a sweep: variants x seeds) as one batch:
 one :class:`~sims.world.LightWorld`, one :class:`~neotorch.neotaxis.Neotaxis` holding ``B x sensors``
-filters, one :class:`~neotorch.agent.Agent`. Robot ``b``'s filters are drawn from its own seed, and the
+filters, one :class:`~neotorch.neotaxis.Agent`. Robot ``b``'s filters are drawn from its own seed, and the
 world's random streams are keyed by it, so a run does not depend on the batch it is in.
 
 Profiles (``--profile``): ``default`` is the project's documented configuration
-(:class:`~neotorch.neotaxis.NeotaxisConfig` and :class:`~neotorch.agent.AgentConfig` defaults);
+(:class:`~neotorch.neotaxis.NeotaxisConfig` and :class:`~neotorch.neotaxis.AgentConfig` defaults);
 ``paper`` is the paper's constants and comparator as written (their ``paper()`` constructors). The
 network and the forgetting setting are the only things a sweep varies; ``system.KEY=VALUE`` and
 ``agent.KEY=VALUE`` overrides change one setting of either for exploration.
@@ -23,8 +23,8 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from neotorch.agent import Agent, AgentConfig
 from neotorch.neotaxis import Neotaxis, NeotaxisConfig
+from neotorch.neotaxis.agent import Agent, AgentConfig
 from sims.experiments.scenario import Scenario, parse_value
 from sims.lights import LightSpec
 from sims.sim_robot import SimRobot

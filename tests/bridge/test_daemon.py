@@ -388,7 +388,7 @@ def test_a_link_that_would_go_down_between_frames_is_refused_at_the_handshake(tm
 
 def test_every_agent_mode_has_a_name_in_the_log() -> None:
     from bridge.daemon import MODES
-    from neotorch import agent
+    from neotorch.neotaxis import agent
 
     modes = {getattr(agent, name) for name in agent.__all__ if name.isupper()}
     assert set(MODES) == modes == {agent.READY, agent.DWELL, agent.TURN, agent.HOLD}

@@ -7,9 +7,9 @@ import math
 import pytest
 import torch
 
-from neotorch.agent import DWELL, HOLD, READY, TURN, Agent, AgentConfig, run, wrap_angle
 from neotorch.neotaxis import Neotaxis, NeotaxisConfig
-from neotorch.robot import Robot, SensorFrame
+from neotorch.neotaxis.agent import DWELL, HOLD, READY, TURN, Agent, AgentConfig, run, wrap_angle
+from neotorch.neotaxis.robot import Robot, SensorFrame
 from sims.lights import LightSpec
 from sims.sim_robot import SimRobot
 from sims.world import LightWorld

@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from neotorch.robot import Robot, SensorFrame
+from neotorch.neotaxis.robot import Robot, SensorFrame
 from sims.lights import LightSpec
 from sims.sim_robot import SimRobot
 from sims.world import LightWorld

@@ -1,6 +1,6 @@
-"""The agent loop: the neotaxis system driving any :class:`neotorch.robot.Robot`, one cycle per frame.
+"""The agent loop: the neotaxis system driving any :class:`~neotorch.neotaxis.Robot`, one cycle per frame.
 
-Each sensor frame goes to :class:`neotorch.neotaxis.Neotaxis`; when the comparator picks a sensor the
+Each sensor frame goes to :class:`~neotorch.neotaxis.Neotaxis`; when the comparator picks a sensor the
 robot turns to face that sensor's direction. The robot has no heading sensor, so turns are open loop:
 turning in place at wheel command ``(-u, u)`` (counter-clockwise; ``(u, -u)`` clockwise) for
 ``|angle| / turn_rate`` seconds, timed by the robot's own frame timestamps, never by the host's clock.
@@ -39,8 +39,7 @@ The learned state (the filters, the modes and their deadlines) lives in buffers,
 
 Example:
     >>> import torch
-    >>> from neotorch.neotaxis import Neotaxis, network, NeotaxisConfig
-    >>> from neotorch.robot import SensorFrame
+    >>> from neotorch.neotaxis import Neotaxis, NeotaxisConfig, SensorFrame
     >>> system = Neotaxis(1, 4, NeotaxisConfig(network="kmeans"), generator=torch.Generator().manual_seed(0))
     >>> agent = Agent(system, torch.tensor([0.0, 90.0, 180.0, 270.0]).deg2rad(),
     ...               AgentConfig(turn_rate_dps=90.0, settle=1.0))
@@ -64,8 +63,9 @@ import torch
 from torch import Tensor, nn
 
 from neotorch._validation import check_non_negative
-from neotorch.neotaxis import Neotaxis, network
-from neotorch.robot import Robot, SensorFrame
+from neotorch.neotaxis.networks import resolve
+from neotorch.neotaxis.robot import Robot, SensorFrame
+from neotorch.neotaxis.system import Neotaxis
 
 __all__ = ["DWELL", "HOLD", "READY", "TURN", "Agent", "AgentConfig", "AgentStep", "run"]
 
@@ -84,13 +84,13 @@ class AgentConfig:
             second (a calibration of the robot; the simulated robot's is ``2 * v * u / wheel_base``).
         turn_speed: wheel command for turning, a fraction of full speed in ``(0, 1]``.
         settle: seconds to hold still after every turn (decisions suspended, filters learning);
-            ``None`` takes the network's tuned value (:attr:`neotorch.neotaxis.Network.settle`: 4 s,
+            ``None`` takes the network's tuned value (:attr:`~neotorch.neotaxis.Network.settle`: 4 s,
             6 s for the TKM). Rule of thumb: long enough for a known flashing light to become boring
             on a sensor that has not seen it; 4 s is ten slow-flash periods.
         scan_on_novelty: rotate through 360 degrees, pausing every 90, after each comparator turn.
         scan_pause: seconds to pause at each quarter of a scan.
         dwell: seconds to keep still between a decision and its turn (filters learning, decisions
-            suspended); ``None`` takes the network's tuned value (:attr:`neotorch.neotaxis.Network.dwell`:
+            suspended); ``None`` takes the network's tuned value (:attr:`~neotorch.neotaxis.Network.dwell`:
             0, GWR 2 s). Rule of thumb: long enough for the detecting sensor to become bored of the
             stimulus, short enough that the turn still comes while it is new.
         warmup: seconds to hold still from the first frame before the first decision (every unit is
@@ -168,7 +168,8 @@ class Agent(nn.Module):
     Args:
         system: the neotaxis system (its ``batch_size`` and ``sensors`` are the robots').
         sensor_bearings: ``(S,)`` each sensor's direction, radians counter-clockwise from the heading.
-        config: an :class:`AgentConfig`.
+        config: an :class:`AgentConfig`; kept as :attr:`config` with the settings it leaves to the network
+            (``None``: ``settle``, ``dwell``) filled in with the network's (:func:`~neotorch.neotaxis.resolve`).
 
     Buffers:
         bearings: ``(S,)`` float64, the sensor bearings wrapped into ``(-pi, pi]``.
@@ -197,12 +198,9 @@ class Agent(nn.Module):
                 f"sensor_bearings must have shape ({system.sensors},), got {tuple(sensor_bearings.shape)}"
             )
         self.system = system
-        self.config = config or AgentConfig()
-        #: seconds held still after each turn: the configured value, or the network's tuned one
-        spec = network(system.config.network)
-        self.settle = spec.settle if self.config.settle is None else self.config.settle
-        #: seconds between a decision and its turn: the configured value, or the network's tuned one
-        self.dwell = spec.dwell if self.config.dwell is None else self.config.dwell
+        settings = resolve(system.config, config or AgentConfig())
+        self._settle, self._dwell = settings.settle, settings.dwell
+        self.config = replace(config or AgentConfig(), settle=self._settle, dwell=self._dwell)
         device = system.recent_new.device
         b = system.batch_size
         self.register_buffer("bearings", wrap_angle(sensor_bearings.to(device, torch.float64)))
@@ -213,6 +211,16 @@ class Agent(nn.Module):
         self.register_buffer("scan_left", torch.zeros(b, dtype=torch.long, device=device))
         self.register_buffer("comparator_turn", torch.zeros(b, dtype=torch.bool, device=device))
         self.register_buffer("last_time", torch.full((b,), math.nan, dtype=torch.float64, device=device))
+
+    @property
+    def settle(self) -> float:
+        """Seconds held still after each turn: the configured value, or the network's (the configuration's)."""
+        return self._settle
+
+    @property
+    def dwell(self) -> float:
+        """Seconds between a decision and its turn: the configured value, or the network's (the configuration's)."""
+        return self._dwell
 
     @property
     def turn_rate(self) -> float:

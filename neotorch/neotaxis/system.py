@@ -40,7 +40,7 @@ The comparator and its bypass:
 * Otherwise nothing happens and the cycle repeats (decision ``-1``).
 
 The system decides; it does not move. Turning towards the winning sensor, and when the robot is
-blind or deciding, is :class:`neotorch.agent.Agent`'s job. Robots marked inactive in a call (those
+blind or deciding, is :class:`~neotorch.neotaxis.Agent`'s job. Robots marked inactive in a call (those
 that are turning) are left exactly as they were: their filters, lag vectors and evidence do not move.
 
 ``shared_filter`` (the paper's other suggestion, end of section 4): one novelty filter per robot
@@ -66,255 +66,22 @@ Example:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field, replace
-from typing import Any, NamedTuple, Protocol
+from collections.abc import Sequence
+from dataclasses import replace
+from typing import NamedTuple
 
 import torch
 from torch import Tensor, nn
 
-from neotorch._validation import check_non_negative, check_positive
 from neotorch.clusterer import Clusterer
-from neotorch.grow_when_required import GrowWhenRequired
 from neotorch.habituation import Habituation
 from neotorch.lag_vector import LagVector
-from neotorch.neural_gas import NeuralGas
+from neotorch.neotaxis.comparator import comparator
+from neotorch.neotaxis.config import NeotaxisConfig
+from neotorch.neotaxis.networks import network, resolve
 from neotorch.novelty_filter import NoveltyFilter
-from neotorch.online_kmeans import OnlineKMeans
-from neotorch.ring_som import RingSOM
-from neotorch.temporal_kohonen_map import TemporalKohonenMap
 
-__all__ = [
-    "NETWORKS",
-    "Neotaxis",
-    "NeotaxisConfig",
-    "NeotaxisStep",
-    "Network",
-    "comparator",
-]
-
-
-class _Builder(Protocol):
-    def __call__(
-        self,
-        *,
-        units: int,
-        dim: int,
-        filters: int,
-        generator: torch.Generator | None,
-        device: torch.device | str | None,
-        dtype: torch.dtype | None,
-        **options: float,
-    ) -> Clusterer: ...
-
-
-@dataclass(frozen=True)
-class Network:
-    """A clustering network the system can use.
-
-    Attributes:
-        build: makes the clusterer (keyword arguments ``units, dim, filters, generator, device, dtype``
-            and any of ``tuned``).
-        lagged: whether it sees the lag vector (``True``) or the newest reading only (the TKM).
-        tuned: the project's settings of the network's own parameters (``--profile default``); the
-            paper profile uses the class defaults, which are the paper's (learning rate 0.25, the
-            TKM's kernel width 1).
-        vigilance: the project's vigilance for this network (see :class:`NeotaxisConfig`).
-        units, tau, recovery_tau: the project's network size and habituation time constants for this
-            network (see :class:`NeotaxisConfig`; taken where the configuration leaves them ``None``).
-        settle: the project's settle period for this network, seconds (see
-            :class:`neotorch.agent.AgentConfig`): how long a robot holds still after a turn.
-        dwell: the project's dwell for this network, seconds (see :class:`neotorch.agent.AgentConfig`):
-            how long a robot keeps watching what it decided on before it turns.
-    """
-
-    build: _Builder
-    lagged: bool
-    tuned: Mapping[str, float] = field(default_factory=dict)
-    vigilance: float = 0.0
-    units: int = 12
-    tau: float = 10.0
-    recovery_tau: float = 150.0
-    settle: float = 4.0
-    dwell: float = 0.0
-
-
-def grow_when_required(
-    *,
-    units: int,
-    dim: int,
-    filters: int,
-    generator: torch.Generator | None,
-    device: torch.device | str | None,
-    dtype: torch.dtype | None,
-    **options: Any,
-) -> Clusterer:
-    """:class:`~neotorch.GrowWhenRequired`, ``units`` as its capacity; ``options`` are its other settings."""
-    return GrowWhenRequired(
-        units, dim, filters=filters, generator=generator, device=device, dtype=dtype, **options
-    )
-
-
-def _networks() -> dict[str, Network]:
-    def make(cls: Callable[..., Clusterer]) -> _Builder:
-        def build(**kwargs: Any) -> Clusterer:
-            return cls(**kwargs)
-
-        return build
-
-    # The tuned settings (README, "Mechanisms"): a familiar prototype that learns fast is dragged onto a
-    # new input's lag vectors and absorbs them (K-means, which moves the winner only, most of all), so
-    # K-means and the TKM learn slowly. The ring SOM keeps the paper's 0.25 and has a vigilance instead.
-    # The TKM's kernel width is in reading units: readings lie in [0, 1], where the paper's width of 1
-    # makes every unit's kernel nearly the same (exp(-0.5) to 1) and the winner follows the leaky history,
-    # not the input. The TKM sees one reading at a time and needs longer to find a known flash boring on a
-    # sensor new to it, hence its longer settle period.
-    # GWR (README, "Grow When Required"): a node goes in whenever an input matches none (firing threshold 1),
-    # in up to 50 slots; it habituates fast (tau 3) and keeps watching a stimulus it decided on for 2 s before
-    # turning, so that the detecting sensor knows it; and it forgets slowly (recovery time constant 1000 cycles,
-    # 50 s), so that a second copy on that sensor a stage or two later is still familiar, with forgetting too.
-    return {
-        "som": Network(make(RingSOM), lagged=True, vigilance=0.25),
-        "tkm": Network(make(TemporalKohonenMap), lagged=False, tuned={"lr": 0.05, "width": 0.2}, settle=6.0),
-        "kmeans": Network(make(OnlineKMeans), lagged=True, tuned={"lr": 0.02}),
-        "gas": Network(make(NeuralGas), lagged=True),
-        "gwr": Network(
-            grow_when_required,
-            lagged=True,
-            tuned={"firing_threshold": 1.0},
-            units=50,
-            tau=3.0,
-            recovery_tau=1000.0,
-            dwell=2.0,
-        ),
-    }
-
-
-#: Network name -> :class:`Network`. Adding a clusterer to the system is one entry here.
-NETWORKS: dict[str, Network] = {}
-
-
-def network(name: str) -> Network:
-    """The registered network ``name`` (the registry is filled on first use)."""
-    if not NETWORKS:
-        NETWORKS.update(_networks())
-    if name not in NETWORKS:
-        raise ValueError(f"unknown network {name!r}; valid networks: {', '.join(NETWORKS)}")
-    return NETWORKS[name]
-
-
-@dataclass(frozen=True)
-class NeotaxisConfig:
-    """The system's settings. The defaults are the project's documented choices (``--profile default``).
-
-    Args:
-        network: a name in :data:`NETWORKS` (``"som"``, ``"tkm"``, ``"kmeans"``, ``"gas"``).
-        tuned_network: build the network with the project's settings (:attr:`Network.tuned`)
-            rather than its class defaults (the paper's).
-        units: units per clustering network (the paper's robot had room for 12; the capacity of a
-            growing one); ``None`` takes the network's (:attr:`Network.units`: 12, GWR 50).
-        lag: lag vector length for the lagged networks (the paper: the reading and the previous five).
-        tau: habituation time constant, in cycles (Stanley's ``tau``); ``None`` takes the network's
-            (:attr:`Network.tau`: 10, GWR 3). 10 keeps a unit that wins every cycle above the threshold
-            for nine cycles (exact step, alpha 1.05): long enough to collect ``confirm`` novel cycles
-            from a new constant stimulus with margin, short enough that a known stimulus landing on
-            another sensor is boring within the settle period.
-        alpha: Stanley's ``alpha``; the resting level under constant stimulus is ``1 - 1/alpha``.
-        recovery_tau: time constant, in cycles, of recovery while a unit does not fire (with
-            forgetting); ``None`` takes the network's (:attr:`Network.recovery_tau`: 150, GWR 1000);
-            equal to ``tau`` is Stanley's single equation. Much slower than ``tau``, so that a flashing
-            light, whose lag vectors spread over several units that each fire only now and then, does
-            become boring.
-        integrator: ``"exact"`` or ``"euler"`` (see :class:`neotorch.Habituation`).
-        forgetting: whether units that do not fire recover (Table 1's "forgetting on").
-        neighbour_stimulus: the stimulus given to the winner's ring neighbours' synapses (networks
-            without neighbours, K-means and Neural Gas, ignore it).
-        resolution: units whose weights lie within this of the winner's in every component (reading
-            units; 3/255 is three 8-bit steps) are its *twins*: the novelty is their lowest efficacy
-            and the winner is new only if none has fired (see above). Rule of thumb: two to three
-            times the sensor noise. 0 switches merging off (the paper's filter as written).
-        vigilance: an input farther than this from the winner's prototype in some component (reading
-            units) is novel and new whatever the winner's habituation; 0 switches it off, ``None``
-            takes the network's tuned value (:attr:`Network.vigilance`; 0 with the paper profile).
-            Rule of thumb: more than the noise and the transients of a known input, less than the
-            swing of a new light (0.4 at 1 m here).
-        threshold: the boredom threshold; novelty at or below it is ignored.
-        confirm: novel cycles among the last ``span`` a sensor needs to be a candidate (1: the
-            paper's comparator as written; ``>= lag`` keeps a change's transitional lag vectors from
-            turning the robot on their own).
-        span: cycles over which the evidence is counted. Rule of thumb: about two periods of the
-            slowest flashing stimulus that should count as one stimulus.
-        bypass: favour candidates won by a never-fired unit within the span.
-        shared_filter: one novelty filter per robot for all its sensors.
-    """
-
-    network: str = "som"
-    tuned_network: bool = True
-    units: int | None = None
-    lag: int = 6
-    tau: float | None = None
-    alpha: float = 1.05
-    recovery_tau: float | None = None
-    integrator: str = "exact"
-    forgetting: bool = True
-    neighbour_stimulus: float = 0.0
-    resolution: float = 3.0 / 255.0
-    vigilance: float | None = None
-    threshold: float = 0.4
-    confirm: int = 6
-    span: int = 16
-    bypass: bool = True
-    shared_filter: bool = False
-
-    def __post_init__(self) -> None:
-        network(self.network)
-        if (self.units is not None and self.units < 1) or self.lag < 1:
-            raise ValueError(f"units and lag must be >= 1, got units={self.units}, lag={self.lag}")
-        if not 1 <= self.confirm <= self.span:
-            raise ValueError(
-                f"need 1 <= confirm <= span cycles, got confirm={self.confirm}, span={self.span}"
-            )
-        if not 0.0 <= self.threshold < 1.0:
-            raise ValueError(f"threshold must be in [0, 1), got {self.threshold}")
-        for check, names in (
-            (check_positive, ("tau", "alpha", "recovery_tau")),
-            (check_non_negative, ("resolution", "neighbour_stimulus", "vigilance")),
-        ):
-            for name in names:
-                if (value := getattr(self, name)) is not None:  # None: the network's value
-                    check(name, value)
-
-    @classmethod
-    def paper(cls, **changes: Any) -> NeotaxisConfig:
-        """The paper's constants (section 4), as this project reads them (``--profile paper``).
-
-        ``tau = 0.1`` read as the rate of a discrete (Euler) update: a time constant of 10 cycles;
-        ``alpha = 0.5`` (its resting level is negative; the efficacy is clamped at 0); the same
-        equation for recovery (``recovery_tau = tau``, no separate recovery rate); 12 units;
-        ``beta = 0.1`` read as the stimulus given to the winner's ring neighbours; threshold 0.4; the comparator as written (``confirm = span =
-        1``: the first novel cycle decides); no twin merging and no vigilance; the networks at their
-        class defaults (learning rate 0.25, the TKM's kernel width 1).
-        """
-        return replace(
-            cls(),
-            units=12,
-            tau=10.0,
-            alpha=0.5,
-            recovery_tau=10.0,
-            integrator="euler",
-            neighbour_stimulus=0.1,
-            threshold=0.4,
-            confirm=1,
-            span=1,
-            resolution=0.0,
-            vigilance=0.0,
-            tuned_network=False,
-            **changes,
-        )
-
-    def to_dict(self) -> dict[str, Any]:
-        """The settings as plain data."""
-        return asdict(self)
+__all__ = ["Neotaxis", "NeotaxisStep"]
 
 
 class NeotaxisStep(NamedTuple):
@@ -333,40 +100,6 @@ class NeotaxisStep(NamedTuple):
     new: Tensor
     evidence: Tensor
     decision: Tensor
-
-
-def comparator(
-    novelty: Tensor,
-    candidate: Tensor,
-    new: Tensor,
-    reading: Tensor,
-    *,
-    bypass: bool = True,
-) -> Tensor:
-    """The comparator with its bypass, on ``(B, S)`` tensors; returns the chosen sensor ``(B,)`` or -1.
-
-    New candidates (``candidate & new``) come first and among them the strongest ``reading`` wins;
-    without one, the candidate with the largest ``novelty``; ties go to the lower sensor index.
-
-    >>> novelty = torch.tensor([[0.9, 1.0, 0.5, 0.2], [0.3, 0.2, 0.1, 0.0]])
-    >>> candidate = novelty > 0.4
-    >>> new = torch.tensor([[True, True, False, False], [False] * 4])
-    >>> reading = torch.tensor([[0.8, 0.6, 0.9, 0.1], [0.5] * 4])
-    >>> comparator(novelty, candidate, new, reading).tolist()
-    [0, -1]
-    >>> comparator(novelty, candidate, new, reading, bypass=False).tolist()
-    [1, -1]
-    """
-    sensors = novelty.shape[-1]
-    favoured = candidate & new if bypass else torch.zeros_like(candidate)
-    use_new = favoured.any(-1, keepdim=True)
-    pool = torch.where(use_new, favoured, candidate)
-    key = torch.where(use_new, reading, novelty)
-    # key in [0, 1] (novelty and readings); rank by key, then by lower index, among the pool only
-    order = torch.arange(sensors, 0, -1, device=novelty.device, dtype=key.dtype) / (sensors + 1)
-    score = torch.where(pool, key * (sensors + 1) + order, torch.full_like(key, -1.0))
-    choice = score.argmax(-1)
-    return torch.where(pool.any(-1), choice, torch.full_like(choice, -1))
 
 
 class Neotaxis(nn.Module):
@@ -411,17 +144,15 @@ class Neotaxis(nn.Module):
             raise ValueError(f"batch_size and sensors must be >= 1, got {batch_size} and {sensors}")
         config = config or NeotaxisConfig()
         spec = network(config.network)
-        units = spec.units if config.units is None else config.units
-        tau = spec.tau if config.tau is None else config.tau
-        recovery_tau = spec.recovery_tau if config.recovery_tau is None else config.recovery_tau
-        self.config = config = replace(config, units=units, tau=tau, recovery_tau=recovery_tau)
+        settings = resolve(config)
+        units, tau, recovery_tau, options = settings.units, settings.tau, settings.recovery_tau, settings.options
+        self.config = config = replace(
+            config, units=units, tau=tau, recovery_tau=recovery_tau, vigilance=settings.vigilance
+        )
         self.batch_size = batch_size
         self.sensors = sensors
         filters = batch_size if config.shared_filter else batch_size * sensors
         dim = config.lag if spec.lagged else 1
-        options = dict(spec.tuned) if config.tuned_network else {}
-        tuned_vigilance = spec.vigilance if config.tuned_network else 0.0
-        self._vigilance = tuned_vigilance if config.vigilance is None else config.vigilance
         clusterer = spec.build(
             units=units,
             dim=dim,
@@ -532,7 +263,8 @@ class Neotaxis(nn.Module):
     def _classify(self, inputs: Tensor) -> tuple[Tensor, Tensor, Tensor]:
         """One step of the filter bank; novelty and ``new`` merged over the winner's twins."""
         clusterer, habituation = self._parts
-        if self.config.resolution <= 0 and self._vigilance <= 0:
+        vigilance = self.config.vigilance or 0.0  # (filled in by the constructor)
+        if self.config.resolution <= 0 and vigilance <= 0:
             out = self.filter(inputs)
             return out.novelty, out.winner, out.new
         weight, efficacy, fired = (
@@ -559,8 +291,8 @@ class Neotaxis(nn.Module):
             new = ~(twins & fired).any(-1)
         else:
             novelty, new = out.novelty, out.new
-        if self._vigilance > 0:
-            mismatch = (inputs - prototype.squeeze(1)).abs().amax(-1) > self._vigilance
+        if vigilance > 0:
+            mismatch = (inputs - prototype.squeeze(1)).abs().amax(-1) > vigilance
             novelty = novelty.masked_fill(mismatch, 1.0)
             new = new | mismatch
         return novelty, out.winner, new

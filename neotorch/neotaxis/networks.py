@@ -1,0 +1,156 @@
+"""The clustering networks the neotaxis system can use, and the settings each one brings.
+
+:data:`NETWORKS` maps a name to a :class:`Network`: the clusterer's class and the project's settings for it.
+A configuration (:class:`~neotorch.neotaxis.NeotaxisConfig`, :class:`~neotorch.neotaxis.AgentConfig`) may
+leave some settings to its network (``None``); :func:`resolve` fills in every one of them at once, for the
+system and the agent alike.
+
+>>> sorted(NETWORKS)
+['gas', 'gwr', 'kmeans', 'som', 'tkm']
+>>> from neotorch.neotaxis import NeotaxisConfig
+>>> resolve(NeotaxisConfig(network="gwr"))
+Resolved(units=50, tau=3.0, recovery_tau=1000.0, vigilance=0.0, options={'firing_threshold': 1.0}, settle=4.0, dwell=2.0)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+from neotorch.clusterer import Clusterer
+from neotorch.grow_when_required import GrowWhenRequired
+from neotorch.neural_gas import NeuralGas
+from neotorch.online_kmeans import OnlineKMeans
+from neotorch.ring_som import RingSOM
+from neotorch.temporal_kohonen_map import TemporalKohonenMap
+
+if TYPE_CHECKING:
+    from neotorch.neotaxis.agent import AgentConfig
+    from neotorch.neotaxis.config import NeotaxisConfig
+
+__all__ = ["NETWORKS", "Network", "Resolved", "network", "resolve"]
+
+
+@dataclass(frozen=True)
+class Network:
+    """A clustering network the system can use.
+
+    Attributes:
+        build: makes the clusterer: a :class:`~neotorch.Clusterer` class, or anything called like one
+            (``build(units=, dim=, filters=, generator=, device=, dtype=, **options)``, ``units`` the
+            capacity of a growing network).
+        lagged: whether it sees the lag vector (``True``) or the newest reading only (the TKM).
+        tuned: the project's settings of the network's own parameters (``--profile default``); the
+            paper profile uses the class defaults, which are the paper's (learning rate 0.25, the
+            TKM's kernel width 1).
+        vigilance: the project's vigilance for this network (see :class:`~neotorch.neotaxis.NeotaxisConfig`;
+            with ``tuned``: the paper profile has none).
+        units, tau, recovery_tau: the project's network size and habituation time constants for this
+            network (see :class:`~neotorch.neotaxis.NeotaxisConfig`).
+        settle: the project's settle period for this network, seconds (see
+            :class:`~neotorch.neotaxis.AgentConfig`): how long a robot holds still after a turn.
+        dwell: the project's dwell for this network, seconds (see :class:`~neotorch.neotaxis.AgentConfig`):
+            how long a robot keeps watching what it decided on before it turns.
+    """
+
+    build: Callable[..., Clusterer]
+    lagged: bool
+    tuned: Mapping[str, float] = field(default_factory=dict)
+    vigilance: float = 0.0
+    units: int = 12
+    tau: float = 10.0
+    recovery_tau: float = 150.0
+    settle: float = 4.0
+    dwell: float = 0.0
+
+
+# The tuned settings (the experiments' documentation, "Mechanisms"): a familiar prototype that learns fast is dragged onto a new input's
+# lag vectors and absorbs them (K-means, which moves the winner only, most of all), so K-means and the TKM learn
+# slowly. The ring SOM keeps the paper's 0.25 and has a vigilance instead. The TKM's kernel width is in reading
+# units: readings lie in [0, 1], where the paper's width of 1 makes every unit's kernel nearly the same (exp(-0.5)
+# to 1) and the winner follows the leaky history, not the input. The TKM sees one reading at a time and needs
+# longer to find a known flash boring on a sensor new to it, hence its longer settle period.
+# GWR ("Grow When Required"): a node goes in whenever an input matches none (firing threshold 1), in up to 50
+# slots; it habituates fast (tau 3) and keeps watching a stimulus it decided on for 2 s before turning, so that
+# the detecting sensor knows it; and it forgets slowly (recovery time constant 1000 cycles, 50 s), so that a second
+# copy on that sensor a stage or two later is still familiar, with forgetting too.
+#: Network name -> :class:`Network`. Adding a clusterer to the system is one entry here.
+NETWORKS: dict[str, Network] = {
+    "som": Network(RingSOM, lagged=True, vigilance=0.25),
+    "tkm": Network(TemporalKohonenMap, lagged=False, tuned={"lr": 0.05, "width": 0.2}, settle=6.0),
+    "kmeans": Network(OnlineKMeans, lagged=True, tuned={"lr": 0.02}),
+    "gas": Network(NeuralGas, lagged=True),
+    "gwr": Network(
+        GrowWhenRequired,
+        lagged=True,
+        tuned={"firing_threshold": 1.0},
+        units=50,
+        tau=3.0,
+        recovery_tau=1000.0,
+        dwell=2.0,
+    ),
+}
+
+
+def network(name: str) -> Network:
+    """The registered network ``name``.
+
+    >>> network("hopfield")
+    Traceback (most recent call last):
+    ...
+    ValueError: unknown network 'hopfield'; valid networks: som, tkm, kmeans, gas, gwr
+    """
+    if name not in NETWORKS:
+        raise ValueError(f"unknown network {name!r}; valid networks: {', '.join(NETWORKS)}")
+    return NETWORKS[name]
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """Every setting a configuration may leave to its network, resolved: the configuration's value where it
+    gives one, the network's (:class:`Network`) where it leaves ``None``.
+
+    Attributes:
+        units, tau, recovery_tau, vigilance: the system's (:class:`~neotorch.neotaxis.NeotaxisConfig`);
+            the network's vigilance applies with ``tuned_network`` only (0 without).
+        options: the network's own settings for its constructor: :attr:`Network.tuned` with
+            ``tuned_network``, none without (the class defaults, the paper's).
+        settle, dwell: the agent's (:class:`~neotorch.neotaxis.AgentConfig`), seconds.
+    """
+
+    units: int
+    tau: float
+    recovery_tau: float
+    vigilance: float
+    options: Mapping[str, float]
+    settle: float
+    dwell: float
+
+
+def resolve(system: NeotaxisConfig, agent: AgentConfig | None = None) -> Resolved:
+    """The settings ``system`` and ``agent`` leave to ``system.network``, filled in (``agent=None``: all of the
+    agent's are the network's). The one place where "``None``: the network's value" is decided.
+
+    >>> from neotorch.neotaxis import AgentConfig, NeotaxisConfig
+    >>> r = resolve(NeotaxisConfig(network="som", tau=5.0), AgentConfig(settle=1.0))
+    >>> r.units, r.tau, r.vigilance, r.settle, r.dwell
+    (12, 5.0, 0.25, 1.0, 0.0)
+    >>> resolve(NeotaxisConfig.paper(network="som")).vigilance
+    0.0
+    """
+    spec = network(system.network)
+    tuned = system.tuned_network
+
+    def given(value: float | None, default: float) -> float:
+        return default if value is None else value
+
+    return Resolved(
+        units=spec.units if system.units is None else system.units,
+        tau=given(system.tau, spec.tau),
+        recovery_tau=given(system.recovery_tau, spec.recovery_tau),
+        vigilance=given(system.vigilance, spec.vigilance if tuned else 0.0),
+        options=dict(spec.tuned) if tuned else {},
+        settle=given(None if agent is None else agent.settle, spec.settle),
+        dwell=given(None if agent is None else agent.dwell, spec.dwell),
+    )
