@@ -16,7 +16,7 @@ from collections.abc import Sequence
 
 #: subcommand name -> (module that implements it, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "figure1": ("neotorch.figure1", "the paper's Figure 1: habituation curves for two values of alpha"),
+    "figure1": ("sims.experiments.figure1", "the paper's Figure 1: habituation curves for two values of alpha"),
     "emulate": ("bridge.emulator.command", "the emulated serial robot on a pseudo-terminal or loopback TCP port"),
     "experiment": ("sims.experiments.cli", "the paper's experiments on the simulator: table1, patterns, scan"),
     "run": ("bridge.daemon", "the bridge daemon: the neotaxis agent driving a robot on a serial port"),
