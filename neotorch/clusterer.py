@@ -120,8 +120,9 @@ class Clusterer(nn.Module):
     the class attribute ``grows = True`` (so that :meth:`_best` skips inactive units and a novelty filter takes
     ``neighbours`` and ``reinitialised`` from every step instead of tabulating them), keeps ``active`` up to
     date and overrides :meth:`neighbours`; its :meth:`_winner` may name a free (inactive) slot, the one a step
-    would initialise for that input, which a novelty filter then scores as a new unit. Register every buffer
-    once in ``__init__`` and change it in place.
+    would initialise for that input, which a novelty filter then scores as a new unit, and then
+    :meth:`_winner_prototype` says where that unit would be. Register every buffer once in ``__init__`` and change
+    it in place.
 
     Args:
         units: units per network (the robot's memory held 12).
@@ -228,6 +229,15 @@ class Clusterer(nn.Module):
         if validate:
             self.check_input(x)
         return self._winner(x)
+
+    def _winner_prototype(self, x: Tensor) -> tuple[Tensor, Tensor]:
+        """``(winner, prototype)``: :meth:`_winner` and the prototype ``(filters, dim)`` it stands for; no side effects.
+
+        The prototype is the winner's weight; a growing network whose winner is a free slot overrides this with
+        the position a step would give the unit it puts there.
+        """
+        winner = self._winner(x)
+        return winner, self.weight.gather(1, winner.view(-1, 1, 1).expand(-1, 1, self.dim)).squeeze(1)
 
     def neighbour_table(self) -> Tensor:
         """``(units, units)`` bool: ``[k, i]`` True where unit ``i`` is a neighbour of unit ``k`` (``k`` excluded).

@@ -250,6 +250,18 @@ class GrowWhenRequired(Clusterer):
     def _winner(self, x: Tensor) -> Tensor:
         return self._plan(x).winner
 
+    def _winner_prototype(self, x: Tensor) -> tuple[Tensor, Tensor]:
+        # where the step puts a new node (a free slot as the winner), that node's position
+        plan = self._plan(x)
+        nearest, position = self._placement(plan, x)
+        return plan.winner, torch.where((plan.insert | plan.young).unsqueeze(1), position, nearest)
+
+    def _placement(self, plan: _Plan, x: Tensor) -> tuple[Tensor, Tensor]:
+        """``(w_s, position)`` ``(filters, dim)``: the nearest node, and where a new node goes (the input for one
+        of the first two, halfway between ``w_s`` and the input for an insertion)."""
+        nearest = self.weight.gather(1, plan.best.view(-1, 1, 1).expand(-1, 1, self.dim)).squeeze(1)
+        return nearest, torch.where(plan.insert.unsqueeze(1), (nearest + x) / 2, x)
+
     def _learn(self, x: Tensor) -> tuple[Tensor, Tensor]:
         plan = self._plan(x)
         if not self.training:
@@ -274,8 +286,7 @@ class GrowWhenRequired(Clusterer):
         # the new node: the first two inputs, or r halfway between s and x
         reinitialised = torch.zeros_like(self.active).scatter_(1, r.unsqueeze(1), new_node.unsqueeze(1))
         rows = r.view(-1, 1, 1).expand(-1, 1, self.dim)
-        nearest = self.weight.gather(1, s.view(-1, 1, 1).expand(-1, 1, self.dim)).squeeze(1)
-        position = torch.where(insert.unsqueeze(1), (nearest + x) / 2, x)
+        _, position = self._placement(plan, x)
         kept = self.weight.gather(1, rows).squeeze(1)
         self.weight.scatter_(1, rows, torch.where(new_node.unsqueeze(1), position, kept).unsqueeze(1))
         self.active.logical_or_(reinitialised)

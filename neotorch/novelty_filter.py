@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import NamedTuple, Self
 
@@ -47,6 +48,25 @@ class NoveltyFilter(nn.Module):
     So an input that keeps winning the same unit produces less and less output, while an input that wins a
     rarely used unit stands out. In eval mode nothing changes (``forward`` is :meth:`score`).
 
+    **Novelty rules** (options, off by default; :meth:`score` applies them as :meth:`forward` does). Let ``p`` be
+    the winner's prototype (its weight row; for a growing clusterer's free slot, the position the step gives the
+    unit it puts there, which is compared as a fresh, never-fired unit with efficacy ``y0``):
+
+    * *Twins* (``resolution > 0``): the units ``i`` in use with :math:`\max_d |w_{i d} - p_d| \le`
+      ``resolution`` are the winner's twins (the winner included). The novelty is the lowest efficacy among
+      them, and ``new`` holds only if none of them has ever fired. Units that learn with the winner at the full
+      rate (ring neighbours) converge onto its prototype; without merging, a never-fired one that wins by a hair
+      of noise (or, on an exact tie, by the lower index) makes a familiar input look brand new. The price: a
+      habituated unit dragged onto a new input's prototype makes that input boring sooner. Rule of thumb: two to
+      three times the input noise.
+    * *Vigilance* (``vigilance > 0``): an input ``x`` with :math:`\max_d |x_d - p_d| >` ``vigilance`` has no
+      unit standing for it, so it is novel whatever the winner's habituation: novelty ``y0``, ``new``. A map that
+      has seen one input for a long time collapses onto it (every unit dragged there as some winner's
+      neighbour); a new input is then won by a habituated unit and would pass unnoticed. Rule of thumb: more than
+      the noise and the transients of a known input, less than the swing of a new one.
+
+    With a rule on, a training step first scores ``x`` (the rules read the state before the step) and then learns.
+
     For a clusterer of fixed topology the per-winner habituation coefficients are tabulated once, so the
     habituation step is two table look-ups and an in-place multiply-add. A growing clusterer (``grows``) gives
     its neighbours with every step; the slots it re-initialises get their synapses reset to ``y0`` before the
@@ -60,6 +80,8 @@ class NoveltyFilter(nn.Module):
         neighbour_stimulus: the stimulus (>= 0) given to the synapses of the winner's ring neighbours
             (a reading of the paper's beta as a neighbour rate); 0, the default, stimulates the winner only.
             Refused for a fixed clusterer without neighbours, where it would do nothing.
+        resolution: the twins' distance (>= 0, in input units, per component); 0, the default, merges nothing.
+        vigilance: the vigilance distance (>= 0, in input units, per component); 0, the default, switches it off.
 
     Shape:
         - ``x``: ``(filters, dim)``; ``forward_sequence`` takes ``(T, filters, dim)``.
@@ -75,12 +97,35 @@ class NoveltyFilter(nn.Module):
         [1.0, 0.742, 0.555, 0.417]
         >>> nf.score(torch.tensor([[0.9, 0.1]]))
         NoveltyResult(novelty=tensor([1.]), winner=tensor([0]), new=tensor([True]))
+
+    With vigilance, an input far from every prototype is novel however habituated its winner is::
+
+        >>> from neotorch import OnlineKMeans
+        >>> def two_units(**rules: float) -> NoveltyFilter:
+        ...     km = OnlineKMeans(units=2, dim=1, generator=torch.Generator().manual_seed(0))
+        ...     _ = km.weight.copy_(torch.tensor([[[0.2], [0.9]]]))
+        ...     return NoveltyFilter(km, Habituation(2, tau=3.33, alpha=1.05), **rules)
+        >>> plain, vigilant = two_units(), two_units(vigilance=0.25)
+        >>> for _ in range(3):
+        ...     _ = plain(torch.tensor([[0.2]])), vigilant(torch.tensor([[0.2]]))
+        >>> plain.score(torch.tensor([[0.5]]))  # won by unit 0, which has learnt 0.2 well
+        NoveltyResult(novelty=tensor([0.4174]), winner=tensor([0]), new=tensor([False]))
+        >>> vigilant.score(torch.tensor([[0.5]]))  # but it lies 0.3 from 0.2
+        NoveltyResult(novelty=tensor([1.]), winner=tensor([0]), new=tensor([True]))
     """
 
     _decay_table: Tensor
     _offset_table: Tensor
 
-    def __init__(self, clusterer: Clusterer, habituation: Habituation, *, neighbour_stimulus: float = 0.0) -> None:
+    def __init__(
+        self,
+        clusterer: Clusterer,
+        habituation: Habituation,
+        *,
+        neighbour_stimulus: float = 0.0,
+        resolution: float = 0.0,
+        vigilance: float = 0.0,
+    ) -> None:
         super().__init__()
         if (clusterer.filters, clusterer.units) != (habituation.filters, habituation.units):
             raise ValueError(
@@ -102,6 +147,9 @@ class NoveltyFilter(nn.Module):
                 f"neighbour_stimulus: {type(clusterer).__name__} has no neighbours to stimulate; "
                 "expected 0 or a clusterer with a ring (RingSOM, TemporalKohonenMap)"
             )
+        self.resolution = check_non_negative("resolution", resolution)
+        self.vigilance = check_non_negative("vigilance", vigilance)
+        self._rules = self.resolution > 0 or self.vigilance > 0
         self.clusterer = clusterer
         self.habituation = habituation
         self._clamp = not habituation.stays_in_range(max(1.0, self.neighbour_stimulus))
@@ -141,8 +189,9 @@ class NoveltyFilter(nn.Module):
         """:meth:`forward` over a recorded stream ``xs`` ``(T, filters, dim)``; results stacked to ``(T, filters)``.
 
         Exactly the same results and final state as ``T`` calls of :meth:`forward`; the input is checked once.
-        In training, with a clusterer of fixed size, the clusterer runs over a chunk of the stream and then the
-        synapses do (neither reads the other's state): the same arithmetic in about half the ops per step.
+        In training, with a clusterer of fixed size and no novelty rule, the clusterer runs over a chunk of the
+        stream and then the synapses do (neither reads the other's state): the same arithmetic in about half the ops
+        per step.
         """
         clusterer = self.clusterer
         if validate:
@@ -160,7 +209,7 @@ class NoveltyFilter(nn.Module):
                 torch.empty(0, filters, dtype=torch.long, device=efficacy.device),
                 torch.empty(0, filters, dtype=torch.bool, device=efficacy.device),
             )
-        if not self.training or clusterer.grows:
+        if not self.training or clusterer.grows or self._rules:
             results = [self._step(x) for x in xs]
             return NoveltyResult(*(torch.stack(column) for column in zip(*results, strict=True)))
         # fixed topology, training: the clusterer and the synapses do not read each other's state, so each runs
@@ -188,6 +237,14 @@ class NoveltyFilter(nn.Module):
     def _step(self, x: Tensor) -> NoveltyResult:
         if not self.training:
             return self._score(x)
+        if self._rules:  # the rules read the state before the step: score, then learn
+            result = self._score(x)
+            self._learn(x)
+            return result
+        return self._learn(x)
+
+    def _learn(self, x: Tensor) -> NoveltyResult:
+        """One training step: the clusterer learns, the synapses habituate; the result without the rules."""
         # (modules and buffers read once into locals: each attribute read of one costs about a microsecond)
         clusterer, habituation = self.clusterer, self.habituation
         efficacy = habituation.efficacy
@@ -208,15 +265,39 @@ class NoveltyFilter(nn.Module):
         return NoveltyResult(novelty, step.winner, step.new)
 
     def _score(self, x: Tensor) -> NoveltyResult:
-        winner = self.clusterer._winner(x)
+        clusterer, habituation = self.clusterer, self.habituation
+        if self._rules:
+            winner, prototype = clusterer._winner_prototype(x)
+        else:
+            winner = clusterer._winner(x)
         index = winner.unsqueeze(1)
-        novelty = self.habituation.efficacy.gather(1, index).squeeze(1)
-        new = self.clusterer.fired.gather(1, index).squeeze(1).logical_not_()
-        if self.clusterer.grows:  # a free slot as the winner: the unit a step would initialise there
-            fresh = self.clusterer.active.gather(1, index).squeeze(1).logical_not_()
-            novelty.masked_fill_(fresh, self.habituation.y0)
+        novelty = habituation.efficacy.gather(1, index).squeeze(1)
+        new = clusterer.fired.gather(1, index).squeeze(1).logical_not_()
+        if clusterer.grows:  # a free slot as the winner: the unit a step would initialise there
+            fresh = clusterer.active.gather(1, index).squeeze(1).logical_not_()
+            novelty.masked_fill_(fresh, habituation.y0)
             new.logical_or_(fresh)
+        if self._rules:
+            novelty, new = self._apply_rules(x, prototype, novelty, new)
         return NoveltyResult(novelty, winner, new)
 
+    def _apply_rules(self, x: Tensor, prototype: Tensor, novelty: Tensor, new: Tensor) -> tuple[Tensor, Tensor]:
+        """The twins and vigilance rules (see the class docstring) on the winner's ``novelty`` and ``new``."""
+        clusterer = self.clusterer
+        if self.resolution > 0:
+            twins = (clusterer.weight - prototype.unsqueeze(1)).abs().amax(-1) <= self.resolution
+            if clusterer.grows:  # only the slots in use hold units (a free winner is counted through novelty)
+                twins &= clusterer.active
+            merged = self.habituation.efficacy.masked_fill(twins.logical_not(), math.inf).amin(-1)
+            novelty = torch.minimum(novelty, merged)
+            new = new & (twins & clusterer.fired).any(-1).logical_not_()
+        if self.vigilance > 0:
+            mismatch = (x - prototype).abs().amax(-1) > self.vigilance
+            novelty = novelty.masked_fill(mismatch, self.habituation.y0)
+            new = new | mismatch
+        return novelty, new
+
     def extra_repr(self) -> str:
-        return f"neighbour_stimulus={self.neighbour_stimulus}"
+        return (
+            f"neighbour_stimulus={self.neighbour_stimulus}, resolution={self.resolution}, vigilance={self.vigilance}"
+        )

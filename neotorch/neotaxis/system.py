@@ -7,21 +7,19 @@ K-means and Neural Gas see the sensor's lag vector (the current reading and the 
 reading only. The filters of all sensors of all ``B`` robots run as one batched bank of
 ``B * sensors`` filters (or ``B`` filters with ``shared_filter``).
 
-The novelty of a sensor (section 3 of the paper, with the rules this project adds written out):
+The novelty of a sensor (section 3 of the paper, with the rules this project adds):
 
 * *Novelty*: the efficacy, before this cycle's habituation, of the winner's synapse, merged over the
   winner's *twins* (units whose prototype lies within ``resolution`` of the winner's in every
-  component, the winner included): the lowest efficacy among them; and *new* only if none of them
-  has ever fired. Ring neighbours that learn at the full rate converge onto the winner's prototype;
-  without merging, a never-fired neighbour that wins by a hair of noise (or on an exact tie, by the
-  lower index) makes a familiar input look brand new. The price: a habituated unit dragged onto a
-  new input's prototype makes that input boring sooner.
+  component): the lowest efficacy among them; and *new* only if none of them has ever fired.
 * *Vigilance* (per network; the ring SOM's is 0.25): an input farther than ``vigilance`` from the
-  winner's prototype in some component has no unit standing for it, so it is novel (novelty 1, new)
-  whatever the winner's habituation. A ring SOM that has seen only darkness for a long time
-  collapses onto it (every unit is dragged there as some winner's neighbour); a new light is then
-  won by a habituated dark unit and would pass unnoticed.
+  winner's prototype in some component is novel (novelty 1, new) whatever the winner's habituation.
+  A ring SOM that has seen only darkness for a long time collapses onto it; a new light would
+  otherwise be won by a habituated dark unit and pass unnoticed.
 * *Novel*: a sensor is novel in a cycle when its novelty exceeds the boredom ``threshold`` (0.4).
+
+Twins and vigilance are the novelty filter's own rules (:class:`neotorch.NoveltyFilter`, its
+``resolution`` and ``vigilance``), which the system configures.
 
 The comparator and its bypass:
 
@@ -65,7 +63,6 @@ Example:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import replace
 from typing import NamedTuple
@@ -73,7 +70,6 @@ from typing import NamedTuple
 import torch
 from torch import Tensor, nn
 
-from neotorch.clusterer import Clusterer
 from neotorch.habituation import Habituation
 from neotorch.lag_vector import LagVector
 from neotorch.neotaxis.comparator import comparator
@@ -193,9 +189,13 @@ class Neotaxis(nn.Module):
         # the neighbours' stimulus applies to networks with a topology (the rings); K-means has none
         ringed = bool(clusterer.neighbour_table().any())
         neighbour_stimulus = config.neighbour_stimulus if ringed else 0.0
-        self.filter = NoveltyFilter(clusterer, habituation, neighbour_stimulus=neighbour_stimulus)
-        # the filter's two parts, for reading their state (registered as the filter's submodules only)
-        self._parts: tuple[Clusterer, Habituation] = (clusterer, habituation)
+        self.filter = NoveltyFilter(
+            clusterer,
+            habituation,
+            neighbour_stimulus=neighbour_stimulus,
+            resolution=config.resolution,
+            vigilance=settings.vigilance,
+        )
         # every sensor keeps its own lag vector, also with a shared filter
         self.lag = (
             LagVector(config.lag, filters=batch_size * sensors, device=device, dtype=dtype)
@@ -261,45 +261,13 @@ class Neotaxis(nn.Module):
         return NeotaxisStep(novelty, winner, new, evidence, decision)
 
     def _classify(self, inputs: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-        """One step of the filter bank; novelty and ``new`` merged over the winner's twins."""
-        clusterer, habituation = self._parts
-        vigilance = self.config.vigilance or 0.0  # (filled in by the constructor)
-        if self.config.resolution <= 0 and vigilance <= 0:
-            out = self.filter(inputs)
-            return out.novelty, out.winner, out.new
-        weight, efficacy, fired = (
-            clusterer.weight.clone(),
-            habituation.efficacy.clone(),
-            clusterer.fired.clone(),
-        )
-        active = clusterer.active.clone() if clusterer.grows else None
+        """One step of the filter bank: ``(novelty, winner, new)`` of ``inputs`` ``(filters, dim)``."""
         out = self.filter(inputs)
-        if active is not None:
-            # a slot that became active in this step holds the node just put there, not what the slot held
-            # before (a deleted node's prototype and synapse): compare with the new node, fresh and unfired
-            fresh = clusterer.active & ~active
-            weight = torch.where(fresh.unsqueeze(-1), clusterer.weight, weight)
-            efficacy.masked_fill_(fresh, habituation.y0)
-            fired.masked_fill_(fresh, False)
-        index = out.winner.reshape(-1, 1, 1).expand(-1, 1, weight.shape[-1])
-        prototype = weight.gather(1, index)
-        if self.config.resolution > 0:
-            twins = (weight - prototype).abs().amax(-1) <= self.config.resolution
-            if clusterer.grows:  # a network of fixed size has every slot active
-                twins &= clusterer.active
-            novelty = efficacy.masked_fill(~twins, math.inf).amin(-1)
-            new = ~(twins & fired).any(-1)
-        else:
-            novelty, new = out.novelty, out.new
-        if vigilance > 0:
-            mismatch = (inputs - prototype.squeeze(1)).abs().amax(-1) > vigilance
-            novelty = novelty.masked_fill(mismatch, 1.0)
-            new = new | mismatch
-        return novelty, out.winner, new
+        return out.novelty, out.winner, out.new
 
     def _dtype(self) -> torch.dtype:
         """The floating point type the filters hold (follows ``.to(dtype)``): their synapses' efficacy's."""
-        return self._parts[1].efficacy.dtype
+        return self.filter.habituation.efficacy.dtype
 
     def _state(self) -> list[tuple[Tensor, int]]:
         """Every persistent buffer of the filters and lag vectors, with how many rows one robot owns."""

@@ -104,7 +104,7 @@ def test_twins_merge_novelty_and_new() -> None:
     """A never-fired unit sitting on a habituated unit's prototype does not make the input new."""
     for resolution, expected in ((3 / 255, (0.3, False)), (0.0, (1.0, True))):
         system = kmeans_system(resolution=resolution)
-        clusterer, habituation = system._parts
+        clusterer, habituation = system.filter.clusterer, system.filter.habituation
         with torch.no_grad():
             clusterer.weight.copy_(torch.tensor([[[0.5], [0.5 + 1 / 255], [0.9]]], dtype=torch.float64))
             clusterer.fired.copy_(torch.tensor([[False, True, False]]))
@@ -117,7 +117,7 @@ def test_twins_merge_novelty_and_new() -> None:
 def test_a_node_put_into_a_reused_slot_is_new_not_the_slots_old_occupant() -> None:
     """Twin merging reads the node a step puts into a free slot, not the node deleted from it earlier."""
     system = Neotaxis(1, 1, NeotaxisConfig(network="gwr", units=3, lag=1), dtype=torch.float64)
-    gwr, habituation = system._parts
+    gwr, habituation = system.filter.clusterer, system.filter.habituation
     assert isinstance(gwr, GrowWhenRequired)
     with torch.no_grad():  # nodes 0 and 2, habituated; slot 1 last held a node at 0.5 that had fired
         gwr.weight.copy_(torch.tensor([[[0.1], [0.5], [0.9]]], dtype=torch.float64))
@@ -135,7 +135,7 @@ def test_a_node_put_into_a_reused_slot_is_new_not_the_slots_old_occupant() -> No
 def test_vigilance_makes_an_input_far_from_its_winner_novel() -> None:
     for vigilance, expected in ((0.25, (1.0, True)), (0.0, (0.3, False))):
         system = kmeans_system(resolution=0.0, vigilance=vigilance)
-        clusterer, habituation = system._parts
+        clusterer, habituation = system.filter.clusterer, system.filter.habituation
         with torch.no_grad():
             clusterer.weight.copy_(torch.tensor([[[0.1], [0.95], [0.99]]], dtype=torch.float64))
             clusterer.fired.fill_(True)
@@ -236,7 +236,7 @@ def test_settings_left_to_the_network_take_its_values_and_given_ones_win() -> No
     for name, expected in (("som", (12, 10.0, 150.0)), ("gwr", (50, 3.0, 1000.0))):
         config = Neotaxis(1, 4, NeotaxisConfig(network=name)).config
         assert (config.units, config.tau, config.recovery_tau) == expected
-        habituation = Neotaxis(1, 4, NeotaxisConfig(network=name))._parts[1]
+        habituation = Neotaxis(1, 4, NeotaxisConfig(network=name)).filter.habituation
         assert (habituation.units, habituation.tau, habituation.recovery_tau) == expected
     given = Neotaxis(1, 4, NeotaxisConfig(network="gwr", units=7, tau=5.0, recovery_tau=40.0)).config
     assert (given.units, given.tau, given.recovery_tau) == (7, 5.0, 40.0)

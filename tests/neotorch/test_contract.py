@@ -93,19 +93,20 @@ def clusterer(cls: Callable[..., Clusterer], **settings: Any) -> Case:
 
 
 def novelty(cls: Callable[..., Clusterer], neighbour_stimulus: float = 0.0, *, habituation: dict[str, Any],
-            **settings: Any) -> Case:
-    """``cls(**settings)`` inside a NoveltyFilter with ``Habituation(units, **habituation)``."""
+            rules: dict[str, float] | None = None, **settings: Any) -> Case:
+    """``cls(**settings)`` inside a NoveltyFilter with ``Habituation(units, **habituation)`` and the novelty
+    ``rules`` (``resolution``, ``vigilance``)."""
 
     def make(filters: int, dtype: torch.dtype, generator: torch.Generator) -> nn.Module:
         inner = cls(**settings, filters=filters, generator=generator, dtype=dtype)
         synapses = Habituation(inner.units, **habituation, filters=filters, dtype=dtype)
-        return NoveltyFilter(inner, synapses, neighbour_stimulus=neighbour_stimulus)
+        return NoveltyFilter(inner, synapses, neighbour_stimulus=neighbour_stimulus, **(rules or {}))
 
     def peek(module: nn.Module, x: Tensor) -> Any:
         assert isinstance(module, NoveltyFilter)
         return module.score(x)
 
-    name = f"NoveltyFilter({cls.__name__}{settings}, {habituation}, {neighbour_stimulus})"
+    name = f"NoveltyFilter({cls.__name__}{settings}, {habituation}, {neighbour_stimulus}, {rules or {}})"
     return Case(name, make, readings(clusterer_inputs), peek)
 
 
@@ -149,6 +150,10 @@ CASES: list[Case] = [
     novelty(NeuralGas, habituation=HABITUATION, units=5, dim=3),
     clusterer(GrowWhenRequired, units=6, dim=3),
     novelty(GrowWhenRequired, 0.3, habituation=HABITUATION, units=5, dim=2, max_age=2, firing_threshold=0.6),
+    novelty(RingSOM, 0.3, habituation=HABITUATION, rules={"resolution": 0.1, "vigilance": 0.3}, units=5, dim=3),
+    novelty(TemporalKohonenMap, habituation=HABITUATION, rules={"vigilance": 0.2}, units=5, width=0.3),
+    novelty(GrowWhenRequired, habituation=HABITUATION, rules={"resolution": 0.15, "vigilance": 0.25}, units=5, dim=2,
+            max_age=2, firing_threshold=0.6),
     habituation(tau=3.0, alpha=1.05),
     habituation(tau=2.0, alpha=0.5, forgetting=False, integrator="euler"),
     habituation(tau=3.0, alpha=1.2, recovery_tau=50.0, dt=0.5),

@@ -11,6 +11,7 @@ from torch import Tensor
 
 from neotorch import (
     Clusterer,
+    GrowWhenRequired,
     Habituation,
     NeuralGas,
     NoveltyFilter,
@@ -249,3 +250,117 @@ def test_growing_clusterer_inactive_slots_never_win_and_reinitialised_slots_are_
 def test_repr_shows_the_parts() -> None:
     text = repr(ring_filter(neighbour_stimulus=0.2))
     assert "neighbour_stimulus=0.2" in text and "RingSOM(units=5" in text and "Habituation(5, tau=4.0" in text
+
+
+def kmeans_filter(weights: list[float], fired: list[bool], efficacy: list[float], **rules: float) -> NoveltyFilter:
+    """A one-filter, 1-D K-means of ``len(weights)`` units in a given state (float64)."""
+    units = len(weights)
+    nf = NoveltyFilter(OnlineKMeans(units=units, dim=1, dtype=F64), Habituation(units, tau=4.0, alpha=1.05, dtype=F64),
+                       **rules)
+    with torch.no_grad():
+        nf.clusterer.weight.copy_(torch.tensor(weights, dtype=F64).reshape(1, units, 1))
+        nf.clusterer.fired.copy_(torch.tensor([fired]))
+        nf.habituation.efficacy.copy_(torch.tensor([efficacy], dtype=F64))
+    return nf
+
+
+def scored_then_stepped(nf: NoveltyFilter, value: float) -> tuple[int, float, bool]:
+    """``(winner, novelty, new)`` from score and from forward, which must agree."""
+    scored, stepped = nf.score(x1(value)), nf(x1(value))
+    for a, b in zip(scored, stepped, strict=True):
+        assert torch.equal(a, b)
+    return int(stepped.winner), float(stepped.novelty), bool(stepped.new)
+
+
+@pytest.mark.parametrize(("resolution", "expected"), [(3 / 255, (0, 0.3, False)), (0.0, (0, 1.0, True))])
+def test_twins_merge_novelty_and_new(resolution: float, expected: tuple[int, float, bool]) -> None:
+    """A never-fired unit on a habituated unit's prototype does not make the input new: it is that unit's twin."""
+    nf = kmeans_filter([0.5, 0.5 + 1 / 255, 0.9], [False, True, False], [1.0, 0.3, 1.0], resolution=resolution)
+    assert scored_then_stepped(nf, 0.5) == expected
+
+
+def test_a_twin_lies_within_the_resolution_in_every_component() -> None:
+    # 0.625 - 0.5 = 0.125 exactly: a twin at resolution 0.125 (the bound is inclusive), not at 0.124
+    for resolution, expected in ((0.125, (0, 0.25, False)), (0.124, (0, 0.75, False))):
+        nf = kmeans_filter([0.5, 0.625, 0.25], [True, True, True], [0.75, 0.25, 0.5], resolution=resolution)
+        assert scored_then_stepped(nf, 0.5) == expected
+    # in two dimensions the largest component counts (max norm): (0.1, 0.1) is within 0.1, (0.1, 0.2) is not
+    km = OnlineKMeans(units=3, dim=2, dtype=F64)
+    nf = NoveltyFilter(km, Habituation(3, tau=4.0, alpha=1.05, dtype=F64), resolution=0.1)
+    with torch.no_grad():
+        km.weight.copy_(torch.tensor([[[0.5, 0.5], [0.6, 0.6], [0.6, 0.7]]], dtype=F64))
+        km.fired.fill_(True)
+        nf.habituation.efficacy.copy_(torch.tensor([[0.9, 0.8, 0.1]], dtype=F64))
+    assert float(nf.score(torch.tensor([[0.5, 0.5]], dtype=F64)).novelty) == 0.8
+
+
+@pytest.mark.parametrize(("vigilance", "expected"), [(0.25, (0, 1.0, True)), (0.45, (0, 0.3, False)),
+                                                     (0.0, (0, 0.3, False))])
+def test_vigilance_makes_an_input_far_from_its_winner_novel(vigilance: float, expected: tuple[int, float, bool]) -> None:
+    nf = kmeans_filter([0.1, 0.95, 0.99], [True, True, True], [0.3, 1.0, 1.0], vigilance=vigilance)
+    assert scored_then_stepped(nf, 0.5) == expected  # 0.4 from unit 0, its nearest
+
+
+def test_vigilance_overrides_the_twins() -> None:
+    nf = kmeans_filter([0.1, 0.1, 0.9], [True, True, True], [0.3, 0.2, 1.0], resolution=0.05, vigilance=0.25)
+    assert scored_then_stepped(nf, 0.12) == (0, 0.2, False)  # close: twins merge (unit 1's 0.2)
+    assert scored_then_stepped(nf, 0.5) == (0, 1.0, True)  # far from both twins: novel
+
+
+def gwr_filter(**rules: float) -> NoveltyFilter:
+    gwr = GrowWhenRequired(3, 1, dtype=F64)
+    return NoveltyFilter(gwr, Habituation(3, tau=3.33, alpha=1.05, dtype=F64), **rules)
+
+
+def test_a_node_put_into_a_reused_slot_is_compared_as_the_new_node() -> None:
+    """A free slot that the step fills is a fresh, never-fired unit at the new node's position: neither the
+    node deleted from it earlier (here at the input itself, fired, habituated) nor that node's synapse counts."""
+    nf = gwr_filter(resolution=3 / 255, vigilance=0.1)
+    gwr = nf.clusterer
+    assert isinstance(gwr, GrowWhenRequired)
+    with torch.no_grad():  # nodes 0 and 2, habituated; slot 1 last held a node at 0.5 that had fired
+        gwr.weight.copy_(torch.tensor([[[0.1], [0.5], [0.9]]], dtype=F64))
+        gwr.active.copy_(torch.tensor([[True, False, True]]))
+        gwr.firing.fill_(0.05)
+        gwr.edge_age[0, 0, 2] = gwr.edge_age[0, 2, 0] = 0
+        gwr.fired.copy_(torch.tensor([[True, True, True]]))
+        nf.habituation.efficacy.copy_(torch.tensor([[0.2, 0.2, 0.2]], dtype=F64))
+    # 0.5 is far from 0.1 and 0.9: a node goes into slot 1 halfway between node 0 and the input, at 0.3, and the
+    # input lies 0.2 from it: vigilance too says novel
+    assert scored_then_stepped(nf, 0.5) == (1, 1.0, True)
+    assert bool(gwr.active[0, 1]) and float(gwr.weight[0, 1, 0]) == pytest.approx(0.3)
+
+
+def test_a_new_node_on_a_known_one_is_its_twin() -> None:
+    """The first two inputs become nodes; a second node at the first one's position is its twin."""
+    low = 1 - 1 / 1.05
+    habituated_once = low + (1 - low) * math.exp(-1.05 / 3.33)
+    for resolution, expected in ((3 / 255, (1, habituated_once, False)), (0.0, (1, 1.0, True))):
+        nf = gwr_filter(resolution=resolution)
+        assert scored_then_stepped(nf, 0.2) == (0, 1.0, True)
+        winner, novelty, new = scored_then_stepped(nf, 0.2)
+        assert (winner, new) == expected[::2] and novelty == pytest.approx(expected[1], abs=1e-15)
+
+
+@pytest.mark.parametrize("kind", ["som", "tkm", "kmeans", "gas"])
+def test_forward_sequence_with_the_rules_equals_forward_step_by_step(kind: str) -> None:
+    def build() -> NoveltyFilter:
+        plain = make_filter(kind, 0)
+        return NoveltyFilter(plain.clusterer, plain.habituation, neighbour_stimulus=plain.neighbour_stimulus,
+                             resolution=0.1, vigilance=0.3)
+
+    stepped, batched = build(), build()
+    xs = torch.rand(40, 3, 3, generator=torch.Generator().manual_seed(9), dtype=F64)
+    one_by_one = [stepped(x) for x in xs]
+    sequence = batched.forward_sequence(xs)
+    for field in range(3):
+        assert torch.equal(sequence[field], torch.stack([r[field] for r in one_by_one]))
+    assert bool(sequence.new.any()) and bool((~sequence.new).any())
+    for (name, a), (_, b) in zip(stepped.named_buffers(), batched.named_buffers(), strict=True):
+        assert torch.equal(a, b), name
+
+
+def test_rules_refuse_bad_distances() -> None:
+    for name, value in (("resolution", -0.1), ("vigilance", math.nan)):
+        with pytest.raises(ValueError, match=f"^{name}: expected a finite number >= 0"):
+            kmeans_filter([0.5], [False], [1.0], **{name: value})
