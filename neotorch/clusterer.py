@@ -9,6 +9,7 @@ import torch
 from torch import Tensor, nn
 
 from neotorch._grad_mode import without_grad
+from neotorch._rows import check_active, rows
 from neotorch._validation import check_count, check_fraction, check_input
 
 
@@ -88,9 +89,11 @@ class Clusterer(nn.Module):
 
     **Contract for users.** One time step takes ``x`` of shape ``(filters, dim)``:
 
-    * :meth:`step` ``(x) -> ClusterStep``: finds each filter's winner and, only when ``self.training``, learns
-      in place (weights, any temporal state, the ``fired`` flags). In eval mode it changes no buffer.
-    * :meth:`forward` ``(x) -> winner`` ``(filters,)`` long: ``step(x).winner``.
+    * :meth:`step` ``(x, active=None) -> ClusterStep``: finds each filter's winner and, only when
+      ``self.training``, learns in place (weights, any temporal state, the ``fired`` flags). In eval mode it
+      changes no buffer. ``active``, a ``(filters,)`` bool mask, lets only those filters learn: the others
+      report the winner they would choose (as :meth:`winner`) and keep every buffer row exactly as it was.
+    * :meth:`forward` ``(x, active=None) -> winner`` ``(filters,)`` long: ``step(x, active).winner``.
     * :meth:`winner` ``(x)``: the winner that :meth:`step` would choose now, with no side effects.
     * :meth:`neighbours` ``(winner) -> (filters, units)`` bool: the winner's topological neighbours.
     * :meth:`reset_state` clears the running state (``fired`` and any temporal state), keeping the weights;
@@ -110,10 +113,13 @@ class Clusterer(nn.Module):
     * ``fired`` ``(filters, units)`` bool: whether the unit has ever won (in training).
     * ``active`` ``(filters, units)`` bool: the unit slots in use. All True for a network of fixed size.
 
-    **Contract for authors of a clusterer.** Subclass and implement :meth:`_learn` ``(x) -> (winner,
-    reinitialised)``: find the winner of every filter with :meth:`_best` (which honours ``active``) and, only if
-    ``self.training``, update ``weight`` (and the clusterer's own state) in place; return the winner ``(filters,)``
-    long and the ``(filters, units)`` bool mask of slots it (re)initialised (``self._no_units`` for none).
+    **Contract for authors of a clusterer.** Subclass and implement :meth:`_learn` ``(x, active) -> (winner,
+    reinitialised)``: find the winner of every filter with :meth:`_best` (which honours the ``active`` slots) and,
+    only if ``self.training``, update ``weight`` (and the clusterer's own state) in place, in the filters whose
+    row of the ``active`` mask is True (every filter for ``None``; the other rows must stay bit for bit as they
+    were, for example by a learning rate of 0 or :func:`neotorch._rows.update_rows`); return the winner
+    ``(filters,)`` long and the ``(filters, units)`` bool mask of slots it (re)initialised (``self._no_units`` for
+    none; never in a row not active).
     Implement :meth:`_winner` ``(x)``, the same winner without side effects. The base class validates, turns
     grad mode off, computes ``new``, and keeps ``fired`` (clearing re-initialised slots, then marking
     winners). A clusterer with a fixed ring topology overrides :meth:`neighbour_table`; a growing network sets
@@ -172,23 +178,28 @@ class Clusterer(nn.Module):
 
     # ----------------------------------------------------------------------------------------- public API
 
-    def forward(self, x: Tensor, *, validate: bool = True) -> Tensor:
-        """One step (learning only in training mode); returns the winner ``(filters,)`` long."""
-        return self.step(x, validate=validate).winner
+    def forward(self, x: Tensor, *, active: Tensor | None = None, validate: bool = True) -> Tensor:
+        """One step (learning only in training mode, only where ``active``); returns the winner ``(filters,)`` long."""
+        return self.step(x, active=active, validate=validate).winner
 
     @without_grad
-    def step(self, x: Tensor, *, validate: bool = True) -> ClusterStep:
-        """One step: the winner, whether it is new, its neighbours and any re-initialised slots."""
+    def step(self, x: Tensor, *, active: Tensor | None = None, validate: bool = True) -> ClusterStep:
+        """One step: the winner, whether it is new, its neighbours and any re-initialised slots.
+
+        ``active`` ``(filters,)`` bool: the filters that learn (``None``: all); the others are left as they were.
+        """
         if validate:
             self.check_input(x)
-        return self._step(x)
+            if active is not None:
+                check_active(f"{type(self).__name__} active", active, self.filters, self.weight)
+        return self._step(x, active)
 
-    def _step(self, x: Tensor) -> ClusterStep:
+    def _step(self, x: Tensor, active: Tensor | None = None) -> ClusterStep:
         """:meth:`step` without the input checks and the no-grad context (for callers that provide both)."""
-        winner, _, new, reinitialised = self._advance(x)
+        winner, _, new, reinitialised = self._advance(x, active)
         return ClusterStep(winner, new, self.neighbours(winner), reinitialised)
 
-    def _advance(self, x: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    def _advance(self, x: Tensor, active: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor, Tensor]:
         """:meth:`_step` without looking up the neighbours: ``(winner, slot, new, reinitialised)``.
 
         ``slot`` ``(filters,)`` is each winner's flat index into a ``(filters, units)`` table
@@ -196,14 +207,15 @@ class Clusterer(nn.Module):
         along a dimension; a novelty filter of fixed topology reads its synapses with it, and tabulates the
         topology per winner instead of looking up the neighbours.
         """
-        winner, reinitialised = self._learn(x)
+        winner, reinitialised = self._learn(x, active)
         slot = winner + self._first_slot
         fired = self.fired
         new = fired.take(slot).logical_not_()
         if self.training:
             if self.grows:
                 fired.logical_and_(reinitialised.logical_not())
-            fired.put_(slot, self._all_true)
+            # a filter not active keeps its winner's flag as it was (not new: it had fired)
+            fired.put_(slot, self._all_true if active is None else new.logical_not().logical_or_(active))
         return winner, slot, new, reinitialised
 
     def _learn_sequence(self, xs: Tensor) -> tuple[Tensor, Tensor]:
@@ -214,7 +226,7 @@ class Clusterer(nn.Module):
         done once for the stream. A winner is new at step ``t`` when it had not fired before the stream and
         ``t`` is its first win in the stream. Requires ``self.training`` and ``not self.grows``.
         """
-        winner = torch.stack([self._learn(x)[0] for x in xs])
+        winner = torch.stack([self._learn(x, None)[0] for x in xs])
         steps = len(xs)
         by_filter = winner.t()
         when = torch.arange(steps, device=winner.device).expand_as(by_filter)
@@ -273,9 +285,9 @@ class Clusterer(nn.Module):
 
     # ------------------------------------------------------------------------------------ for subclasses
 
-    def _learn(self, x: Tensor) -> tuple[Tensor, Tensor]:
-        """Find the winners and, if training, learn in place; return ``(winner, reinitialised)``."""
-        raise NotImplementedError(f"{type(self).__name__} must implement _learn(x)")
+    def _learn(self, x: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor]:
+        """Find the winners and, if training, learn in place where ``active``; return ``(winner, reinitialised)``."""
+        raise NotImplementedError(f"{type(self).__name__} must implement _learn(x, active)")
 
     def _winner(self, x: Tensor) -> Tensor:
         """The winners ``(filters,)`` long for ``x``, without side effects."""
@@ -383,26 +395,33 @@ class PrototypeClusterer(Clusterer):
     def neighbours(self, winner: Tensor) -> Tensor:
         return self._neighbours.index_select(0, winner)
 
-    def _learn(self, x: Tensor) -> tuple[Tensor, Tensor]:
+    def _learn(self, x: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor]:
         diff, d2 = squared_distances(x, self.weight)
         winner = self._best(d2, largest=False)
         if self.training:
-            self._move(winner, diff)
+            self._move(winner, diff, active)
         return winner, self._no_units
 
-    def _move(self, winner: Tensor, direction: Tensor) -> None:
-        """``w_i += R[k, i] * direction_i`` in place for each filter's winner ``k`` (``direction``: like ``weight``).
+    def _move(self, winner: Tensor, direction: Tensor, active: Tensor | None) -> None:
+        """``w_i += R[k, i] * direction_i`` in place for each filter's winner ``k`` (``direction``: like ``weight``),
+        in the filters that are ``active`` (the others move by a rate of 0, which changes no finite weight).
 
         Only the rows that move are touched where the sparse update applies (see the class docstring).
         """
         if not self._sparse:
-            self.weight.addcmul_(self._rates.index_select(0, winner), direction)
+            rates = self._rates.index_select(0, winner)
+            if active is not None:
+                rates.mul_(rows(active, rates))
+            self.weight.addcmul_(rates, direction)
             return
-        rows = self._moving.index_select(0, winner).add_(self._first_slot.unsqueeze(1)).view(-1)
-        rates = self._moving_rates.index_select(0, winner).view(-1, 1)
+        moving = self._moving.index_select(0, winner).add_(self._first_slot.unsqueeze(1)).view(-1)
+        rates = self._moving_rates.index_select(0, winner)
+        if active is not None:
+            rates.mul_(rows(active, rates))
+        rates = rates.view(-1, 1)
         weight = self.weight.view(-1, self.dim)
-        moved = torch.addcmul(weight.index_select(0, rows), rates, direction.reshape(-1, self.dim).index_select(0, rows))
-        weight.index_copy_(0, rows, moved)
+        moved = torch.addcmul(weight.index_select(0, moving), rates, direction.reshape(-1, self.dim).index_select(0, moving))
+        weight.index_copy_(0, moving, moved)
 
     def _winner(self, x: Tensor) -> Tensor:
         return self._best(squared_distances(x, self.weight)[1], largest=False)

@@ -262,15 +262,18 @@ class GrowWhenRequired(Clusterer):
         nearest = self.weight.gather(1, plan.best.view(-1, 1, 1).expand(-1, 1, self.dim)).squeeze(1)
         return nearest, torch.where(plan.insert.unsqueeze(1), (nearest + x) / 2, x)
 
-    def _learn(self, x: Tensor) -> tuple[Tensor, Tensor]:
+    def _learn(self, x: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor]:
         plan = self._plan(x)
         if not self.training:
             return plan.winner, self._no_units
-        s, r, insert = plan.best, plan.free, plan.insert
+        s, r = plan.best, plan.free
+        young, insert, refused, mature = plan.young, plan.insert, plan.refused, plan.young.logical_not()
+        joins_s = insert | (plan.nodes == 1)
+        if active is not None:  # a filter not active makes no node and no edge, moves and counts nothing
+            young, insert, refused, mature, joins_s = (t & active for t in (young, insert, refused, mature, joins_s))
         at_s = s.unsqueeze(1)
-        mature = plan.young.logical_not()
         adapt = mature & insert.logical_not()
-        new_node = insert | plan.young
+        new_node = insert | young
         second = plan.distance2.scatter(1, at_s, math.inf).argmin(1)
 
         # an insertion cuts s-t and makes r-t; then, in the row of s, s-t is made (without an insertion) and
@@ -278,7 +281,6 @@ class GrowWhenRequired(Clusterer):
         t_cut = second.where(insert, s)
         self._set_edges(torch.stack((s, r), 1), torch.stack((t_cut, second.where(insert, r)), 1),
                         torch.stack((torch.zeros_like(insert), insert), 1))
-        joins_s = insert | (plan.nodes == 1)
         edges = self._edge_row(s)
         at = torch.stack((second.where(adapt, s), r.where(joins_s, s)), 1)
         edges.scatter_(1, at, torch.stack((adapt, joins_s), 1).to(torch.int16).sub_(1))
@@ -318,7 +320,7 @@ class GrowWhenRequired(Clusterer):
         if self._clamp:
             h.clamp_(0.0, 1.0)
 
-        self.refused_insertions.add_(plan.refused)
+        self.refused_insertions.add_(refused)
         return plan.winner, reinitialised
 
     # ------------------------------------------------------------------------------------- edge helpers

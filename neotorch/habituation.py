@@ -8,6 +8,7 @@ import torch
 from torch import Tensor, nn
 
 from neotorch._grad_mode import without_grad
+from neotorch._rows import check_active, update_rows
 from neotorch._validation import check_count, check_input, check_positive
 
 #: the integrators :class:`Habituation` accepts
@@ -182,10 +183,11 @@ class Habituation(nn.Module):
         return decay, offset
 
     @without_grad
-    def forward(self, stimulus: Tensor, *, validate: bool = True) -> Tensor:
+    def forward(self, stimulus: Tensor, *, active: Tensor | None = None, validate: bool = True) -> Tensor:
         """Advance one step with ``stimulus`` ``(filters, units)`` and return the new efficacy.
 
-        ``validate=False`` skips the input checks (shape, dtype, device, finite, ``>= 0``).
+        ``active`` ``(filters,)`` bool: the filters that take the step (``None``: all); the others keep their
+        efficacy exactly. ``validate=False`` skips the input checks (shape, dtype, device, finite, ``>= 0``).
         """
         if validate:
             check_input(
@@ -196,22 +198,28 @@ class Habituation(nn.Module):
                 self.efficacy,
                 minimum=0.0,
             )
+            if active is not None:
+                check_active("Habituation active", active, self.filters, self.efficacy)
         if not self.training:
             return self.efficacy.clone()
         decay, offset = self.coefficients(stimulus)
-        return self.advance(decay, offset, clamp=True).clone()
+        return self.advance(decay, offset, clamp=True, active=active).clone()
 
-    def advance(self, decay: Tensor, offset: Tensor, *, clamp: bool) -> Tensor:
-        """Apply an affine step in place, ``y <- y * decay + offset`` (clamped to ``[0, y0]`` if ``clamp``).
+    def advance(self, decay: Tensor, offset: Tensor, *, clamp: bool, active: Tensor | None = None) -> Tensor:
+        """Apply an affine step in place, ``y <- y * decay + offset`` (clamped to ``[0, y0]`` if ``clamp``), in the
+        filters that are ``active`` (all for ``None``; the others keep their efficacy exactly).
 
         The bare step, without checks, no-grad context or the eval-mode freeze: for callers that have tabulated
         :meth:`coefficients` (``clamp=False`` is safe when :meth:`stays_in_range` holds). Returns ``efficacy``
         itself.
         """
         efficacy = self.efficacy
-        torch.addcmul(offset, efficacy, decay, out=efficacy)
+        stepped = efficacy if active is None else torch.empty_like(efficacy)
+        torch.addcmul(offset, efficacy, decay, out=stepped)
         if clamp:
-            efficacy.clamp_(0.0, self.y0)
+            stepped.clamp_(0.0, self.y0)
+        if active is not None:
+            update_rows(efficacy, stepped, active)
         return efficacy
 
     def advance_sequence(self, decay: Tensor, offset: Tensor, *, clamp: bool) -> Tensor:

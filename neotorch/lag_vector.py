@@ -6,6 +6,7 @@ import torch
 from torch import Tensor, nn
 
 from neotorch._grad_mode import without_grad
+from neotorch._rows import check_active, update_rows
 from neotorch._validation import check_count, check_input
 
 
@@ -65,17 +66,25 @@ class LagVector(nn.Module):
         self.primed = False
 
     @without_grad
-    def forward(self, reading: Tensor, *, validate: bool = True) -> Tensor:
-        """Push ``reading`` ``(filters,)`` in and return the window ``(filters, length)``, newest first."""
+    def forward(self, reading: Tensor, *, active: Tensor | None = None, validate: bool = True) -> Tensor:
+        """Push ``reading`` ``(filters,)`` in and return the window ``(filters, length)``, newest first.
+
+        ``active`` ``(filters,)`` bool: the delay lines that take the reading (``None``: all); the others return
+        the window they would hold and keep theirs as it was. The first reading after construction or
+        :meth:`reset_state` fills every delay line, active or not (there is no history yet to keep).
+        """
         latest = self.window
         if validate:
             check_input("LagVector reading", reading, (self.filters,), "(filters,)", latest)
+            if active is not None:
+                check_active("LagVector active", active, self.filters, latest)
         if self.primed:
             window = torch.cat((reading.unsqueeze(1), latest[:, :-1]), dim=1)
         else:
             window = reading.unsqueeze(1).repeat(1, self.length)
             self.primed = True
-        latest.copy_(window)
+            active = None
+        update_rows(latest, window, active)
         return window
 
     @without_grad

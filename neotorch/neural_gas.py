@@ -9,6 +9,7 @@ from typing import Self
 import torch
 from torch import Tensor
 
+from neotorch._rows import rows
 from neotorch._validation import check_fraction, check_positive
 from neotorch.clusterer import Clusterer, squared_distances
 
@@ -91,12 +92,14 @@ class NeuralGas(Clusterer):
         self._rank_rates = self._rate_table()
         return self
 
-    def _learn(self, x: Tensor) -> tuple[Tensor, Tensor]:
+    def _learn(self, x: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor]:
         diff, d2 = squared_distances(x, self.weight)
         if not self.training:
             return self._best(d2, largest=False), self._no_units
         order = torch.argsort(d2, dim=1, stable=True)
         rates = torch.empty_like(d2).scatter_(1, order, self._rank_rates)
+        if active is not None:  # a rate of 0 changes no finite weight
+            rates.mul_(rows(active, rates))
         self.weight.addcmul_(rates.unsqueeze(2), diff)
         return order[:, 0], self._no_units
 

@@ -10,6 +10,7 @@ import torch
 from torch import Tensor, nn
 
 from neotorch._grad_mode import without_grad
+from neotorch._rows import check_active
 from neotorch._validation import check_input, check_non_negative
 from neotorch.clusterer import Clusterer
 from neotorch.habituation import Habituation
@@ -46,7 +47,9 @@ class NoveltyFilter(nn.Module):
        ``forgetting``, recover towards ``y0``; without it, stay as they are). See :class:`~neotorch.Habituation`.
 
     So an input that keeps winning the same unit produces less and less output, while an input that wins a
-    rarely used unit stands out. In eval mode nothing changes (``forward`` is :meth:`score`).
+    rarely used unit stands out. In eval mode nothing changes (``forward`` is :meth:`score`). ``forward(x,
+    active=mask)``, with a ``(filters,)`` bool mask, lets only the filters whose row is True learn; the others
+    report what :meth:`score` says and keep every buffer exactly as it was (a robot that is turning, say).
 
     **Novelty rules** (options, off by default; :meth:`score` applies them as :meth:`forward` does). Let ``p`` be
     the winner's prototype (its weight row; for a growing clusterer's free slot, the position the step gives the
@@ -171,11 +174,17 @@ class NoveltyFilter(nn.Module):
         return self
 
     @without_grad
-    def forward(self, x: Tensor, *, validate: bool = True) -> NoveltyResult:
-        """One step: the novelty of ``x`` ``(filters, dim)``, then learning and habituation (training only)."""
+    def forward(self, x: Tensor, *, active: Tensor | None = None, validate: bool = True) -> NoveltyResult:
+        """One step: the novelty of ``x`` ``(filters, dim)``, then learning and habituation (training only).
+
+        ``active`` ``(filters,)`` bool: the filters that learn (``None``: all). The others report what they would
+        have (as :meth:`score`) and keep their clusterer and synapses exactly as they were.
+        """
         if validate:
             self.clusterer.check_input(x)
-        return self._step(x)
+            if active is not None:
+                check_active("NoveltyFilter active", active, self.clusterer.filters, self.habituation.efficacy)
+        return self._step(x, active)
 
     @without_grad
     def score(self, x: Tensor, *, validate: bool = True) -> NoveltyResult:
@@ -234,34 +243,41 @@ class NoveltyFilter(nn.Module):
         self.clusterer.reset_state()
         self.habituation.reset_state()
 
-    def _step(self, x: Tensor) -> NoveltyResult:
+    def _step(self, x: Tensor, active: Tensor | None = None) -> NoveltyResult:
         if not self.training:
             return self._score(x)
-        if self._rules:  # the rules read the state before the step: score, then learn
+        if self._rules or active is not None:
+            # the rules read the state before the step, and the filters not active report what they would: score,
+            # then learn (where any filter learns)
             result = self._score(x)
-            self._learn(x)
+            if active is None or bool(active.any()):
+                self._learn(x, active)
             return result
-        return self._learn(x)
+        return self._learn(x, None)
 
-    def _learn(self, x: Tensor) -> NoveltyResult:
-        """One training step: the clusterer learns, the synapses habituate; the result without the rules."""
+    def _learn(self, x: Tensor, active: Tensor | None) -> NoveltyResult:
+        """One training step where ``active``: the clusterer learns, the synapses habituate; the result without the
+        rules (in the filters not active, not what :meth:`score` says)."""
         # (modules and buffers read once into locals: each attribute read of one costs about a microsecond)
         clusterer, habituation = self.clusterer, self.habituation
         efficacy = habituation.efficacy
         if not clusterer.grows:  # the neighbours are in the tables: no per-step look-up
-            winner, slot, new, _ = clusterer._advance(x)
+            winner, slot, new, _ = clusterer._advance(x, active)
             novelty = efficacy.take(slot)
             habituation.advance(
-                self._decay_table.index_select(0, winner), self._offset_table.index_select(0, winner), clamp=self._clamp
+                self._decay_table.index_select(0, winner),
+                self._offset_table.index_select(0, winner),
+                clamp=self._clamp,
+                active=active,
             )
             return NoveltyResult(novelty, winner, new)
-        step = clusterer._step(x)
+        step = clusterer._step(x, active)
         # a (re)initialised unit starts afresh, before it is read and habituates
         efficacy.masked_fill_(step.reinitialised, habituation.y0)
         novelty = efficacy.gather(1, step.winner.unsqueeze(1)).squeeze(1)
         stimulus = step.neighbours.to(efficacy.dtype).mul_(self.neighbour_stimulus)
         stimulus.scatter_(1, step.winner.unsqueeze(1), 1.0)
-        habituation.advance(*habituation.coefficients(stimulus), clamp=self._clamp)
+        habituation.advance(*habituation.coefficients(stimulus), clamp=self._clamp, active=active)
         return NoveltyResult(novelty, step.winner, step.new)
 
     def _score(self, x: Tensor) -> NoveltyResult:

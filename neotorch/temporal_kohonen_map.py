@@ -6,6 +6,7 @@ import torch
 from torch import Tensor
 
 from neotorch._grad_mode import without_grad
+from neotorch._rows import update_rows
 from neotorch._validation import check_positive
 from neotorch.clusterer import RingClusterer, squared_distances
 
@@ -100,14 +101,21 @@ class TemporalKohonenMap(RingClusterer):
         diff, d2 = squared_distances(x, self.weight)
         return diff, d2.mul_(self._kernel_scale).exp_()
 
-    def _learn(self, x: Tensor) -> tuple[Tensor, Tensor]:
+    def _learn(self, x: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor]:
         if not self.training:
             return self._winner(x), self._no_units
         diff, kernel = self._kernel(x)
-        winner = self._best(self.activity.mul_(self.gamma).add_(kernel), largest=True)
-        self.trace.mul_(self.gamma).add_(diff)
-        self._move(winner, self.trace)
+        winner = self._best(self._leak(self.activity, kernel, active), largest=True)
+        self._move(winner, self._leak(self.trace, diff, active), active)
         return winner, self._no_units
+
+    def _leak(self, state: Tensor, drive: Tensor, active: Tensor | None) -> Tensor:
+        """``gamma * state + drive``, kept in ``state`` in the ``active`` filters (all for ``None``); every row."""
+        if active is None:
+            return state.mul_(self.gamma).add_(drive)
+        leaked = state.mul(self.gamma).add_(drive)
+        update_rows(state, leaked, active)
+        return leaked
 
     def _winner(self, x: Tensor) -> Tensor:
         return self._best(self.activity.mul(self.gamma).add_(self._kernel(x)[1]), largest=True)

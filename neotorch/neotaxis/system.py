@@ -39,7 +39,8 @@ The comparator and its bypass:
 
 The system decides; it does not move. Turning towards the winning sensor, and when the robot is
 blind or deciding, is :class:`~neotorch.neotaxis.Agent`'s job. Robots marked inactive in a call (those
-that are turning) are left exactly as they were: their filters, lag vectors and evidence do not move.
+that are turning) are left exactly as they were: their filters, lag vectors and evidence do not move,
+because each module is told which of its rows take the step (its ``active`` mask), not by undoing it.
 
 ``shared_filter`` (the paper's other suggestion, end of section 4): one novelty filter per robot
 watches all its sensors, fed each cycle with the sensors' inputs one after another in sensor order;
@@ -221,31 +222,38 @@ class Neotaxis(nn.Module):
         Args:
             readings: ``(B, S)`` sensor readings in ``[0, 1]``.
             active: ``(B,)`` bool, robots whose filters see this frame; the others are left exactly as
-                they were (their outputs are computed but nothing of theirs changes). ``None``: all.
+                they were (their outputs say what their filters would have made of the frame, and their
+                decision is -1). ``None``: all. The mask goes through the bank to every module (the
+                filters, the lag vectors, the evidence): a robot that is not active is not stepped.
         """
         b, s = self.batch_size, self.sensors
         if readings.shape != (b, s):
             raise ValueError(f"readings must have shape ({b}, {s}), got {tuple(readings.shape)}")
-        if active is not None and active.shape != (b,):
-            raise ValueError(f"active must have shape ({b},), got {tuple(active.shape)}")
-        partial = active is not None and not bool(active.all())
-        keep = self._snapshot() if partial else []
+        if active is not None:
+            if active.shape != (b,) or active.dtype != torch.bool:
+                raise ValueError(
+                    f"active must have shape ({b},) and dtype torch.bool, got {tuple(active.shape)} {active.dtype}"
+                )
+            if bool(active.all()):
+                active = None
+        # the rows of the robots' sensors' lag vectors (and filters), and of the filters (one per robot if shared)
+        sensor_rows = None if active is None else active.repeat_interleave(s)
+        filter_rows = active if self.config.shared_filter else sensor_rows
         x = readings.to(self.recent_new.device, self._dtype()).reshape(b * s)
-        inputs = self.lag(x) if self.lag is not None else x.unsqueeze(-1)
+        inputs = self.lag(x, active=sensor_rows) if self.lag is not None else x.unsqueeze(-1)
         if self.config.shared_filter:
             per_sensor = inputs.reshape(b, s, -1)
-            outs = [self._classify(per_sensor[:, k]) for k in range(s)]
+            outs = [self._classify(per_sensor[:, k], filter_rows) for k in range(s)]
             novelty, winner, new = (torch.stack(parts, -1) for parts in zip(*outs, strict=True))
         else:
-            novelty, winner, new = (t.reshape(b, s) for t in self._classify(inputs))
+            novelty, winner, new = (t.reshape(b, s) for t in self._classify(inputs, filter_rows))
         novel = novelty > self.config.threshold
         recent_novel = torch.cat([novel.unsqueeze(-1), self.recent_novel[..., :-1]], -1)
         recent_new = torch.cat([(novel & new).unsqueeze(-1), self.recent_new[..., :-1]], -1)
-        if active is not None and partial:
-            self._restore(keep, active)
-            moving = ~active.reshape(b, 1, 1)
-            recent_novel = torch.where(moving, self.recent_novel, recent_novel)
-            recent_new = torch.where(moving, self.recent_new, recent_new)
+        if active is not None:
+            still = ~active.reshape(b, 1, 1)
+            recent_novel = torch.where(still, self.recent_novel, recent_novel)
+            recent_new = torch.where(still, self.recent_new, recent_new)
         self.recent_novel.copy_(recent_novel)
         self.recent_new.copy_(recent_new)
         evidence = recent_novel.sum(-1)
@@ -260,48 +268,15 @@ class Neotaxis(nn.Module):
             decision = torch.full((b,), -1, dtype=torch.long, device=novelty.device)
         return NeotaxisStep(novelty, winner, new, evidence, decision)
 
-    def _classify(self, inputs: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-        """One step of the filter bank: ``(novelty, winner, new)`` of ``inputs`` ``(filters, dim)``."""
-        out = self.filter(inputs)
+    def _classify(self, inputs: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor, Tensor]:
+        """One step of the filter bank, ``active`` its filters that learn: ``(novelty, winner, new)`` of ``inputs``
+        ``(filters, dim)``."""
+        out = self.filter(inputs, active=active)
         return out.novelty, out.winner, out.new
 
     def _dtype(self) -> torch.dtype:
         """The floating point type the filters hold (follows ``.to(dtype)``): their synapses' efficacy's."""
         return self.filter.habituation.efficacy.dtype
-
-    def _state(self) -> list[tuple[Tensor, int]]:
-        """Every persistent buffer of the filters and lag vectors, with how many rows one robot owns."""
-        modules: list[nn.Module] = [self.filter] + ([self.lag] if self.lag is not None else [])
-        state = []
-        for module in modules:
-            for name, tensor in module.state_dict(keep_vars=True).items():
-                if not isinstance(tensor, Tensor):  # extra state (a lag vector's "primed" flag)
-                    continue
-                rows, per = tensor.shape[0] if tensor.dim() else 0, 0
-                if rows == self.batch_size * self.sensors:
-                    per = self.sensors
-                elif rows == self.batch_size:
-                    per = 1
-                else:
-                    raise ValueError(
-                        f"buffer {name!r} of {type(module).__name__} has shape {tuple(tensor.shape)}; "
-                        f"a per-robot mask needs a leading dimension of filters"
-                    )
-                state.append((tensor, per))
-        return state
-
-    def _snapshot(self) -> list[tuple[Tensor, int, Tensor]]:
-        """:meth:`_state` with a copy of every buffer (the buffers are changed in place, never replaced)."""
-        return [(tensor, per, tensor.clone()) for tensor, per in self._state()]
-
-    def _restore(self, saved: list[tuple[Tensor, int, Tensor]], active: Tensor) -> None:
-        """Put back the rows of the robots not ``active`` from a :meth:`_snapshot`."""
-        rows: dict[int, Tensor] = {}  # the mask over a buffer's rows, by rows per robot
-        for tensor, per, old in saved:
-            if per not in rows:
-                rows[per] = active.repeat_interleave(per)
-            mask = rows[per].reshape((-1,) + (1,) * (tensor.dim() - 1))
-            tensor.copy_(torch.where(mask, tensor, old))
 
     def extra_repr(self) -> str:
         c = self.config

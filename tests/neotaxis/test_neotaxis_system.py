@@ -48,7 +48,7 @@ class Scripted(Neotaxis):
         self.script = iter(script)
         self.new_script = iter(new) if new is not None else None
 
-    def _classify(self, inputs: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    def _classify(self, inputs: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor, Tensor]:
         novelty = torch.tensor(next(self.script))
         new = (
             torch.tensor(next(self.new_script))
@@ -157,6 +157,33 @@ def test_inactive_robots_are_left_exactly_as_they_were() -> None:
         new = after[key]
         rows = old.shape[0] // 3
         assert torch.equal(new[rows : 2 * rows], old[rows : 2 * rows]), key
+
+
+@pytest.mark.parametrize(("network", "shared"), [("som", False), ("tkm", False), ("kmeans", True), ("gas", False),
+                                               ("gwr", False)])
+def test_a_robot_masked_out_in_a_batch_equals_the_robot_alone_masked_out(network: str, shared: bool) -> None:
+    """Robot b, inactive in some frames of a batch, says and learns what it would alone with the same mask."""
+    g = torch.Generator().manual_seed(4)
+    xs = torch.rand(60, 3, 4, generator=g, dtype=torch.float64)
+    masks = torch.rand(60, 3, generator=g) < 0.7
+    masks[0] = True
+    config = NeotaxisConfig(network=network, shared_filter=shared, confirm=2, span=4)
+    batch = Neotaxis(3, 4, config, seeds=[5, 6, 7], dtype=torch.float64)
+    alone = [Neotaxis(1, 4, config, seeds=[seed], dtype=torch.float64) for seed in (5, 6, 7)]
+    decided = 0
+    for x, mask in zip(xs, masks, strict=True):
+        together = batch(x, active=mask)
+        decided += int((together.decision >= 0).sum())
+        for b, single in enumerate(alone):
+            out = single(x[b : b + 1], active=mask[b : b + 1])
+            for u, v in zip(together, out, strict=True):
+                assert torch.equal(u[b : b + 1], v)
+    assert decided > 0  # the comparator was exercised too
+    for b, single in enumerate(alone):
+        for key, value in single.state_dict().items():
+            if isinstance(value, Tensor):
+                rows = value.shape[0]
+                assert torch.equal(batch.state_dict()[key][b * rows : (b + 1) * rows], value), key
 
 
 @pytest.mark.parametrize("network", ["som", "tkm", "kmeans", "gas"])

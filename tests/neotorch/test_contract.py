@@ -7,9 +7,11 @@ To put a new module under the contract, add one line to ``CASES``: ``clusterer(M
 The contract: a ``state_dict`` round trip gives the same next 100 outputs; so does pickling; ``.to(float64)``
 moves every buffer; the same seed gives the same buffers; ``eval()`` changes no buffer (and forward in eval
 mode changes none, unless the module is a delay line that must keep shifting); nothing requires grad or builds a
-graph; ``filters=4`` equals four separate single filters bit for bit in float64; the side-effect-free method
-agrees with ``forward``; repr names the settings; bad input raises ValueError saying expected and got;
-inside ``torch.inference_mode()`` the results are the same and the buffers stay usable outside it.
+graph; ``filters=4`` equals four separate single filters bit for bit in float64; ``forward(x, active=mask)``
+leaves the rows not active bit for bit as they were and steps the active ones exactly as those filters alone;
+the side-effect-free method agrees with ``forward``; repr names the settings; bad input raises ValueError
+saying expected and got; inside ``torch.inference_mode()`` the results are the same and the buffers stay usable
+outside it; construction with a generator leaves torch's global generator alone.
 """
 
 from __future__ import annotations
@@ -57,6 +59,8 @@ class Case:
     peek: Callable[[nn.Module, Tensor], Any] | None = None
     #: False for a delay line, which keeps shifting in eval mode (it has nothing to learn)
     frozen_in_eval: bool = True
+    #: True where forward returns the module's state (the synapses' efficacy), which a masked-out row keeps
+    returns_state: bool = False
 
 
 def module_dtype(module: nn.Module) -> torch.dtype:
@@ -121,7 +125,7 @@ def habituation(**settings: Any) -> Case:
     def make(filters: int, dtype: torch.dtype, generator: torch.Generator) -> nn.Module:
         return Habituation(5, **settings, filters=filters, dtype=dtype)
 
-    return Case(f"Habituation{settings}", make, habituation_stimuli)
+    return Case(f"Habituation{settings}", make, habituation_stimuli, returns_state=True)
 
 
 def lag_vector(length: int) -> Case:
@@ -272,23 +276,71 @@ def test_no_grad_and_no_parameters(case: Case) -> None:
     assert not any(b.requires_grad for b in module.buffers())
 
 
-def test_four_filters_equal_four_single_filters(case: Case) -> None:
-    batched = build(case, filters=4, seed=8)
+def split(case: Case, batched: nn.Module) -> list[nn.Module]:
+    """Single-filter modules holding the rows of ``batched``, one per filter."""
     state = batched.state_dict()
     tensors_ = {name: value for name, value in state.items() if isinstance(value, Tensor)}
+    filters = next(iter(tensors_.values())).shape[0]
     for name, value in tensors_.items():
-        assert value.shape[0] == 4, f"persistent buffer {name} lacks the leading filters dimension"
+        assert value.shape[0] == filters, f"persistent buffer {name} lacks the leading filters dimension"
     singles = []
-    for i in range(4):
+    for i in range(filters):
         single = build(case, filters=1, seed=100 + i)
         sliced = {name: value[i : i + 1].clone() for name, value in tensors_.items()}
         single.load_state_dict({**state, **sliced})  # extra (non-tensor) state is shared by all filters
         singles.append(single)
+    return singles
+
+
+def test_four_filters_equal_four_single_filters(case: Case) -> None:
+    batched = build(case, filters=4, seed=8)
+    singles = split(case, batched)
     xs = case.inputs(batched, 40, seeded(10))
     together = run(batched, xs)
     for i, single in enumerate(singles):
         alone = run(single, xs[:, i : i + 1])
         assert_same_outputs([tuple(t[i : i + 1] for t in out) for out in together], alone)
+
+
+def same_bits(a: Tensor, b: Tensor) -> bool:
+    """Equal bit for bit (floating point values compared as integers: -0.0 is not 0.0, NaN is NaN)."""
+    if a.is_floating_point():
+        as_int = {torch.float64: torch.int64, torch.float32: torch.int32}[a.dtype]
+        return a.dtype == b.dtype and torch.equal(a.view(as_int), b.view(as_int))
+    return torch.equal(a, b)
+
+
+def test_a_mask_steps_the_active_filters_only(case: Case) -> None:
+    """Rows not active keep every buffer bit for bit and report what they would have; active rows step exactly
+    as those filters alone (with masks of every kind: none, all, some)."""
+    batched, xs = warmed(case, filters=4, seed=8)
+    singles = split(case, batched)
+    masks = torch.rand(30, 4, generator=seeded(13)) < 0.5
+    masks[0], masks[1] = False, True
+    for x, mask in zip(xs[:30], masks, strict=True):
+        before = {name: value.clone() for name, value in batched.state_dict().items() if isinstance(value, Tensor)}
+        together = tensors(batched(x, active=mask))
+        after = batched.state_dict()
+        for i, single in enumerate(singles):
+            row = x[i : i + 1]
+            if bool(mask[i]):
+                alone = tensors(single(row))
+            else:
+                for name, value in before.items():
+                    assert same_bits(after[name][i], value[i]), f"{name}, row {i} not active"
+                # what the filter would have said (a throwaway copy's step), or for synapses their efficacy
+                alone = tensors(single.efficacy if case.returns_state else copy.deepcopy(single)(row))
+            assert_same_outputs([tuple(t[i : i + 1] for t in together)], [alone])
+    for i, single in enumerate(singles):
+        for name, value in single.state_dict().items():
+            if isinstance(value, Tensor):
+                assert same_bits(batched.state_dict()[name][i : i + 1], value), f"{name}, row {i}"
+
+
+def test_construction_with_a_generator_leaves_the_global_generator_alone(case: Case) -> None:
+    state = torch.random.get_rng_state()
+    build(case, filters=3, seed=4)
+    assert torch.equal(torch.random.get_rng_state(), state)
 
 
 @pytest.mark.parametrize("case", [c for c in CASES if c.peek is not None], ids=lambda case: case.name)
@@ -338,6 +390,10 @@ def test_bad_input_raises_value_error_saying_expected_and_got(case: Case) -> Non
             with pytest.raises(ValueError, match=re.escape(message)) as raised:
                 call(bad)
             assert "got" in str(raised.value)
+    for mask, got in ((torch.ones(3, dtype=torch.bool), "got shape (3,)"), (torch.ones(2), "got dtype torch.float32"),
+                      ([True, False], "got list")):
+        with pytest.raises(ValueError, match=re.escape(f"expected a bool tensor of shape (2,) (filters,) on cpu, {got}")):
+            module(xs[0], active=mask)
     assert_same_buffers(before, buffers(module))
 
 

@@ -203,9 +203,9 @@ class Slots(Clusterer):
     def neighbours(self, winner: Tensor) -> Tensor:
         return torch.nn.functional.one_hot((winner + 1) % self.units, self.units).bool()
 
-    def _learn(self, x: Tensor) -> tuple[Tensor, Tensor]:
+    def _learn(self, x: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor]:
         winner = self._winner(x)
-        if self.revive and self.training:
+        if self.revive and self.training and (active is None or bool(active[0])):
             self.active[0, 2] = True
             return winner, self._revived
         return winner, self._no_units
