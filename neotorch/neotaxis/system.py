@@ -107,10 +107,11 @@ class Neotaxis(nn.Module):
         sensors: ``S``, light sensors per robot.
         config: a :class:`NeotaxisConfig`; kept as :attr:`config` with the settings it leaves to the
             network (``None``) filled in with the network's.
-        generator: draws the clusterers' initial weights.
+        generator: draws the clusterers' initial weights (``None``: torch's global generator, as
+            torch's own modules do).
         seeds: one integer per robot instead of ``generator``: robot ``b``'s filters are drawn as if
             it were alone, from a generator seeded with ``seeds[b]``, so that its run does not depend
-            on the batch it is in.
+            on the batch it is in. Neither ``seeds`` nor ``generator`` touches the global generator.
 
     Shape:
         ``forward(readings (B, S), active (B,) bool or None)`` -> :class:`NeotaxisStep`.
@@ -150,18 +151,19 @@ class Neotaxis(nn.Module):
         self.sensors = sensors
         filters = batch_size if config.shared_filter else batch_size * sensors
         dim = config.lag if spec.lagged else 1
+        if seeds is not None and len(seeds) != batch_size:
+            raise ValueError(f"seeds must hold one integer per robot ({batch_size}), got {len(seeds)}")
         clusterer = spec.build(
             units=units,
             dim=dim,
             filters=filters,
-            generator=generator,
+            # with seeds, the bank's own draws are replaced below: drawn from a generator of their own, not torch's
+            generator=torch.Generator() if seeds is not None else generator,
             device=device,
             dtype=dtype,
             **options,
         )
         if seeds is not None:
-            if len(seeds) != batch_size:
-                raise ValueError(f"seeds must hold one integer per robot ({batch_size}), got {len(seeds)}")
             per = filters // batch_size
             state = clusterer.state_dict(keep_vars=True)
             for b, seed in enumerate(seeds):

@@ -9,7 +9,7 @@ import torch
 from torch import Tensor
 
 from neotorch import GrowWhenRequired
-from neotorch.neotaxis import Neotaxis, NeotaxisConfig, comparator
+from neotorch.neotaxis import NETWORKS, Agent, Neotaxis, NeotaxisConfig, comparator
 
 
 def test_comparator_picks_the_largest_novelty_among_candidates() -> None:
@@ -184,6 +184,15 @@ def test_a_robot_masked_out_in_a_batch_equals_the_robot_alone_masked_out(network
             if isinstance(value, Tensor):
                 rows = value.shape[0]
                 assert torch.equal(batch.state_dict()[key][b * rows : (b + 1) * rows], value), key
+
+
+def test_constructing_a_system_with_seeds_or_a_generator_leaves_the_global_generator_alone() -> None:
+    state = torch.random.get_rng_state()
+    for name in NETWORKS:
+        system = Neotaxis(2, 4, NeotaxisConfig(network=name), seeds=[1, 2])
+        Agent(system, torch.zeros(4, dtype=torch.float64))
+        Neotaxis(2, 4, NeotaxisConfig(network=name), generator=torch.Generator().manual_seed(0))
+    assert torch.equal(torch.random.get_rng_state(), state)
 
 
 @pytest.mark.parametrize("network", ["som", "tkm", "kmeans", "gas"])
