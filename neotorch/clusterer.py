@@ -8,6 +8,7 @@ from typing import ClassVar, NamedTuple, Self
 import torch
 from torch import Tensor, nn
 
+from neotorch._fixed import Fixed
 from neotorch._grad_mode import without_grad
 from neotorch._rows import check_active, rows
 from neotorch._validation import check_count, check_fraction, check_input
@@ -147,6 +148,10 @@ class Clusterer(nn.Module):
     _no_units: Tensor
     _first_slot: Tensor
     _all_true: Tensor
+    #: settings, fixed at construction (derived state depends on them)
+    units = Fixed[int]()
+    dim = Fixed[int]()
+    filters = Fixed[int]()
 
     def __init__(
         self,
@@ -341,6 +346,7 @@ class PrototypeClusterer(Clusterer):
     _neighbours: Tensor
     _moving: Tensor
     _moving_rates: Tensor
+    lr = Fixed[float]()
 
     def __init__(
         self,
@@ -441,6 +447,8 @@ class RingClusterer(PrototypeClusterer):
         units, dim, lr, filters, generator, device, dtype: as for :class:`PrototypeClusterer`.
         radius: how many units on each side of the winner learn with it (an int >= 0; 0: the winner only).
     """
+
+    radius = Fixed[int]()
 
     def __init__(
         self,

@@ -8,6 +8,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
+from neotorch._fixed import Fixed
 from neotorch._validation import check_count, check_fraction, check_positive
 from neotorch.clusterer import Clusterer, squared_distances
 from neotorch.habituation import Habituation
@@ -154,6 +155,15 @@ class GrowWhenRequired(Clusterer):
     firing: Tensor
     edge_age: Tensor
     refused_insertions: Tensor
+    #: settings, fixed at construction (derived state depends on them)
+    activity_threshold = Fixed[float]()
+    firing_threshold = Fixed[float]()
+    lr_winner = Fixed[float]()
+    lr_neighbour = Fixed[float]()
+    tau_winner = Fixed[float]()
+    tau_neighbour = Fixed[float]()
+    alpha = Fixed[float]()
+    max_age = Fixed[int]()
 
     def __init__(
         self,

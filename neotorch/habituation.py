@@ -7,6 +7,7 @@ import math
 import torch
 from torch import Tensor, nn
 
+from neotorch._fixed import Fixed
 from neotorch._grad_mode import without_grad
 from neotorch._rows import check_active, update_rows
 from neotorch._validation import check_count, check_input, check_positive
@@ -94,6 +95,16 @@ class Habituation(nn.Module):
     """
 
     efficacy: Tensor
+    #: settings, fixed at construction (derived state depends on them)
+    units = Fixed[int]()
+    filters = Fixed[int]()
+    tau = Fixed[float]()
+    alpha = Fixed[float]()
+    y0 = Fixed[float]()
+    dt = Fixed[float]()
+    forgetting = Fixed[bool]()
+    recovery_tau = Fixed[float | None]()
+    integrator = Fixed[str]()
 
     def __init__(
         self,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
+from neotorch._fixed import Fixed
 from neotorch._grad_mode import without_grad
 from neotorch._rows import check_active, update_rows
 from neotorch._validation import check_count, check_input
@@ -51,6 +52,9 @@ class LagVector(nn.Module):
     """
 
     window: Tensor
+    #: settings, fixed at construction (derived state depends on them)
+    length = Fixed[int]()
+    filters = Fixed[int]()
 
     def __init__(
         self,

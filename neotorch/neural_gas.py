@@ -9,6 +9,7 @@ from typing import Self
 import torch
 from torch import Tensor
 
+from neotorch._fixed import Fixed
 from neotorch._rows import rows
 from neotorch._validation import check_fraction, check_positive
 from neotorch.clusterer import Clusterer, squared_distances
@@ -63,6 +64,9 @@ class NeuralGas(Clusterer):
     """
 
     _rank_rates: Tensor
+    #: settings, fixed at construction (derived state depends on them)
+    lr = Fixed[float]()
+    decay = Fixed[float]()
 
     def __init__(
         self,

@@ -9,6 +9,7 @@ from typing import NamedTuple, Self
 import torch
 from torch import Tensor, nn
 
+from neotorch._fixed import Fixed
 from neotorch._grad_mode import without_grad
 from neotorch._rows import check_active
 from neotorch._validation import check_input, check_non_negative
@@ -119,6 +120,10 @@ class NoveltyFilter(nn.Module):
 
     _decay_table: Tensor
     _offset_table: Tensor
+    #: settings, fixed at construction (derived state depends on them)
+    neighbour_stimulus = Fixed[float]()
+    resolution = Fixed[float]()
+    vigilance = Fixed[float]()
 
     def __init__(
         self,

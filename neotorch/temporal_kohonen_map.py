@@ -5,6 +5,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
+from neotorch._fixed import Fixed
 from neotorch._grad_mode import without_grad
 from neotorch._rows import update_rows
 from neotorch._validation import check_positive
@@ -63,6 +64,9 @@ class TemporalKohonenMap(RingClusterer):
 
     activity: Tensor
     trace: Tensor
+    #: settings, fixed at construction (derived state depends on them)
+    gamma = Fixed[float]()
+    width = Fixed[float]()
 
     def __init__(
         self,

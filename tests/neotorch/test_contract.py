@@ -39,6 +39,7 @@ from neotorch import (
     RingSOM,
     TemporalKohonenMap,
 )
+from neotorch._fixed import Fixed
 
 F64 = torch.float64
 
@@ -335,6 +336,25 @@ def test_a_mask_steps_the_active_filters_only(case: Case) -> None:
         for name, value in single.state_dict().items():
             if isinstance(value, Tensor):
                 assert same_bits(batched.state_dict()[name][i : i + 1], value), f"{name}, row {i}"
+
+
+def fixed_settings(module: nn.Module) -> list[str]:
+    """The names of the module's settings that are fixed at construction (:class:`neotorch._fixed.Fixed`)."""
+    return sorted({name for cls in type(module).__mro__ for name, value in vars(cls).items() if isinstance(value, Fixed)})
+
+
+def test_settings_are_fixed_at_construction(case: Case) -> None:
+    """A setting the module derived state from cannot be changed afterwards (it would silently do nothing)."""
+    module = build(case)
+    names = fixed_settings(module)
+    assert names
+    for name in names:
+        value = getattr(module, name)
+        with pytest.raises(AttributeError, match=f"{type(module).__name__}.{name} is fixed at construction"):
+            setattr(module, name, value)
+        assert getattr(module, name) == value
+    assert fixed_settings(copy.deepcopy(module)) == names
+    assert all(getattr(pickle.loads(pickle.dumps(module)), name) == getattr(module, name) for name in names)
 
 
 def test_construction_with_a_generator_leaves_the_global_generator_alone(case: Case) -> None:

@@ -161,3 +161,14 @@ def test_bad_settings(kwargs: dict[str, object], message: str) -> None:
 def test_negative_stimulus_is_refused() -> None:
     with pytest.raises(ValueError, match="expected values >= 0.0, got -0.5"):
         Habituation(2, tau=5.0, alpha=1.05)(torch.tensor([[1.0, -0.5]]))
+
+
+def test_settings_are_read_only_so_that_a_change_cannot_silently_do_nothing() -> None:
+    """tau and alpha set the step coefficients, computed when the synapses are built: assigning them raises."""
+    h = Habituation(1, tau=4.0, alpha=1.05, dtype=F64)
+    for name, value in (("tau", 8.0), ("alpha", 1.2), ("recovery_tau", 50.0), ("integrator", "euler")):
+        with pytest.raises(AttributeError, match=f"Habituation.{name} is fixed at construction"):
+            setattr(h, name, value)
+    assert (h.tau, h.alpha, h.recovery_tau, h.integrator) == (4.0, 1.05, None, "exact")
+    low = 1 - 1 / 1.05
+    assert float(h(torch.ones(1, 1, dtype=F64))) == pytest.approx(low + (1 - low) * math.exp(-1.05 / 4.0), abs=1e-15)
