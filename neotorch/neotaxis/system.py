@@ -189,7 +189,8 @@ class Neotaxis(nn.Module):
             device=device,
             dtype=dtype,
         )
-        # the neighbours' stimulus applies to networks with a topology (the rings); K-means has none
+        # the neighbours' stimulus (the paper's beta) is for the networks of fixed ring topology (SOM, TKM); K-means,
+        # the Neural Gas and GWR (whose graph neighbours change every step) get none
         ringed = bool(clusterer.neighbour_table().any())
         neighbour_stimulus = config.neighbour_stimulus if ringed else 0.0
         self.filter = NoveltyFilter(

@@ -94,6 +94,9 @@ def test_a_dwell_keeps_the_robot_watching_between_its_decision_and_the_turn() ->
     assert agent_for().dwell == 0.0  # K-means's own (GWR's is 2 s)
     gwr = Neotaxis(1, 4, NeotaxisConfig(network="gwr"))
     assert Agent(gwr, BEARINGS).dwell == 2.0 and Agent(gwr, BEARINGS, AgentConfig.paper()).dwell == 0.0
+    # the configuration is kept with the settings it leaves to the network filled in
+    tkm = Agent(Neotaxis(1, 4, NeotaxisConfig(network="tkm")), BEARINGS, AgentConfig(dwell=0.25))
+    assert (tkm.config.settle, tkm.config.dwell, tkm.settle) == (6.0, 0.25, 6.0)
 
 
 def test_against_a_simulated_robot_the_turn_ends_facing_the_light() -> None:

@@ -269,11 +269,19 @@ def test_paper_profile_is_the_papers_constants() -> None:
 
 
 def test_settings_left_to_the_network_take_its_values_and_given_ones_win() -> None:
-    for name, expected in (("som", (12, 10.0, 150.0)), ("gwr", (50, 3.0, 1000.0))):
-        config = Neotaxis(1, 4, NeotaxisConfig(network=name)).config
-        assert (config.units, config.tau, config.recovery_tau) == expected
-        habituation = Neotaxis(1, 4, NeotaxisConfig(network=name)).filter.habituation
-        assert (habituation.units, habituation.tau, habituation.recovery_tau) == expected
-    given = Neotaxis(1, 4, NeotaxisConfig(network="gwr", units=7, tau=5.0, recovery_tau=40.0)).config
-    assert (given.units, given.tau, given.recovery_tau) == (7, 5.0, 40.0)
+    for name, expected in (("som", (12, 10.0, 150.0, 0.25)), ("gwr", (50, 3.0, 1000.0, 0.0))):
+        system = Neotaxis(1, 4, NeotaxisConfig(network=name))
+        config, habituation, filter_ = system.config, system.filter.habituation, system.filter
+        assert (config.units, config.tau, config.recovery_tau, config.vigilance) == expected
+        assert (habituation.units, habituation.tau, habituation.recovery_tau, filter_.vigilance) == expected
+        assert filter_.resolution == config.resolution == 3 / 255
+    given = Neotaxis(1, 4, NeotaxisConfig(network="gwr", units=7, tau=5.0, recovery_tau=40.0, vigilance=0.1)).config
+    assert (given.units, given.tau, given.recovery_tau, given.vigilance) == (7, 5.0, 40.0, 0.1)
+    paper = Neotaxis(1, 4, NeotaxisConfig.paper(network="som"))
+    assert (paper.config.vigilance, paper.filter.vigilance, paper.filter.resolution) == (0.0, 0.0, 0.0)
+    # the tuned network's own settings reach its constructor, and only with tuned_network
+    assert Neotaxis(1, 4, NeotaxisConfig(network="tkm")).filter.clusterer.extra_repr().endswith("width=0.2")
+    assert Neotaxis(1, 4, NeotaxisConfig(network="tkm", tuned_network=False)).filter.clusterer.extra_repr().endswith(
+        "width=1.0"
+    )
     assert "units=50, tau=3.0, recovery_tau=1000.0" in repr(Neotaxis(1, 4, NeotaxisConfig(network="gwr")))
