@@ -43,13 +43,13 @@ class Fixed(Generic[T]):
         if instance is None:
             return self
         try:
-            value: T = vars(instance)[self.slot]
+            value: T = instance.__dict__[self.slot]
         except KeyError:
             raise AttributeError(f"{owner.__name__}.{self.name} is not set yet") from None
         return value
 
     def __set__(self, instance: object, value: T) -> None:
-        state: dict[str, Any] = vars(instance)
+        state: dict[str, Any] = instance.__dict__
         if self.slot in state:
             kind = type(instance).__name__
             raise AttributeError(

@@ -286,11 +286,18 @@ class NoveltyFilter(nn.Module):
         return NoveltyResult(novelty, step.winner, step.new)
 
     def _score(self, x: Tensor) -> NoveltyResult:
-        clusterer, habituation = self.clusterer, self.habituation
-        if self._rules:
-            winner, prototype = clusterer._winner_prototype(x)
-        else:
+        clusterer = self.clusterer
+        if not self._rules:
             winner = clusterer._winner(x)
+            novelty, new = self._read(winner)
+        else:
+            winner, prototype = clusterer._winner_prototype(x)
+            novelty, new = self._apply_rules(x, winner, prototype)
+        return NoveltyResult(novelty, winner, new)
+
+    def _read(self, winner: Tensor) -> tuple[Tensor, Tensor]:
+        """``(novelty, new)`` of the ``winner``: its synapse's efficacy, and whether it has never fired."""
+        clusterer, habituation = self.clusterer, self.habituation
         index = winner.unsqueeze(1)
         novelty = habituation.efficacy.gather(1, index).squeeze(1)
         new = clusterer.fired.gather(1, index).squeeze(1).logical_not_()
@@ -298,24 +305,27 @@ class NoveltyFilter(nn.Module):
             fresh = clusterer.active.gather(1, index).squeeze(1).logical_not_()
             novelty.masked_fill_(fresh, habituation.y0)
             new.logical_or_(fresh)
-        if self._rules:
-            novelty, new = self._apply_rules(x, prototype, novelty, new)
-        return NoveltyResult(novelty, winner, new)
+        return novelty, new
 
-    def _apply_rules(self, x: Tensor, prototype: Tensor, novelty: Tensor, new: Tensor) -> tuple[Tensor, Tensor]:
-        """The twins and vigilance rules (see the class docstring) on the winner's ``novelty`` and ``new``."""
-        clusterer = self.clusterer
+    def _apply_rules(self, x: Tensor, winner: Tensor, prototype: Tensor) -> tuple[Tensor, Tensor]:
+        """``(novelty, new)`` of the ``winner`` under the twins and vigilance rules (see the class docstring)."""
+        clusterer, habituation = self.clusterer, self.habituation
         if self.resolution > 0:
-            twins = (clusterer.weight - prototype.unsqueeze(1)).abs().amax(-1) <= self.resolution
-            if clusterer.grows:  # only the slots in use hold units (a free winner is counted through novelty)
-                twins &= clusterer.active
-            merged = self.habituation.efficacy.masked_fill(twins.logical_not(), math.inf).amin(-1)
-            novelty = torch.minimum(novelty, merged)
-            new = new & (twins & clusterer.fired).any(-1).logical_not_()
+            twins = (clusterer.weight - prototype.unsqueeze(1)).abs_().amax(-1).le(self.resolution)
+            if clusterer.grows:  # twins among the slots in use; a free slot as the winner counts as the new unit
+                twins.logical_and_(clusterer.active)
+                novelty, new = self._read(winner)
+                novelty = torch.minimum(novelty, habituation.efficacy.where(twins, math.inf).amin(-1))
+                new.logical_and_((twins & clusterer.fired).any(-1).logical_not_())
+            else:  # the winner is its own twin (at distance 0)
+                novelty = habituation.efficacy.where(twins, math.inf).amin(-1)
+                new = twins.logical_and_(clusterer.fired).any(-1).logical_not_()
+        else:
+            novelty, new = self._read(winner)
         if self.vigilance > 0:
-            mismatch = (x - prototype).abs().amax(-1) > self.vigilance
-            novelty = novelty.masked_fill(mismatch, self.habituation.y0)
-            new = new | mismatch
+            mismatch = (x - prototype).abs_().amax(-1).gt(self.vigilance)
+            novelty.masked_fill_(mismatch, habituation.y0)
+            new.logical_or_(mismatch)
         return novelty, new
 
     def extra_repr(self) -> str:
