@@ -9,7 +9,7 @@ import torch
 from torch import Tensor
 
 from neotorch import GrowWhenRequired
-from neotorch.neotaxis import Neotaxis, NeotaxisConfig, comparator
+from neotorch.neotaxis import NETWORKS, Agent, Neotaxis, NeotaxisConfig, comparator
 
 
 def test_comparator_picks_the_largest_novelty_among_candidates() -> None:
@@ -48,7 +48,7 @@ class Scripted(Neotaxis):
         self.script = iter(script)
         self.new_script = iter(new) if new is not None else None
 
-    def _classify(self, inputs: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    def _classify(self, inputs: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor, Tensor]:
         novelty = torch.tensor(next(self.script))
         new = (
             torch.tensor(next(self.new_script))
@@ -104,7 +104,7 @@ def test_twins_merge_novelty_and_new() -> None:
     """A never-fired unit sitting on a habituated unit's prototype does not make the input new."""
     for resolution, expected in ((3 / 255, (0.3, False)), (0.0, (1.0, True))):
         system = kmeans_system(resolution=resolution)
-        clusterer, habituation = system._parts
+        clusterer, habituation = system.filter.clusterer, system.filter.habituation
         with torch.no_grad():
             clusterer.weight.copy_(torch.tensor([[[0.5], [0.5 + 1 / 255], [0.9]]], dtype=torch.float64))
             clusterer.fired.copy_(torch.tensor([[False, True, False]]))
@@ -117,7 +117,7 @@ def test_twins_merge_novelty_and_new() -> None:
 def test_a_node_put_into_a_reused_slot_is_new_not_the_slots_old_occupant() -> None:
     """Twin merging reads the node a step puts into a free slot, not the node deleted from it earlier."""
     system = Neotaxis(1, 1, NeotaxisConfig(network="gwr", units=3, lag=1), dtype=torch.float64)
-    gwr, habituation = system._parts
+    gwr, habituation = system.filter.clusterer, system.filter.habituation
     assert isinstance(gwr, GrowWhenRequired)
     with torch.no_grad():  # nodes 0 and 2, habituated; slot 1 last held a node at 0.5 that had fired
         gwr.weight.copy_(torch.tensor([[[0.1], [0.5], [0.9]]], dtype=torch.float64))
@@ -135,7 +135,7 @@ def test_a_node_put_into_a_reused_slot_is_new_not_the_slots_old_occupant() -> No
 def test_vigilance_makes_an_input_far_from_its_winner_novel() -> None:
     for vigilance, expected in ((0.25, (1.0, True)), (0.0, (0.3, False))):
         system = kmeans_system(resolution=0.0, vigilance=vigilance)
-        clusterer, habituation = system._parts
+        clusterer, habituation = system.filter.clusterer, system.filter.habituation
         with torch.no_grad():
             clusterer.weight.copy_(torch.tensor([[[0.1], [0.95], [0.99]]], dtype=torch.float64))
             clusterer.fired.fill_(True)
@@ -157,6 +157,42 @@ def test_inactive_robots_are_left_exactly_as_they_were() -> None:
         new = after[key]
         rows = old.shape[0] // 3
         assert torch.equal(new[rows : 2 * rows], old[rows : 2 * rows]), key
+
+
+@pytest.mark.parametrize(("network", "shared"), [("som", False), ("tkm", False), ("kmeans", True), ("gas", False),
+                                               ("gwr", False)])
+def test_a_robot_masked_out_in_a_batch_equals_the_robot_alone_masked_out(network: str, shared: bool) -> None:
+    """Robot b, inactive in some frames of a batch, says and learns what it would alone with the same mask."""
+    g = torch.Generator().manual_seed(4)
+    xs = torch.rand(60, 3, 4, generator=g, dtype=torch.float64)
+    masks = torch.rand(60, 3, generator=g) < 0.7
+    masks[0] = True
+    config = NeotaxisConfig(network=network, shared_filter=shared, confirm=2, span=4)
+    batch = Neotaxis(3, 4, config, seeds=[5, 6, 7], dtype=torch.float64)
+    alone = [Neotaxis(1, 4, config, seeds=[seed], dtype=torch.float64) for seed in (5, 6, 7)]
+    decided = 0
+    for x, mask in zip(xs, masks, strict=True):
+        together = batch(x, active=mask)
+        decided += int((together.decision >= 0).sum())
+        for b, single in enumerate(alone):
+            out = single(x[b : b + 1], active=mask[b : b + 1])
+            for u, v in zip(together, out, strict=True):
+                assert torch.equal(u[b : b + 1], v)
+    assert decided > 0  # the comparator was exercised too
+    for b, single in enumerate(alone):
+        for key, value in single.state_dict().items():
+            if isinstance(value, Tensor):
+                rows = value.shape[0]
+                assert torch.equal(batch.state_dict()[key][b * rows : (b + 1) * rows], value), key
+
+
+def test_constructing_a_system_with_seeds_or_a_generator_leaves_the_global_generator_alone() -> None:
+    state = torch.random.get_rng_state()
+    for name in NETWORKS:
+        system = Neotaxis(2, 4, NeotaxisConfig(network=name), seeds=[1, 2])
+        Agent(system, torch.zeros(4, dtype=torch.float64))
+        Neotaxis(2, 4, NeotaxisConfig(network=name), generator=torch.Generator().manual_seed(0))
+    assert torch.equal(torch.random.get_rng_state(), state)
 
 
 @pytest.mark.parametrize("network", ["som", "tkm", "kmeans", "gas"])
@@ -233,11 +269,19 @@ def test_paper_profile_is_the_papers_constants() -> None:
 
 
 def test_settings_left_to_the_network_take_its_values_and_given_ones_win() -> None:
-    for name, expected in (("som", (12, 10.0, 150.0)), ("gwr", (50, 3.0, 1000.0))):
-        config = Neotaxis(1, 4, NeotaxisConfig(network=name)).config
-        assert (config.units, config.tau, config.recovery_tau) == expected
-        habituation = Neotaxis(1, 4, NeotaxisConfig(network=name))._parts[1]
-        assert (habituation.units, habituation.tau, habituation.recovery_tau) == expected
-    given = Neotaxis(1, 4, NeotaxisConfig(network="gwr", units=7, tau=5.0, recovery_tau=40.0)).config
-    assert (given.units, given.tau, given.recovery_tau) == (7, 5.0, 40.0)
+    for name, expected in (("som", (12, 10.0, 150.0, 0.25)), ("gwr", (50, 3.0, 1000.0, 0.0))):
+        system = Neotaxis(1, 4, NeotaxisConfig(network=name))
+        config, habituation, filter_ = system.config, system.filter.habituation, system.filter
+        assert (config.units, config.tau, config.recovery_tau, config.vigilance) == expected
+        assert (habituation.units, habituation.tau, habituation.recovery_tau, filter_.vigilance) == expected
+        assert filter_.resolution == config.resolution == 3 / 255
+    given = Neotaxis(1, 4, NeotaxisConfig(network="gwr", units=7, tau=5.0, recovery_tau=40.0, vigilance=0.1)).config
+    assert (given.units, given.tau, given.recovery_tau, given.vigilance) == (7, 5.0, 40.0, 0.1)
+    paper = Neotaxis(1, 4, NeotaxisConfig.paper(network="som"))
+    assert (paper.config.vigilance, paper.filter.vigilance, paper.filter.resolution) == (0.0, 0.0, 0.0)
+    # the tuned network's own settings reach its constructor, and only with tuned_network
+    assert Neotaxis(1, 4, NeotaxisConfig(network="tkm")).filter.clusterer.extra_repr().endswith("width=0.2")
+    assert Neotaxis(1, 4, NeotaxisConfig(network="tkm", tuned_network=False)).filter.clusterer.extra_repr().endswith(
+        "width=1.0"
+    )
     assert "units=50, tau=3.0, recovery_tau=1000.0" in repr(Neotaxis(1, 4, NeotaxisConfig(network="gwr")))
