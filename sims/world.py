@@ -11,7 +11,7 @@ import torch
 from torch import Tensor, nn
 
 from neotorch.angles import wrap_angle
-from neotorch.robot import SensorFrame
+from neotorch.neotaxis.robot import SensorFrame
 from sims import random
 from sims.drive import DifferentialDrive, arc_step
 from sims.lights import LightBank, LightSpec
