@@ -340,6 +340,8 @@ class PrototypeClusterer(Clusterer):
         neighbourhood: ``(units, units)`` bool, ``[k, i]`` True where unit ``i`` learns when ``k`` wins
             (the diagonal must be True).
         lr: the learning rate (``0 < lr <= 1``).
+        neighbour_lr: the learning rate of the units that learn with the winner (``0 < neighbour_lr <= 1``);
+            ``None``, the default: ``lr``.
     """
 
     _rates: Tensor
@@ -347,6 +349,7 @@ class PrototypeClusterer(Clusterer):
     _moving: Tensor
     _moving_rates: Tensor
     lr = Fixed[float]()
+    neighbour_lr = Fixed[float]()
 
     def __init__(
         self,
@@ -355,6 +358,7 @@ class PrototypeClusterer(Clusterer):
         *,
         neighbourhood: Tensor,
         lr: float,
+        neighbour_lr: float | None = None,
         filters: int = 1,
         generator: torch.Generator | None = None,
         device: torch.device | str | None = None,
@@ -362,6 +366,7 @@ class PrototypeClusterer(Clusterer):
     ) -> None:
         super().__init__(units, dim, filters=filters, generator=generator, device=device, dtype=dtype)
         self.lr = check_fraction("lr", lr)
+        self.neighbour_lr = self.lr if neighbour_lr is None else check_fraction("neighbour_lr", neighbour_lr)
         learns = neighbourhood.to(device=self.weight.device, dtype=torch.bool)
         if tuple(learns.shape) != (units, units) or not bool(learns.diagonal().all()):
             raise ValueError(
@@ -380,9 +385,11 @@ class PrototypeClusterer(Clusterer):
         self.register_buffer("_moving_rates", self._moving_rate_table(), persistent=False)
 
     def _rate_table(self) -> Tensor:
-        """``(units, units, 1)``: ``lr`` where a unit learns with the winner (row), in ``weight``'s dtype."""
-        learns = self._neighbours | torch.eye(self.units, dtype=torch.bool, device=self._neighbours.device)
-        return (learns.to(self.weight.dtype) * self.lr).unsqueeze(2).contiguous()
+        """``(units, units, 1)``: ``lr`` on the diagonal (the winner, row), ``neighbour_lr`` where a unit learns with
+        it, in ``weight``'s dtype."""
+        rates = self._neighbours.to(self.weight.dtype) * self.neighbour_lr
+        rates.fill_diagonal_(self.lr)
+        return rates.unsqueeze(2).contiguous()
 
     def _apply(self, fn: Callable[[Tensor], Tensor], recurse: bool = True) -> Self:
         # the rates are derived: recompute them in the new dtype rather than round the old ones
@@ -433,7 +440,8 @@ class PrototypeClusterer(Clusterer):
         return self._best(squared_distances(x, self.weight)[1], largest=False)
 
     def extra_repr(self) -> str:
-        return f"{super().extra_repr()}, lr={self.lr}"
+        rates = f"lr={self.lr}" if self.neighbour_lr == self.lr else f"lr={self.lr}, neighbour_lr={self.neighbour_lr}"
+        return f"{super().extra_repr()}, {rates}"
 
 
 
@@ -444,7 +452,7 @@ class RingClusterer(PrototypeClusterer):
     Kohonen Map, which differ in how they choose the winner and the direction of the move.
 
     Args:
-        units, dim, lr, filters, generator, device, dtype: as for :class:`PrototypeClusterer`.
+        units, dim, lr, neighbour_lr, filters, generator, device, dtype: as for :class:`PrototypeClusterer`.
         radius: how many units on each side of the winner learn with it (an int >= 0; 0: the winner only).
     """
 
@@ -457,6 +465,7 @@ class RingClusterer(PrototypeClusterer):
         *,
         lr: float,
         radius: int,
+        neighbour_lr: float | None = None,
         filters: int = 1,
         generator: torch.Generator | None = None,
         device: torch.device | str | None = None,
@@ -468,6 +477,7 @@ class RingClusterer(PrototypeClusterer):
             dim,
             neighbourhood=ring_mask(check_count("units", units), reach),
             lr=lr,
+            neighbour_lr=neighbour_lr,
             filters=filters,
             generator=generator,
             device=device,

@@ -69,6 +69,14 @@ class NoveltyFilter(nn.Module):
       neighbour); a new input is then won by a habituated unit and would pass unnoticed. Rule of thumb: more than
       the noise and the transients of a known input, less than the swing of a new one.
 
+    * *Recruitment* (``recruit > 0``, clusterers of fixed size): in training, an input ``x`` with
+      :math:`\max_d |x_d - p_d| >` ``recruit`` is given the unit that has gone longest without winning (one that
+      never won first, lowest index first): its weights become ``x``, its synapse ``y0``, it has not fired, and it
+      wins this step. A fixed network has a unit for each input it has learned and none for one unlike them all;
+      vigilance makes such an input novel, recruitment also gives it a unit of its own, which then habituates to
+      it as it is watched (so a second copy of it is familiar) instead of dragging a habituated unit that stands for
+      something else onto it. :meth:`score` reports such an input as vigilance does: novelty ``y0``, ``new``.
+
     With a rule on, a training step first scores ``x`` (the rules read the state before the step) and then learns.
 
     For a clusterer of fixed topology the per-winner habituation coefficients are tabulated once, so the
@@ -86,6 +94,8 @@ class NoveltyFilter(nn.Module):
             Refused for a fixed clusterer without neighbours, where it would do nothing.
         resolution: the twins' distance (>= 0, in input units, per component); 0, the default, merges nothing.
         vigilance: the vigilance distance (>= 0, in input units, per component); 0, the default, switches it off.
+        recruit: the recruitment distance (>= 0, in input units, per component); 0, the default, switches it off.
+            Refused for a growing clusterer, which inserts units of its own.
 
     Shape:
         - ``x``: ``(filters, dim)``; ``forward_sequence`` takes ``(T, filters, dim)``.
@@ -120,10 +130,13 @@ class NoveltyFilter(nn.Module):
 
     _decay_table: Tensor
     _offset_table: Tensor
+    last_won: Tensor
+    clock: Tensor
     #: settings, fixed at construction (derived state depends on them)
     neighbour_stimulus = Fixed[float]()
     resolution = Fixed[float]()
     vigilance = Fixed[float]()
+    recruit = Fixed[float]()
 
     def __init__(
         self,
@@ -133,6 +146,7 @@ class NoveltyFilter(nn.Module):
         neighbour_stimulus: float = 0.0,
         resolution: float = 0.0,
         vigilance: float = 0.0,
+        recruit: float = 0.0,
     ) -> None:
         super().__init__()
         if (clusterer.filters, clusterer.units) != (habituation.filters, habituation.units):
@@ -157,13 +171,24 @@ class NoveltyFilter(nn.Module):
             )
         self.resolution = check_non_negative("resolution", resolution)
         self.vigilance = check_non_negative("vigilance", vigilance)
-        self._rules = self.resolution > 0 or self.vigilance > 0
+        self.recruit = check_non_negative("recruit", recruit)
+        if self.recruit > 0 and clusterer.grows:
+            raise ValueError(
+                f"recruit: {type(clusterer).__name__} grows units of its own; expected 0 or a clusterer of fixed size"
+            )
+        self._rules = self.resolution > 0 or self.vigilance > 0 or self.recruit > 0
+        # an input farther than this from the winner's prototype is scored as novel and new (vigilance, recruitment)
+        self._mismatch = min((d for d in (self.vigilance, self.recruit) if d > 0), default=0.0)
         self.clusterer = clusterer
         self.habituation = habituation
         self._clamp = not habituation.stays_in_range(max(1.0, self.neighbour_stimulus))
         decay, offset = self._tabulate()
         self.register_buffer("_decay_table", decay, persistent=False)
         self.register_buffer("_offset_table", offset, persistent=False)
+        # recruitment's memory: the step at which each unit last won (-1: never), and each filter's step count
+        device = clusterer.weight.device
+        self.register_buffer("last_won", torch.full((clusterer.filters, clusterer.units), -1, device=device))
+        self.register_buffer("clock", torch.zeros(clusterer.filters, dtype=torch.long, device=device))
 
     def _tabulate(self) -> tuple[Tensor, Tensor]:
         """``(units, units)`` tables: row ``k`` holds the habituation coefficients for a step that ``k`` wins."""
@@ -223,7 +248,7 @@ class NoveltyFilter(nn.Module):
                 torch.empty(0, filters, dtype=torch.long, device=efficacy.device),
                 torch.empty(0, filters, dtype=torch.bool, device=efficacy.device),
             )
-        if not self.training or clusterer.grows or self._rules:
+        if not self.training or clusterer.grows or self._rules:  # (recruitment is a rule)
             results = [self._step(x) for x in xs]
             return NoveltyResult(*(torch.stack(column) for column in zip(*results, strict=True)))
         # fixed topology, training: the clusterer and the synapses do not read each other's state, so each runs
@@ -247,10 +272,14 @@ class NoveltyFilter(nn.Module):
         """Restore every synapse to ``y0`` and the clusterer's running state (``fired`` and the like)."""
         self.clusterer.reset_state()
         self.habituation.reset_state()
+        self.last_won.fill_(-1)
+        self.clock.zero_()
 
     def _step(self, x: Tensor, active: Tensor | None = None) -> NoveltyResult:
         if not self.training:
             return self._score(x)
+        if self.recruit > 0:
+            self._recruit(x, active)
         if self._rules or active is not None:
             # the rules read the state before the step, and the filters not active report what they would: score,
             # then learn (where any filter learns)
@@ -268,6 +297,10 @@ class NoveltyFilter(nn.Module):
         efficacy = habituation.efficacy
         if not clusterer.grows:  # the neighbours are in the tables: no per-step look-up
             winner, slot, new, _ = clusterer._advance(x, active)
+            if self.recruit > 0:  # (the clock is recruitment's only: it costs nothing without)
+                won = self.clock if active is None else self.clock.where(active, self.last_won.take(slot))
+                self.last_won.view(-1).index_copy_(0, slot, won)
+                self.clock.add_(1 if active is None else active.long())
             novelty = efficacy.take(slot)
             habituation.advance(
                 self._decay_table.index_select(0, winner),
@@ -284,6 +317,21 @@ class NoveltyFilter(nn.Module):
         stimulus.scatter_(1, step.winner.unsqueeze(1), 1.0)
         habituation.advance(*habituation.coefficients(stimulus), clamp=self._clamp, active=active)
         return NoveltyResult(novelty, step.winner, step.new)
+
+    def _recruit(self, x: Tensor, active: Tensor | None) -> None:
+        """Give each input farther than ``recruit`` from its winner's prototype the least recently won unit."""
+        clusterer = self.clusterer
+        _, prototype = clusterer._winner_prototype(x)
+        far = (x - prototype).abs_().amax(-1).gt(self.recruit)
+        if active is not None:
+            far.logical_and_(active)
+        if not bool(far.any()):
+            return
+        rows = far.nonzero().squeeze(1)
+        unit = self.last_won.index_select(0, rows).argmin(1)
+        clusterer.weight[rows, unit] = x.index_select(0, rows)
+        clusterer.fired[rows, unit] = False
+        self.habituation.efficacy[rows, unit] = self.habituation.y0
 
     def _score(self, x: Tensor) -> NoveltyResult:
         clusterer = self.clusterer
@@ -322,13 +370,14 @@ class NoveltyFilter(nn.Module):
                 new = twins.logical_and_(clusterer.fired).any(-1).logical_not_()
         else:
             novelty, new = self._read(winner)
-        if self.vigilance > 0:
-            mismatch = (x - prototype).abs_().amax(-1).gt(self.vigilance)
+        if self._mismatch > 0:
+            mismatch = (x - prototype).abs_().amax(-1).gt(self._mismatch)
             novelty.masked_fill_(mismatch, habituation.y0)
             new.logical_or_(mismatch)
         return novelty, new
 
     def extra_repr(self) -> str:
         return (
-            f"neighbour_stimulus={self.neighbour_stimulus}, resolution={self.resolution}, vigilance={self.vigilance}"
+            f"neighbour_stimulus={self.neighbour_stimulus}, resolution={self.resolution}, vigilance={self.vigilance}, "
+            f"recruit={self.recruit}"
         )

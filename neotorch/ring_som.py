@@ -14,7 +14,9 @@ class RingSOM(RingClusterer):
     In training the winner and every unit within ``radius`` of it on the ring (unit 0 and unit ``units - 1`` are
     neighbours) move towards the input:
 
-    .. math:: w_i \leftarrow w_i + \eta (x - w_i), \quad \mathrm{ring}(i, k) \le \mathrm{radius}.
+    .. math:: w_i \leftarrow w_i + \eta_i (x - w_i), \quad \mathrm{ring}(i, k) \le \mathrm{radius},
+
+    with :math:`\eta_k =` ``lr`` for the winner and :math:`\eta_i =` ``neighbour_lr`` for its neighbours.
 
     The learning rate and the neighbourhood stay constant, so the map never stops learning (the paper: 12 units,
     nearest neighbours, ``eta = 0.25``).
@@ -26,6 +28,8 @@ class RingSOM(RingClusterer):
             faster; 0.25 moves a unit three quarters of the way to a repeated input in five presentations.
         radius: how many units on each side of the winner learn with it (0: the winner only). Neighbours pulled
             along at the full rate end up close to the winner's prototype.
+        neighbour_lr: the neighbours' learning rate (``None``, the default: ``lr``, the paper's map). Lower keeps
+            a unit that the winner's neighbourhood passes over standing for what it stood for.
         filters, generator, device, dtype: as for :class:`~neotorch.Clusterer`.
 
     Shape:
@@ -55,11 +59,20 @@ class RingSOM(RingClusterer):
         lr: float = 0.25,
         radius: int = 1,
         *,
+        neighbour_lr: float | None = None,
         filters: int = 1,
         generator: torch.Generator | None = None,
         device: torch.device | str | None = None,
         dtype: torch.dtype | None = None,
     ) -> None:
         super().__init__(
-            units, dim, lr=lr, radius=radius, filters=filters, generator=generator, device=device, dtype=dtype
+            units,
+            dim,
+            lr=lr,
+            radius=radius,
+            neighbour_lr=neighbour_lr,
+            filters=filters,
+            generator=generator,
+            device=device,
+            dtype=dtype,
         )

@@ -29,6 +29,13 @@ HOLD      stopped                          learn from every frame      none (set
 * After a turn the robot holds still for ``settle`` seconds: the filters learn the stimuli that now
   fall on other sensors (a known light landing on another sensor is new to that sensor's filter) and
   the lag vectors refill with readings taken standing still; then it is READY again.
+* With ``calm > 0`` the settle period (and the warm-up) is per sensor: a sensor that has been calm (not
+  novel) for ``calm`` cycles in a row since the robot stopped may decide before the period is over (the
+  decision ends it); the others wait for it to end. A known light that landed on another sensor keeps that
+  sensor out of the comparator while it learns it, and an event on a sensor that has settled is acted on at
+  once rather than lost in a hold that outlasts it. Rule of thumb: the evidence span.
+* With ``skip_ahead`` a sensor that faces forwards is never a candidate: the robot already faces what it
+  sees, and its novelty would otherwise hide a novel sensor elsewhere.
 * ``scan_on_novelty`` (the paper's fix, end of section 4): after a comparator-driven turn the robot
   pauses ``scan_pause`` seconds, then four times turns a further 90 degrees counter-clockwise and
   pauses, so every sensor's filter sees every stimulus; the fourth quarter turn brings it back to the
@@ -42,15 +49,15 @@ Example:
     >>> from neotorch.neotaxis import Neotaxis, NeotaxisConfig, SensorFrame
     >>> system = Neotaxis(1, 4, NeotaxisConfig(network="kmeans"), generator=torch.Generator().manual_seed(0))
     >>> agent = Agent(system, torch.tensor([0.0, 90.0, 180.0, 270.0]).deg2rad(),
-    ...               AgentConfig(turn_rate_dps=90.0, settle=1.0))
+    ...               AgentConfig(turn_rate_dps=90.0, settle=1.0, dwell=0.0))
     >>> def frame(k, light):
     ...     readings = torch.tensor([[0.1, 0.9 if light else 0.1, 0.1, 0.1]])
     ...     return SensorFrame(readings, torch.tensor([0.05 * k], dtype=torch.float64))
     >>> steps = [agent.step(frame(k, light=k >= 40)) for k in range(80)]
     >>> [(k, round(float(s.turn[0]), 3)) for k, s in enumerate(steps) if s.turn[0] != 0]
-    [(46, 1.571)]
+    [(45, 1.571)]
     >>> [k for k, s in enumerate(steps) if s.turn_done[0]]   # 90 degrees at 90 degrees/s: 20 frames
-    [66]
+    [65]
 """
 
 from __future__ import annotations
@@ -96,6 +103,10 @@ class AgentConfig:
             stimulus, short enough that the turn still comes while it is new.
         warmup: seconds to hold still from the first frame before the first decision (every unit is
             new at first, so every sensor is novel until its filter has learned the surroundings).
+        calm: cycles a sensor must have been calm (not novel) in a row since the robot stopped before it
+            may decide during the settle period or the warm-up; 0 suspends every decision until the period
+            ends; ``None`` takes the network's (:attr:`~neotorch.neotaxis.Network.calm`).
+        skip_ahead: a sensor facing forwards (bearing 0) is never a candidate.
     """
 
     turn_rate_dps: float = 180.0
@@ -105,6 +116,8 @@ class AgentConfig:
     scan_pause: float = 1.6
     warmup: float = 1.5
     dwell: float | None = None
+    calm: int | None = None
+    skip_ahead: bool = True
 
     def __post_init__(self) -> None:
         if not (self.turn_rate_dps > 0 and math.isfinite(self.turn_rate_dps)):
@@ -117,11 +130,14 @@ class AgentConfig:
             value = getattr(self, name)
             if value is not None:
                 check_non_negative(name, value)
+        if self.calm is not None and (isinstance(self.calm, bool) or not isinstance(self.calm, int) or self.calm < 0):
+            raise ValueError(f"calm must be a whole number of cycles >= 0, got {self.calm!r}")
 
     @classmethod
     def paper(cls, **changes: Any) -> AgentConfig:
-        """The paper's agent as written: it acts on every decision at once (no dwell, settle period or warm-up)."""
-        return replace(cls(), settle=0.0, warmup=0.0, dwell=0.0, **changes)
+        """The paper's agent as written: it acts on every decision at once (no dwell, settle period or warm-up), and
+        a decision for the front sensor is one (it moves nothing)."""
+        return replace(cls(), settle=0.0, warmup=0.0, dwell=0.0, calm=0, skip_ahead=False, **changes)
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as plain data."""
@@ -171,6 +187,8 @@ class Agent(nn.Module):
         scan_left: ``(B,)`` long, quarter turns of a scan still to come.
         comparator_turn: ``(B,)`` bool, the current turn is comparator-driven (not a scan rotation).
         last_time: ``(B,)`` float64, timestamp of the previous frame (NaN before the first).
+        quiet: ``(B, S)`` long, cycles each sensor has been calm in a row since the robot stopped (counted up
+            to ``calm``: a sensor that has settled stays settled until the robot moves).
     """
 
     bearings: Tensor
@@ -181,6 +199,7 @@ class Agent(nn.Module):
     scan_left: Tensor
     comparator_turn: Tensor
     last_time: Tensor
+    quiet: Tensor
 
     def __init__(self, system: Neotaxis, sensor_bearings: Tensor, config: AgentConfig | None = None) -> None:
         super().__init__()
@@ -190,8 +209,8 @@ class Agent(nn.Module):
             )
         self.system = system
         settings = resolve(system.config, config or AgentConfig())
-        self._settle, self._dwell = settings.settle, settings.dwell
-        self.config = replace(config or AgentConfig(), settle=self._settle, dwell=self._dwell)
+        self._settle, self._dwell, self._calm = settings.settle, settings.dwell, settings.calm
+        self.config = replace(config or AgentConfig(), settle=self._settle, dwell=self._dwell, calm=self._calm)
         device = system.recent_new.device
         b = system.batch_size
         self.register_buffer("bearings", wrap_angle(sensor_bearings.to(device, torch.float64)))
@@ -202,6 +221,7 @@ class Agent(nn.Module):
         self.register_buffer("scan_left", torch.zeros(b, dtype=torch.long, device=device))
         self.register_buffer("comparator_turn", torch.zeros(b, dtype=torch.bool, device=device))
         self.register_buffer("last_time", torch.full((b,), math.nan, dtype=torch.float64, device=device))
+        self.register_buffer("quiet", torch.zeros(b, system.sensors, dtype=torch.long, device=device))
 
     @property
     def settle(self) -> float:
@@ -228,6 +248,7 @@ class Agent(nn.Module):
         self.scan_left.zero_()
         self.comparator_turn.zero_()
         self.last_time.fill_(math.nan)
+        self.quiet.zero_()
 
     @torch.no_grad()
     def step(self, frame: SensorFrame) -> AgentStep:
@@ -267,9 +288,27 @@ class Agent(nn.Module):
             mode.masked_fill_(holding & ~quarter, READY)
             self._start_turn(quarter, torch.full_like(t, math.pi / 2), t)
 
-        # the filters see the frames of robots standing still; decisions count only when READY
-        out = self.system(frame.readings, active=mode != TURN)
-        decision = out.decision.masked_fill(mode != READY, -1)
+        # the filters see the frames of robots standing still; decisions count when READY, and with calm > 0 those of
+        # the calm sensors of a robot settling (or warming up) too
+        calm = self._calm
+        # the sensors that may be candidates whatever the mode: all, or all but those facing forwards
+        eligible = self.bearings.ne(0).expand(b, -1) if cfg.skip_ahead else None
+        if calm > 0:
+            quiet = self.quiet
+            quiet.masked_fill_((ended | first).unsqueeze(-1), 0)
+            settling = (mode == HOLD) & (scan_left == 0)
+            deciding = (mode == READY) | settling
+            settled = (mode == READY).unsqueeze(-1) | (settling.unsqueeze(-1) & quiet.ge(calm))
+            eligible = settled if eligible is None else settled.logical_and_(eligible)
+        else:
+            deciding = mode == READY
+        still = mode != TURN
+        out = self.system(frame.readings, active=still, eligible=eligible)
+        decision = out.decision.masked_fill(~deciding, -1)
+        if calm > 0:
+            counting = still.unsqueeze(-1) & quiet.lt(calm)
+            quiet.copy_(quiet.where(~counting, (quiet + 1).masked_fill_(out.novelty > self.system.config.threshold, 0)))
+            mode.masked_fill_(settling & (decision >= 0), READY)  # a decision taken while settling ends the hold
         angle = self.bearings[decision.clamp(min=0)]
         moves = (decision >= 0) & (angle != 0)
         if self.dwell > 0:  # a decision waits while the robot watches; the dwells that end now turn
@@ -301,8 +340,8 @@ class Agent(nn.Module):
     def extra_repr(self) -> str:
         c = self.config
         return (
-            f"turn_rate_dps={c.turn_rate_dps}, settle={self.settle}, dwell={self.dwell}, "
-            f"scan_on_novelty={c.scan_on_novelty}, scan_pause={c.scan_pause}"
+            f"turn_rate_dps={c.turn_rate_dps}, settle={self.settle}, calm={self._calm}, dwell={self.dwell}, "
+            f"skip_ahead={c.skip_ahead}, scan_on_novelty={c.scan_on_novelty}, scan_pause={c.scan_pause}"
         )
 
 

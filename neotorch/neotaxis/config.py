@@ -51,6 +51,12 @@ class NeotaxisConfig:
             takes the network's tuned value (:attr:`Network.vigilance`; 0 with the paper profile).
             Rule of thumb: more than the noise and the transients of a known input, less than the
             swing of a new light (0.4 at 1 m here).
+        recruit: an input farther than this from the winner's prototype in some component (reading units)
+            is given the unit that has gone longest without winning, reset as new (the networks of fixed
+            size, see :class:`neotorch.NoveltyFilter`); 0 switches it off, ``None`` takes the network's
+            (:attr:`Network.recruit`; 0 with the paper profile). A fixed network otherwise has no unit for
+            an input unlike all it has learned, and the habituation of the unit nearest to it (the dark's,
+            say) decides its novelty.
         threshold: the boredom threshold; novelty at or below it is ignored.
         confirm: novel cycles among the last ``span`` a sensor needs to be a candidate (1: the
             paper's comparator as written; ``>= lag`` keeps a change's transitional lag vectors from
@@ -73,6 +79,7 @@ class NeotaxisConfig:
     neighbour_stimulus: float = 0.0
     resolution: float = 3.0 / 255.0
     vigilance: float | None = None
+    recruit: float | None = None
     threshold: float = 0.4
     confirm: int = 6
     span: int = 16
@@ -91,7 +98,7 @@ class NeotaxisConfig:
             raise ValueError(f"threshold must be in [0, 1), got {self.threshold}")
         for check, names in (
             (check_positive, ("tau", "alpha", "recovery_tau")),
-            (check_non_negative, ("resolution", "neighbour_stimulus", "vigilance")),
+            (check_non_negative, ("resolution", "neighbour_stimulus", "vigilance", "recruit")),
         ):
             for name in names:
                 if (value := getattr(self, name)) is not None:  # None: the network's value
@@ -105,7 +112,7 @@ class NeotaxisConfig:
         ``alpha = 0.5`` (its resting level is negative; the efficacy is clamped at 0); the same
         equation for recovery (``recovery_tau = tau``, no separate recovery rate); 12 units;
         ``beta = 0.1`` read as the stimulus given to the winner's ring neighbours; threshold 0.4; the comparator as written (``confirm = span =
-        1``: the first novel cycle decides); no twin merging and no vigilance; the networks at their
+        1``: the first novel cycle decides); no twin merging, vigilance or recruitment; the networks at their
         class defaults (learning rate 0.25, the TKM's kernel width 1).
         """
         return replace(
@@ -121,6 +128,7 @@ class NeotaxisConfig:
             span=1,
             resolution=0.0,
             vigilance=0.0,
+            recruit=0.0,
             tuned_network=False,
             **changes,
         )

@@ -9,7 +9,7 @@ system and the agent alike.
 ['gas', 'gwr', 'kmeans', 'som', 'tkm']
 >>> from neotorch.neotaxis import NeotaxisConfig
 >>> resolve(NeotaxisConfig(network="gwr"))
-Resolved(units=50, tau=3.0, recovery_tau=1000.0, vigilance=0.0, options={'firing_threshold': 1.0}, settle=4.0, dwell=2.0)
+Resolved(units=50, tau=2.0, recovery_tau=150.0, vigilance=0.0, recruit=0.0, options={'firing_threshold': 1.0, 'activity_threshold': 0.85}, settle=10.0, calm=16, dwell=2.0)
 """
 
 from __future__ import annotations
@@ -48,8 +48,12 @@ class Network:
             with ``tuned``: the paper profile has none).
         units, tau, recovery_tau: the project's network size and habituation time constants for this
             network (see :class:`~neotorch.neotaxis.NeotaxisConfig`).
+        recruit: the project's recruitment distance for this network (see
+            :class:`~neotorch.neotaxis.NeotaxisConfig`; with ``tuned``: the paper profile has none).
         settle: the project's settle period for this network, seconds (see
             :class:`~neotorch.neotaxis.AgentConfig`): how long a robot holds still after a turn.
+        calm: the project's calm count for this network, cycles (see :class:`~neotorch.neotaxis.AgentConfig`):
+            how long a sensor must have been calm before it may decide during the settle period.
         dwell: the project's dwell for this network, seconds (see :class:`~neotorch.neotaxis.AgentConfig`):
             how long a robot keeps watching what it decided on before it turns.
     """
@@ -58,36 +62,54 @@ class Network:
     lagged: bool
     tuned: Mapping[str, float] = field(default_factory=dict)
     vigilance: float = 0.0
+    recruit: float = 0.0
     units: int = 12
     tau: float = 10.0
     recovery_tau: float = 150.0
     settle: float = 4.0
+    calm: int = 0
     dwell: float = 0.0
 
 
-# The tuned settings (the experiments' documentation, "Mechanisms"): a familiar prototype that learns fast is dragged onto a new input's
-# lag vectors and absorbs them (K-means, which moves the winner only, most of all), so K-means and the TKM learn
-# slowly. The ring SOM keeps the paper's 0.25 and has a vigilance instead. The TKM's kernel width is in reading
-# units: readings lie in [0, 1], where the paper's width of 1 makes every unit's kernel nearly the same (exp(-0.5)
-# to 1) and the winner follows the leaky history, not the input. The TKM sees one reading at a time and needs
-# longer to find a known flash boring on a sensor new to it, hence its longer settle period.
-# GWR ("Grow When Required"): a node goes in whenever an input matches none (firing threshold 1), in up to 50
-# slots; it habituates fast (tau 3) and keeps watching a stimulus it decided on for 2 s before turning, so that
-# the detecting sensor knows it; and it forgets slowly (recovery time constant 1000 cycles, 50 s), so that a second
-# copy on that sensor a stage or two later is still familiar, with forgetting too.
+# The tuned settings (docs/robustness.md, "Mechanisms", measures each by taking it away over the scenario family):
+# - every network watches what it decided on for 2 s before it turns (dwell), so that the detecting sensor has
+#   learned the stimulus: a second copy on that sensor is familiar without forgetting. It habituates fast (tau 2
+#   cycles) so that 2 s is enough, and forgets slowly (recovery 150 cycles): with forgetting a copy a stage later
+#   is novel again.
+# - the settle period after a turn is per sensor (calm 16 cycles, at most 10 s): a sensor that has learned what
+#   the turn brought onto it decides at once, one that has not stays out of the comparator until it has.
+# - the fixed networks (ring SOM, K-means) have 24 units, vigilance 0.1 and recruitment at 0.1: an input unlike
+#   every prototype gets the least recently used unit of its own, which habituates to it while it is watched, rather
+#   than pulling a habituated unit (the dark's, say) onto it. K-means learns slowly (lr 0.02); the ring SOM keeps the
+#   paper's 0.25 for the winner and moves its neighbours at a tenth of that (0.025), so that the units around a
+#   winner keep standing for what they stood for.
+# - the TKM's kernel width is in reading units: readings lie in [0, 1], where the paper's width of 1 makes every
+#   unit's kernel nearly the same (exp(-0.5) to 1) and the winner follows the leaky history, not the input. It sees
+#   one reading at a time, needs longer to find a known flash boring on a sensor new to it (settle 6 s, for the whole
+#   robot: its activity trace keeps a sensor novel too long for the per-sensor settle) and has vigilance 0.1.
+# - GWR ("Grow When Required") inserts a node whenever an input matches none (firing threshold 1, activity
+#   threshold 0.85), in up to 50 slots; recruitment is its own insertion.
 #: Network name -> :class:`Network`. Adding a clusterer to the system is one entry here.
 NETWORKS: dict[str, Network] = {
-    "som": Network(RingSOM, lagged=True, vigilance=0.25),
-    "tkm": Network(TemporalKohonenMap, lagged=False, tuned={"lr": 0.05, "width": 0.2}, settle=6.0),
-    "kmeans": Network(OnlineKMeans, lagged=True, tuned={"lr": 0.02}),
+    "som": Network(
+        RingSOM, lagged=True, tuned={"neighbour_lr": 0.025}, vigilance=0.1, recruit=0.1, units=24, tau=2.0, settle=10.0,
+        calm=16, dwell=2.0,
+    ),
+    "tkm": Network(TemporalKohonenMap, lagged=False, tuned={"lr": 0.05, "width": 0.2}, vigilance=0.1, settle=6.0),
+    "kmeans": Network(
+        OnlineKMeans, lagged=True, tuned={"lr": 0.02}, vigilance=0.1, recruit=0.1, units=24, tau=2.0, settle=10.0,
+        calm=16, dwell=2.0,
+    ),
     "gas": Network(NeuralGas, lagged=True),
     "gwr": Network(
         GrowWhenRequired,
         lagged=True,
-        tuned={"firing_threshold": 1.0},
+        tuned={"firing_threshold": 1.0, "activity_threshold": 0.85},
         units=50,
-        tau=3.0,
-        recovery_tau=1000.0,
+        tau=2.0,
+        recovery_tau=150.0,
+        settle=10.0,
+        calm=16,
         dwell=2.0,
     ),
 }
@@ -112,19 +134,21 @@ class Resolved:
     gives one, the network's (:class:`Network`) where it leaves ``None``.
 
     Attributes:
-        units, tau, recovery_tau, vigilance: the system's (:class:`~neotorch.neotaxis.NeotaxisConfig`);
-            the network's vigilance applies with ``tuned_network`` only (0 without).
+        units, tau, recovery_tau, vigilance, recruit: the system's (:class:`~neotorch.neotaxis.NeotaxisConfig`);
+            the network's vigilance and recruitment apply with ``tuned_network`` only (0 without).
         options: the network's own settings for its constructor: :attr:`Network.tuned` with
             ``tuned_network``, none without (the class defaults, the paper's).
-        settle, dwell: the agent's (:class:`~neotorch.neotaxis.AgentConfig`), seconds.
+        settle, calm, dwell: the agent's (:class:`~neotorch.neotaxis.AgentConfig`): seconds, cycles, seconds.
     """
 
     units: int
     tau: float
     recovery_tau: float
     vigilance: float
+    recruit: float
     options: Mapping[str, float]
     settle: float
+    calm: int
     dwell: float
 
 
@@ -135,7 +159,7 @@ def resolve(system: NeotaxisConfig, agent: AgentConfig | None = None) -> Resolve
     >>> from neotorch.neotaxis import AgentConfig, NeotaxisConfig
     >>> r = resolve(NeotaxisConfig(network="som", tau=5.0), AgentConfig(settle=1.0))
     >>> r.units, r.tau, r.vigilance, r.settle, r.dwell
-    (12, 5.0, 0.25, 1.0, 0.0)
+    (24, 5.0, 0.1, 1.0, 2.0)
     >>> resolve(NeotaxisConfig.paper(network="som")).vigilance
     0.0
     """
@@ -150,7 +174,9 @@ def resolve(system: NeotaxisConfig, agent: AgentConfig | None = None) -> Resolve
         tau=given(system.tau, spec.tau),
         recovery_tau=given(system.recovery_tau, spec.recovery_tau),
         vigilance=given(system.vigilance, spec.vigilance if tuned else 0.0),
+        recruit=given(system.recruit, spec.recruit if tuned else 0.0),
         options=dict(spec.tuned) if tuned else {},
         settle=given(None if agent is None else agent.settle, spec.settle),
+        calm=spec.calm if agent is None or agent.calm is None else agent.calm,
         dwell=given(None if agent is None else agent.dwell, spec.dwell),
     )

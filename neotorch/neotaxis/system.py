@@ -114,7 +114,8 @@ class Neotaxis(nn.Module):
             on the batch it is in. Neither ``seeds`` nor ``generator`` touches the global generator.
 
     Shape:
-        ``forward(readings (B, S), active (B,) bool or None)`` -> :class:`NeotaxisStep`.
+        ``forward(readings (B, S), active (B,) bool or None, eligible (B, S) bool or None)`` ->
+        :class:`NeotaxisStep`.
 
     Buffers:
         recent_novel: ``(B, S, span)`` bool, whether each sensor was novel in each of the last
@@ -145,7 +146,12 @@ class Neotaxis(nn.Module):
         settings = resolve(config)
         units, tau, recovery_tau, options = settings.units, settings.tau, settings.recovery_tau, settings.options
         self.config = config = replace(
-            config, units=units, tau=tau, recovery_tau=recovery_tau, vigilance=settings.vigilance
+            config,
+            units=units,
+            tau=tau,
+            recovery_tau=recovery_tau,
+            vigilance=settings.vigilance,
+            recruit=settings.recruit,
         )
         self.batch_size = batch_size
         self.sensors = sensors
@@ -199,6 +205,7 @@ class Neotaxis(nn.Module):
             neighbour_stimulus=neighbour_stimulus,
             resolution=config.resolution,
             vigilance=settings.vigilance,
+            recruit=settings.recruit,
         )
         # every sensor keeps its own lag vector, also with a shared filter
         self.lag = (
@@ -219,7 +226,9 @@ class Neotaxis(nn.Module):
         self.recent_new.zero_()
 
     @torch.no_grad()
-    def forward(self, readings: Tensor, active: Tensor | None = None) -> NeotaxisStep:
+    def forward(
+        self, readings: Tensor, active: Tensor | None = None, eligible: Tensor | None = None
+    ) -> NeotaxisStep:
         """Classify one frame, update the evidence and run the comparator.
 
         Args:
@@ -228,6 +237,8 @@ class Neotaxis(nn.Module):
                 they were (their outputs say what their filters would have made of the frame, and their
                 decision is -1). ``None``: all. The mask goes through the bank to every module (the
                 filters, the lag vectors, the evidence): a robot that is not active is not stepped.
+            eligible: ``(B, S)`` bool, the sensors that may be candidates this cycle (the others learn and
+                count evidence as usual, but the comparator does not choose them); ``None``: all.
         """
         b, s = self.batch_size, self.sensors
         if readings.shape != (b, s):
@@ -239,6 +250,10 @@ class Neotaxis(nn.Module):
                 )
             if bool(active.all()):
                 active = None
+        if eligible is not None and (eligible.shape != (b, s) or eligible.dtype != torch.bool):
+            raise ValueError(
+                f"eligible must have shape ({b}, {s}) and dtype torch.bool, got {tuple(eligible.shape)} {eligible.dtype}"
+            )
         # the rows of the robots' sensors' lag vectors (and filters), and of the filters (one per robot if shared)
         sensor_rows = None if active is None else active.repeat_interleave(s)
         filter_rows = active if self.config.shared_filter else sensor_rows
@@ -261,6 +276,8 @@ class Neotaxis(nn.Module):
         self.recent_new.copy_(recent_new)
         evidence = recent_novel.sum(-1)
         candidate = novel & (evidence >= self.config.confirm)
+        if eligible is not None:
+            candidate.logical_and_(eligible)
         if bool(candidate.any()):
             decision = comparator(
                 novelty, candidate, recent_new.any(-1), readings.to(novelty.dtype), bypass=self.config.bypass

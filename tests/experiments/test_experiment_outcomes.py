@@ -37,11 +37,12 @@ def test_runs_are_deterministic_and_a_seed_runs_as_it_does_alone() -> None:
         assert torch.equal(getattr(batch, name)[:, 1:2], getattr(alone, name))
 
 
-def test_gwr_ignores_a_second_copy_on_the_same_sensor_and_turns_to_one_on_another() -> None:
-    """GWR's own configuration (dwell, fast habituation, slow recovery): the same-sensor rows, both ways."""
+def test_gwr_answers_a_second_copy_on_the_same_sensor_only_with_forgetting_and_turns_to_one_on_another() -> None:
+    """GWR's own configuration (dwell, fast habituation, recovery): the placed rows, both ways. A copy on the
+    sensor that detected the first copy is familiar to it until it has forgotten (forgetting on: a turn)."""
     rows = run_table1(load_scenario(), ["gwr"], ["on", "off"], 3)
     placed = {(r.experiment, r.forgetting, r.placement): r.observed for r in rows if r.placement is not None}
     assert len(placed) == 8
     for (experiment, forgetting, placement), observed in placed.items():
-        expected = "none" if placement == "same" else "turn"
+        expected = "none" if (placement, forgetting) == ("same", "off") else "turn"
         assert observed == [expected] * 3, (experiment, forgetting, placement)

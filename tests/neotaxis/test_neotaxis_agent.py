@@ -19,8 +19,10 @@ BEARINGS = torch.tensor([0.0, 90.0, 180.0, 270.0], dtype=torch.float64).deg2rad(
 
 
 def agent_for(batch: int = 1, **config: object) -> Agent:
+    """A K-means agent; acting on a decision at once and settling as a whole robot unless told otherwise."""
     system = Neotaxis(batch, 4, NeotaxisConfig(network="kmeans"), seeds=list(range(batch)))
-    return Agent(system, BEARINGS, AgentConfig(**config))  # type: ignore[arg-type]
+    settings: dict[str, object] = {"dwell": 0.0, "calm": 0, **config}
+    return Agent(system, BEARINGS, AgentConfig(**settings))  # type: ignore[arg-type]
 
 
 def frame(readings: list[float], t: float) -> SensorFrame:
@@ -82,17 +84,17 @@ def test_a_dwell_keeps_the_robot_watching_between_its_decision_and_the_turn() ->
         runs[dwell] = steps, agent
     (plain, _), (dwelling, agent) = runs[0.0], runs[0.5]
     decided = [k for k, s in enumerate(plain) if int(s.decision[0]) >= 0]
-    assert decided == [k for k, s in enumerate(dwelling) if int(s.decision[0]) >= 0] == [46]
+    assert decided == [k for k, s in enumerate(dwelling) if int(s.decision[0]) >= 0] == [45]
     started = [(k, round(float(s.turn[0]), 3)) for k, s in enumerate(dwelling) if s.turn[0] != 0]
-    assert started == [(56, 1.571)]  # 0.5 s = 10 frames after the decision, the turn it decided on
-    assert [int(s.mode[0]) for s in dwelling[46:56]] == [DWELL] * 10
-    assert all(float(s.wheels.abs().max()) == 0.0 for s in dwelling[46:56])  # standing still
+    assert started == [(55, 1.571)]  # 0.5 s = 10 frames after the decision, the turn it decided on
+    assert [int(s.mode[0]) for s in dwelling[45:55]] == [DWELL] * 10
+    assert all(float(s.wheels.abs().max()) == 0.0 for s in dwelling[45:55])  # standing still
     # the filters learn while dwelling: the detecting sensor's novelty falls frame by frame
-    novelty = [float(s.novelty[0, 1]) for s in dwelling[46:56]]
+    novelty = [float(s.novelty[0, 1]) for s in dwelling[45:55]]
     assert novelty == sorted(novelty, reverse=True) and novelty[-1] < novelty[0]
-    assert [k for k, s in enumerate(dwelling) if s.turn_done[0]] == [76]  # 90 degrees at 90 degrees/s
+    assert [k for k, s in enumerate(dwelling) if s.turn_done[0]] == [75]  # 90 degrees at 90 degrees/s
     assert agent.dwell == 0.5 and "dwell=0.5" in repr(agent)
-    assert agent_for().dwell == 0.0  # K-means's own (GWR's is 2 s)
+    assert Agent(Neotaxis(1, 4, NeotaxisConfig(network="tkm")), BEARINGS).dwell == 0.0  # the TKM's own
     gwr = Neotaxis(1, 4, NeotaxisConfig(network="gwr"))
     assert Agent(gwr, BEARINGS).dwell == 2.0 and Agent(gwr, BEARINGS, AgentConfig.paper()).dwell == 0.0
     # the configuration is kept with the settings it leaves to the network filled in
@@ -166,3 +168,39 @@ def test_bad_frames_and_settings_raise() -> None:
         Agent(agent.system, torch.zeros(3))
     except ValueError as error:
         assert "sensor_bearings must have shape (4,)" in str(error)
+
+
+def settle_run(**config: object) -> list[tuple[int, int, float]]:
+    """A light on the left sensor from frame 40; once the robot has turned to it (it then lies ahead), a second
+    one on the back sensor from frame 100, within the 3 s settle period that follows the turn. ``(frame,
+    decision, turn)`` of every decision or turn."""
+    agent = agent_for(turn_rate_dps=90.0, **{"settle": 3.0, **config})
+    turned, log = False, []
+    for k in range(160):
+        readings = [0.9, 0.1, 0.8 if k >= 100 else 0.1, 0.1] if turned else [0.1, 0.9 if k >= 40 else 0.1, 0.1, 0.1]
+        step = agent.step(frame(readings, 0.05 * k))
+        turned = turned or bool(step.turn[0] != 0)
+        if int(step.decision[0]) >= 0 or step.turn[0] != 0:
+            log.append((k, int(step.decision[0]), round(float(step.turn[0]), 3)))
+    return log
+
+
+def test_with_calm_a_sensor_that_has_settled_decides_within_the_settle_period() -> None:
+    """The turn to the first light ends at frame 65; every sensor has been calm for 16 cycles by frame 100. With
+    calm the back sensor's light is acted on at once (frame 105, 40 frames before the period ends); without, the
+    whole robot waits out the period, by when the light is boring (K-means habituates in a few cycles)."""
+    first = (45, 1, 1.571)
+    assert settle_run(calm=16) == [first, (105, 2, 3.142)]
+    assert settle_run(calm=0) == [first]
+
+
+def test_skip_ahead_keeps_the_sensor_facing_forwards_out_of_the_comparator() -> None:
+    """Without a settle period the robot turns to the first light three times (it lands on one new sensor after
+    another); then it lies ahead, new to the front sensor, which without skip_ahead is chosen (decisions that move
+    nothing) before the back sensor's light is."""
+    hopping = [(45, 1, 1.571), (66, 1, 1.571), (87, 1, 1.571)]
+    assert settle_run(calm=0, settle=0.0) == [*hopping, (112, 2, 3.142)]
+    assert settle_run(calm=0, settle=0.0, skip_ahead=False) == [*hopping, (108, 0, 0.0), (109, 0, 0.0), (112, 2, 3.142)]
+    assert AgentConfig.paper().skip_ahead is False and AgentConfig.paper().calm == 0
+    with pytest.raises(ValueError, match="^calm must be a whole number of cycles >= 0, got -1"):
+        AgentConfig(calm=-1)

@@ -134,7 +134,7 @@ def test_a_node_put_into_a_reused_slot_is_new_not_the_slots_old_occupant() -> No
 
 def test_vigilance_makes_an_input_far_from_its_winner_novel() -> None:
     for vigilance, expected in ((0.25, (1.0, True)), (0.0, (0.3, False))):
-        system = kmeans_system(resolution=0.0, vigilance=vigilance)
+        system = kmeans_system(resolution=0.0, vigilance=vigilance, recruit=0.0)
         clusterer, habituation = system.filter.clusterer, system.filter.habituation
         with torch.no_grad():
             clusterer.weight.copy_(torch.tensor([[[0.1], [0.95], [0.99]]], dtype=torch.float64))
@@ -269,7 +269,7 @@ def test_paper_profile_is_the_papers_constants() -> None:
 
 
 def test_settings_left_to_the_network_take_its_values_and_given_ones_win() -> None:
-    for name, expected in (("som", (12, 10.0, 150.0, 0.25)), ("gwr", (50, 3.0, 1000.0, 0.0))):
+    for name, expected in (("som", (24, 2.0, 150.0, 0.1)), ("gwr", (50, 2.0, 150.0, 0.0))):
         system = Neotaxis(1, 4, NeotaxisConfig(network=name))
         config, habituation, filter_ = system.config, system.filter.habituation, system.filter
         assert (config.units, config.tau, config.recovery_tau, config.vigilance) == expected
@@ -284,4 +284,4 @@ def test_settings_left_to_the_network_take_its_values_and_given_ones_win() -> No
     assert Neotaxis(1, 4, NeotaxisConfig(network="tkm", tuned_network=False)).filter.clusterer.extra_repr().endswith(
         "width=1.0"
     )
-    assert "units=50, tau=3.0, recovery_tau=1000.0" in repr(Neotaxis(1, 4, NeotaxisConfig(network="gwr")))
+    assert "units=50, tau=2.0, recovery_tau=150.0" in repr(Neotaxis(1, 4, NeotaxisConfig(network="gwr")))

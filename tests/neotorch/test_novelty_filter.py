@@ -347,7 +347,7 @@ def test_forward_sequence_with_the_rules_equals_forward_step_by_step(kind: str) 
     def build() -> NoveltyFilter:
         plain = make_filter(kind, 0)
         return NoveltyFilter(plain.clusterer, plain.habituation, neighbour_stimulus=plain.neighbour_stimulus,
-                             resolution=0.1, vigilance=0.3)
+                             resolution=0.1, vigilance=0.3, recruit=0.2)
 
     stepped, batched = build(), build()
     xs = torch.rand(40, 3, 3, generator=torch.Generator().manual_seed(9), dtype=F64)
@@ -361,6 +361,42 @@ def test_forward_sequence_with_the_rules_equals_forward_step_by_step(kind: str) 
 
 
 def test_rules_refuse_bad_distances() -> None:
-    for name, value in (("resolution", -0.1), ("vigilance", math.nan)):
+    for name, value in (("resolution", -0.1), ("vigilance", math.nan), ("recruit", -1.0)):
         with pytest.raises(ValueError, match=f"^{name}: expected a finite number >= 0"):
             kmeans_filter([0.5], [False], [1.0], **{name: value})
+
+
+def recruited(nf: NoveltyFilter, value: float) -> tuple[int, float, bool]:
+    """``(winner, novelty, new)`` of a step that recruits: score says novel and new of the winner before it."""
+    scored, stepped = nf.score(x1(value)), nf(x1(value))
+    assert (float(scored.novelty), bool(scored.new)) == (float(stepped.novelty), bool(stepped.new)) == (1.0, True)
+    return int(stepped.winner), float(stepped.novelty), bool(stepped.new)
+
+
+def test_recruitment_gives_a_far_input_the_least_recently_won_unit() -> None:
+    """Unit 0 stands for 0.1 and has just won; unit 1 (0.9) won before it; unit 2 (0.95) never won. 0.5 lies
+    0.4 from unit 0, its winner: with recruitment at 0.15 unit 2 becomes 0.5, new, and habituates to it."""
+    nf = kmeans_filter([0.1, 0.9, 0.95], [False, False, False], [1.0, 1.0, 1.0], recruit=0.15)
+    assert scored_then_stepped(nf, 0.9)[0] == 1
+    assert scored_then_stepped(nf, 0.1)[:2] == (0, 1.0)
+    assert nf.last_won.tolist() == [[1, 0, -1]] and nf.clock.tolist() == [2]
+    assert recruited(nf, 0.5) == (2, 1.0, True)
+    assert nf.clusterer.weight[0, :, 0].tolist() == [0.1, 0.9, 0.5]
+    once = scored_then_stepped(nf, 0.5)
+    assert once[:1] == (2,) and once[1] < 1.0 and not once[2]  # the recruited unit habituates to what it stands for
+    # the next far input (0.3, 0.2 from units 0 and 2) takes the least recently won: unit 1, not unit 0
+    assert scored_then_stepped(nf, 0.1)[0] == 0 and nf.last_won.tolist() == [[4, 0, 3]]
+    assert recruited(nf, 0.3) == (1, 1.0, True)
+    assert nf.clusterer.weight[0, :, 0].tolist() == [0.1, 0.3, 0.5]
+    # close inputs recruit nothing; without recruitment (or with a filter not active) the weights stay
+    plain = kmeans_filter([0.1, 0.9, 0.95], [True, True, True], [0.2, 1.0, 1.0])
+    assert scored_then_stepped(plain, 0.5)[:2] == (0, 0.2)
+    idle = kmeans_filter([0.1, 0.9, 0.95], [True, True, True], [0.2, 1.0, 1.0], recruit=0.15)
+    before = {name: value.clone() for name, value in idle.state_dict().items()}
+    idle(x1(0.5), active=torch.tensor([False]))
+    assert all(torch.equal(before[name], value) for name, value in idle.state_dict().items())
+
+
+def test_recruitment_is_refused_for_a_growing_clusterer() -> None:
+    with pytest.raises(ValueError, match="^recruit: GrowWhenRequired grows units of its own"):
+        gwr_filter(recruit=0.1)
