@@ -165,7 +165,7 @@ def test_other_shapes_are_refused_by_name(tmp_path: Path) -> None:
     checkpoint = load_checkpoint(path)
     with pytest.raises(CheckpointError, match="network='kmeans', this system has network='som'"):
         restore(Neotaxis(1, 4, NeotaxisConfig(network="som")), checkpoint)
-    with pytest.raises(CheckpointError, match="units=12, this system has units=8"):
+    with pytest.raises(CheckpointError, match="units=24, this system has units=8"):  # K-means has 24
         restore(Neotaxis(1, 4, NeotaxisConfig(network="kmeans", units=8)), checkpoint)
     with pytest.raises(CheckpointError, match="sensors=4, this system has sensors=3"):
         restore(Neotaxis(1, 3, NeotaxisConfig(network="kmeans")), checkpoint)
