@@ -54,6 +54,7 @@ MAX_ENCODED = cobs.encoded_size(MAX_BODY)  #: 33: the most bytes between two del
 MAX_FRAME = MAX_ENCODED + 2  #: 35: with both delimiters
 BITS_PER_BYTE = 10  #: 8N1: start bit, 8 data bits, stop bit
 _MIN_BODY = 4  #: type, seq and the two CRC bytes
+_MAX_SEQ_STEP = 128  #: the largest step forward of ``seq`` taken as frames lost; a larger one is a frame behind
 
 
 def wire_time(size: int, baudrate: int) -> float:
@@ -132,7 +133,10 @@ class FrameDecoder:
     candidate that stops arriving half way, no byte for :func:`frame_timeout`, is dropped as
     framing and the rest of it skipped up to the next ``00``. The sequence number of every frame
     that passes the CRC is compared with the previous one, except for ``HELLO`` and ``HELLO_REQ``
-    frames (sent after a reset or reconnect), which restart the comparison.
+    frames (sent after a reset or reconnect), which restart the comparison: a step forward of 2 to
+    128 counts the frames missing in between as a gap; the same number again (a repeat) or one
+    behind (a late frame) counts none and leaves the comparison where it was, until two frames in a
+    row behind it follow each other (a sender that started again).
 
     Args:
         direction: which direction this decoder reads; the other direction's types are unknown here.
@@ -161,6 +165,7 @@ class FrameDecoder:
         self._synced = False
         self._last_byte_at = 0.0
         self._last_seq: int | None = None
+        self._behind: int | None = None  # seq of the last frame behind ``_last_seq``, if the frame before was
 
     def __repr__(self) -> str:
         return f"FrameDecoder({self.direction.name}, baudrate={self.baudrate}, counters={self.counters})"
@@ -169,7 +174,7 @@ class FrameDecoder:
         """Forget any partial frame and the last sequence number (after a reconnect); counters are kept."""
         self._buffer.clear()
         self._synced = False
-        self._last_seq = None
+        self._last_seq = self._behind = None
 
     def feed(self, data: bytes, now: float) -> list[Frame]:
         """The intact frames completed by ``data``, which arrived at time ``now`` (seconds, any clock).
@@ -228,6 +233,14 @@ class FrameDecoder:
         return Frame(seq, message)
 
     def _count_gap(self, kind: int, seq: int) -> None:
+        behind, self._behind = self._behind, None
         if self._last_seq is not None and kind not in (Hello.TYPE, HelloRequest.TYPE):
-            self.counters.seq_gaps += (seq - self._last_seq - 1) % 256
+            step = (seq - self._last_seq) % 256
+            if step == 0:
+                return  # a repeat
+            if step > _MAX_SEQ_STEP and (behind is None or (seq - behind) % 256 != 1):
+                self._behind = seq  # a late frame: the next in order is still last + 1
+                return
+            if step <= _MAX_SEQ_STEP:
+                self.counters.seq_gaps += step - 1
         self._last_seq = seq

@@ -8,14 +8,19 @@ detected resets, link state changes, request results.
 
 * **Sequence numbers**: every frame sent gets the next 8-bit ``seq``; :meth:`HostLink.connect` starts again
   from 0 (as after opening the port).
-* **Robot time**: the robot's 16-bit millisecond counter is unwrapped, ``t += (time_ms - last) mod 65536``,
-  so it never goes back; after a robot reset it continues from where it was.
+* **Robot time** (:class:`~bridge.protocol.robot_clock.RobotClock`): the robot's 16-bit millisecond counter
+  is unwrapped, ``t += (time_ms - last) mod 65536``, so it never goes back; a duplicate or out-of-order
+  ``SENSORS`` frame is dropped and counted (:attr:`HostLink.samples_dropped`), and after a robot reset
+  robot time continues from where it was.
 * **Liveness**: any valid frame counts. *up* while frames arrive, *stale* after ``stale_periods``
   sample periods without one, *down* after ``down_after_s``; each change is one :class:`LinkChange`
   event (and one log line). A frame after *stale* or *down* brings the link back *up*.
-* **Resets**: a ``HELLO`` with reason 1 after an earlier ``HELLO``, or a ``SENSORS`` frame with the
-  ``RESET`` flag after the handshake (the ``HELLO`` was lost), is a :class:`RobotReset`; the host then
-  sends ``STOP`` and asks for a ``HELLO``. (The power-on ``HELLO`` of the first robot seen is not a reset.)
+* **Resets**: a ``HELLO`` with reason 1 after an earlier ``HELLO``, a ``SENSORS`` frame with the
+  ``RESET`` flag after the handshake or as the first frame on a reopened port, or a clock that went
+  back, is a :class:`RobotReset`; the host then sends ``STOP`` and asks for a ``HELLO``. (The
+  power-on ``HELLO`` of the first robot seen is not a reset.) On a reopened port the host sends
+  ``STOP`` and asks for the ``HELLO`` only once the robot's first frame has come, so that a robot that
+  reset while the port was gone still shows its ``RESET`` flag (the ``HELLO_REQ`` clears it).
 * **Requests** (``HELLO_REQ``, ``CONFIG``, ``STATUS_REQ``) are stop-and-wait: one at a time, sent again
   after ``request_timeout_s`` without an answer, given up after ``request_retries`` more tries
   (:class:`RequestFailed`). ``WHEELS`` and ``STOP`` are never retried: the latest wins.
@@ -39,6 +44,7 @@ Sample
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import logging
 from collections import deque
@@ -62,6 +68,7 @@ from bridge.protocol.messages import (
     Stop,
     Wheels,
 )
+from bridge.protocol.robot_clock import Drop, RobotClock, unwrap_ms
 
 __all__ = [
     "ConfigDone",
@@ -73,6 +80,7 @@ __all__ = [
     "RequestFailed",
     "RobotReset",
     "Sample",
+    "SampleDrops",
     "StatusReport",
     "unwrap_ms",
 ]
@@ -80,15 +88,6 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 Request = HelloRequest | Config | StatusRequest
-
-
-def unwrap_ms(last: int, time_ms: int) -> int:
-    """The unwrapped time of a 16-bit stamp ``time_ms`` that follows the unwrapped time ``last``.
-
-    >>> unwrap_ms(65500, 20)
-    65556
-    """
-    return last + (time_ms - last) % 65536
 
 
 class LinkState(enum.Enum):
@@ -161,6 +160,18 @@ class RequestFailed:
     attempts: int
 
 
+@dataclass
+class SampleDrops:
+    """Intact ``SENSORS`` frames the host dropped because of their stamps (see :mod:`bridge.protocol.robot_clock`)."""
+
+    duplicates: int = 0  #: the last sample's stamp again
+    out_of_order: int = 0  #: a stamp behind the last sample's
+
+    def as_dict(self) -> dict[str, int]:
+        """The counters by name."""
+        return dataclasses.asdict(self)
+
+
 LinkEvent = Sample | Handshake | RobotReset | LinkChange | ConfigDone | StatusReport | RequestFailed
 
 
@@ -195,8 +206,10 @@ class HostLink:
         state: the :class:`LinkState`.
         hello: the last ``HELLO`` received (``None`` before any).
         handshaken: a ``HELLO`` answered our ``HELLO_REQ`` since the last connect or reset.
-        flags: the robot's flags in the last ``SENSORS`` frame.
+        flags: the robot's flags in the last ``SENSORS`` frame taken.
         counters: what the receiver dropped (shared with its :class:`FrameDecoder`).
+        clock: the robot's time (:class:`~bridge.protocol.robot_clock.RobotClock`).
+        samples_dropped: intact ``SENSORS`` frames dropped for their stamps (duplicates, out of order).
     """
 
     def __init__(
@@ -233,8 +246,9 @@ class HostLink:
         self._requests: deque[Request] = deque()
         self._pending: _Pending | None = None
         self._last_frame_at: float | None = None
-        self._epoch_ms = 0  # robot time at the robot's last reset
-        self._counter_ms: int | None = None  # the robot's counter since then, unwrapped
+        self._listening = False  # on a reopened port, until the robot's first frame: no HELLO_REQ yet
+        self.clock = RobotClock()
+        self.samples_dropped = SampleDrops()
 
     def __repr__(self) -> str:
         return f"HostLink(state={self.state.value}, handshaken={self.handshaken}, counters={self.counters})"
@@ -252,19 +266,23 @@ class HostLink:
     def connect(self, now: float) -> None:
         """Start over on a freshly opened port: ``STOP`` first, then a ``HELLO_REQ``.
 
-        On a port reopened after an outage, silence counts from ``now``: the robot has ``down_after_s``
-        to be heard on the new port before the link is down again.
+        On a port reopened after an outage (a robot was known), the ``HELLO_REQ`` waits for the robot's
+        first frame, whose ``RESET`` flag says whether it reset meanwhile, and silence counts from ``now``:
+        the robot has ``down_after_s`` to be heard on the new port before the link is down again.
         """
         if self._last_frame_at is not None:
             self._last_frame_at = now
         self.decoder.reset()
+        self.clock.rejoin()
         self._seq = 0
         self._outbox.clear()
         self._requests.clear()
         self._pending = None
         self.handshaken = False
         self.send(Stop())
-        self.request(HelloRequest(), now)
+        self._listening = self.hello is not None
+        if not self._listening:
+            self.request(HelloRequest(), now)
 
     def send(self, message: Wheels | Stop) -> None:
         """Queue a latest-wins command (never retried)."""
@@ -333,20 +351,23 @@ class HostLink:
             events.append(LinkChange(state, self.state, now))
             logger.info("link %s -> %s", self.state.value, state.value)
             self.state = state
+            if state is LinkState.DOWN:
+                self.clock.rejoin()
 
     def _handle(self, seq: int, message: Message, now: float, events: list[LinkEvent]) -> None:
         pending = self._pending
         if pending is not None and _answers(pending.request, message):
             self._pending = None
             self._next_request(now)
+        listening = self._listening and isinstance(message, Sensors | Hello)
+        if listening:
+            self._listening = False
         if isinstance(message, Sensors):
-            if message.flags & Flags.RESET and self.handshaken:
+            if message.flags & Flags.RESET and (self.handshaken or listening):
                 self._reset(None, now, events)
-            last = self._counter_ms
-            self._counter_ms = message.time_ms if last is None else unwrap_ms(last, message.time_ms)
-            self.flags = Flags(message.flags)
-            robot_ms = self._epoch_ms + self._counter_ms
-            events.append(Sample(seq, robot_ms, message.cmd_seq, self.flags, message.readings))
+            elif listening:
+                self._ask_hello(now)  # no reset while the port was gone: rejoin, and handshake again
+            self._sample(seq, message, now, events)
         elif isinstance(message, Hello):
             known, self.hello = self.hello is not None, message
             if message.reason == HelloReason.RESET and known:
@@ -361,14 +382,24 @@ class HostLink:
         elif isinstance(message, Status):
             events.append(StatusReport(message))
 
+    def _sample(self, seq: int, message: Sensors, now: float, events: list[LinkEvent]) -> None:
+        robot_ms = self.clock.take(seq, message.time_ms)
+        if robot_ms is Drop.WENT_BACK:
+            self._reset(None, now, events)
+            robot_ms = self.clock.take(seq, message.time_ms)
+        if robot_ms is Drop.DUPLICATE:
+            self.samples_dropped.duplicates += 1
+        elif robot_ms is Drop.OUT_OF_ORDER:
+            self.samples_dropped.out_of_order += 1
+        elif isinstance(robot_ms, int):
+            self.flags = Flags(message.flags)
+            events.append(Sample(seq, robot_ms, message.cmd_seq, self.flags, message.readings))
+
     def _reset(self, hello: Hello | None, now: float, events: list[LinkEvent]) -> None:
         events.append(RobotReset(hello))
         logger.warning("the robot reset")
         self.handshaken = False
-        if self._counter_ms is not None:
-            # The robot's counter restarted from 0: robot time goes on from the last sample.
-            self._epoch_ms += self._counter_ms
-            self._counter_ms = None
+        self.clock.restart()  # its counter restarted from 0: robot time goes on from the last sample
         self.send(Stop())
         self._ask_hello(now)
 

@@ -6,6 +6,7 @@ import logging
 from typing import TypeVar
 
 import pytest
+from vectors import ROBOT_TIME
 
 from bridge.protocol import (
     Config,
@@ -249,3 +250,73 @@ def test_the_power_on_hello_of_the_first_robot_seen_is_not_a_reset() -> None:
     assert of_type(events, RobotReset) == []
     assert of_type(events, Handshake) == [Handshake(HELLO)]
     assert robot.read(host) == []  # the HELLO_REQ of connect() was enough
+
+
+class Timeline:
+    """Feeds a host the events of one row of the robot time table (``docs/protocol.md``) and says what it made of them."""
+
+    def __init__(self) -> None:
+        self.host, self.robot = handshaken(HostLink(down_after_s=1.0))
+        self.now = 0.05
+        self.last = b""
+
+    def feed(self, event: str) -> list[str]:
+        host, robot = self.host, self.robot
+        drops = host.samples_dropped.as_dict()
+        if event == "reopen":
+            host.connect(self.now)
+            return []
+        if event == "silence":
+            self.now += 2.0
+            return [] if of_type(host.tick(self.now), Sample) == [] else ["sample?"]
+        if event == "=":
+            wire = self.last
+        elif event in ("hello", "hello!"):
+            if event == "hello!":
+                robot.seq = 0
+            wire = robot.frame(HELLO_RESET if event == "hello!" else HELLO)
+        else:
+            wire = robot.sensors(int(event.rstrip("!")), flags=Flags.RESET if event.endswith("!") else 0)
+        self.last = wire
+        self.now += 0.05
+        results = []
+        for e in host.receive(wire, self.now):
+            if isinstance(e, RobotReset):
+                results.append("reset")
+            elif isinstance(e, Sample):
+                results.append(str(e.robot_ms))
+        after = host.samples_dropped.as_dict()
+        results += [name for name in drops if after[name] > drops[name]]
+        return results
+
+
+@pytest.mark.parametrize(("case", "events", "results"), ROBOT_TIME, ids=[row[0] for row in ROBOT_TIME])
+def test_robot_time_vectors_of_the_protocol_document(case: str, events: list[str], results: list[str]) -> None:
+    timeline = Timeline()
+    assert [r for event in events for r in timeline.feed(event)] == results
+
+
+def test_robot_time_never_goes_back_whatever_the_stamps() -> None:
+    import random
+
+    rng = random.Random(13)
+    for _ in range(200):
+        timeline = Timeline()
+        times = []
+        stamp = rng.randrange(65536)
+        for _ in range(40):
+            kind = rng.random()
+            if kind < 0.6:
+                stamp = (stamp + rng.choice([50, 100, 50, 50])) % 65536
+                event = str(stamp)
+            elif kind < 0.7:
+                event = "="
+            elif kind < 0.85:
+                event = str(rng.randrange(65536))
+            elif kind < 0.9:
+                event = "reopen"
+            else:
+                stamp = rng.randrange(200)
+                event = f"{stamp}!"
+            times += [int(r) for r in timeline.feed(event) if r.isdigit()]
+        assert times == sorted(times) and len(set(times)) == len(times)

@@ -185,6 +185,24 @@ def test_sequence_gaps() -> None:
     assert decoder.counters.frames == 7
 
 
+@pytest.mark.parametrize(
+    ("seqs", "gaps"),
+    [
+        ((10, 11, 11, 12), 0),  # a repeated frame
+        ((10, 11, 5, 12), 0),  # a late (or replayed) frame
+        ((10, 11, 5, 12, 14), 1),  # ... and the comparison goes on from 12
+        ((10, 11, 138), 126),  # 126 missing: a step forward of 127
+        ((200, 201, 100, 101, 102), 0),  # a sender that started again: two frames in a row behind, one after the other
+        ((200, 201, 100, 101, 103), 1),
+    ],
+)
+def test_repeated_and_late_frames_are_not_gaps(seqs: tuple[int, ...], gaps: int) -> None:
+    decoder = FrameDecoder(Direction.HOST_TO_ROBOT)
+    frames = decoder.feed(b"".join(encode_frame(Stop(), seq) for seq in seqs), now=0.0)
+    assert len(frames) == len(seqs)  # the decoder counts; what is done with such frames is the link's business
+    assert decoder.counters.seq_gaps == gaps
+
+
 def test_version_mismatch_fails_every_frame() -> None:
     decoder = FrameDecoder(Direction.HOST_TO_ROBOT, version=2)
     stream = b"".join(

@@ -49,3 +49,5 @@ DROPPED = [
     (case, DIRECTIONS[d], bytes.fromhex(wire), counter)
     for case, d, wire, counter in doc_table("### Frames a receiver drops")
 ]
+#: (case, events, results) of every row of the robot time table, events and results as lists of words
+ROBOT_TIME = [(case, events.split(), results.split()) for case, events, results in doc_table("### Robot time on the host")]
