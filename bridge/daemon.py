@@ -238,9 +238,7 @@ class Daemon:
             return None
         step = self.agent.step(frame)
         self.robot.drive(step.wheels)  # first: nothing may stand between a frame and its command
-        sample = self.robot.last_sample
-        if sample is None:
-            raise RuntimeError("Daemon.cycle: the robot returned a frame but no sample")
+        sample = frame.sample
         self.frames_handled += 1
         self.last_robot_ms = sample.robot_ms
         self._write_frame(sample, step)
@@ -407,10 +405,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _serve(config: Config, checkpoint: dict[str, Any] | None, steps: int | None) -> int:
-    from bridge.serial_port import Disconnected
+    from bridge.serial_port import Disconnected, NotASerialPort
 
     try:
         robot = open_robot(config)
+    except NotASerialPort as error:
+        print(f"neotaxis run: port {error}", file=sys.stderr)
+        return 2
     except (Disconnected, ValueError) as error:
         print(f"neotaxis run: {error}", file=sys.stderr)
         return 1

@@ -2,15 +2,23 @@
 
 :class:`SerialRobot` speaks protocol v1 (``docs/protocol.md``) through :class:`~bridge.serial_port.SerialPort`
 and :class:`~bridge.protocol.host_link.HostLink`. Opening it opens the port and waits for the
-handshake. :meth:`SerialRobot.read` returns the robot's next ``SENSORS`` frame (readings as counts / 255,
-the timestamp on the robot's unwrapped clock, in seconds); :meth:`SerialRobot.drive` sends ``WHEELS``
+handshake. :meth:`SerialRobot.read` returns the robot's next ``SENSORS`` frame as a :class:`SerialFrame`
+(readings as counts / 255, the timestamp on the robot's unwrapped clock, in seconds, and the frame's
+own ``seq``, robot time, flags and raw counts); :meth:`SerialRobot.drive` sends ``WHEELS``
 (``round(fraction * 127)``, clamped), :meth:`SerialRobot.stop` sends ``STOP``.
 
 When the port goes away (a USB adapter unplugged, an emulator that closed its end) or the link goes
 *down*, it closes the port and reopens it with a backoff, and sends ``STOP`` before anything else
-after every reconnect (then ``HELLO_REQ``). A robot that reset is handshaken again, ``STOP`` first (by the host link).
-Link events (:mod:`bridge.protocol.host_link`) and :class:`Reconnect` events queue up for telemetry
-in :meth:`SerialRobot.pop_events`; :meth:`SerialRobot.counters` has the drops and reconnects.
+after every reconnect (then ``HELLO_REQ``, once the robot's first frame has shown whether it reset
+meanwhile). A robot that reset is handshaken again, ``STOP`` first (by the host link). Link events
+(:mod:`bridge.protocol.host_link`) and :class:`Reconnect` events queue up for telemetry in
+:meth:`SerialRobot.pop_events`; :meth:`SerialRobot.counters` has the drops and reconnects.
+
+Nothing waits without a bound. Reopening the port happens only inside :meth:`SerialRobot.read`, within
+its timeout; a command while the port is gone is dropped and counted (``commands_dropped``: there is no
+line to say it on, and the robot's watchdog holds its motors), and a write waits at most the port's
+read timeout (``write_timeouts`` counts those that could not go out), so a caller that reads with a
+timeout gets control back on time through any outage.
 
 >>> SerialRobot("loop://", handshake_timeout_s=0.0)  # doctest: +ELLIPSIS
 Traceback (most recent call last):
@@ -41,10 +49,10 @@ from bridge.protocol.host_link import (
     Sample,
 )
 from bridge.protocol.messages import Flags, HelloRequest, Stop, Wheels
-from bridge.serial_port import Backoff, Disconnected, open_with_backoff
+from bridge.serial_port import Backoff, Disconnected, NotASerialPort, WriteTimeout, open_with_backoff
 from neotorch.robot import SensorFrame
 
-__all__ = ["Reconnect", "SerialRobot", "wheel_command"]
+__all__ = ["Reconnect", "SerialFrame", "SerialRobot", "wheel_command"]
 
 FULL_SCALE = 255  #: an 8-bit A/D count at full scale
 WHEEL_SCALE = 127  #: a WHEELS value at full speed
@@ -59,6 +67,18 @@ def wheel_command(fraction: float) -> int:
     if not math.isfinite(fraction):
         raise ValueError(f"wheel_command: expected a finite wheel speed in [-1, 1], got {fraction}")
     return max(-WHEEL_SCALE, min(WHEEL_SCALE, round(fraction * WHEEL_SCALE)))
+
+
+@dataclass(frozen=True)
+class SerialFrame(SensorFrame):
+    """A :class:`~neotorch.robot.SensorFrame` of the serial robot, with the ``SENSORS`` frame it came in.
+
+    Attributes:
+        sample: the frame as the host link took it: its ``seq``, robot time (ms, unwrapped), the
+            ``cmd_seq`` it echoes, the robot's flags and the raw 8-bit counts.
+    """
+
+    sample: Sample
 
 
 @dataclass(frozen=True)
@@ -89,14 +109,15 @@ class SerialRobot:
         reconnect_timeout_s: how long a reconnect keeps trying before :class:`Disconnected` is raised
             (``None``: until it works). A :meth:`read` with a timeout stops trying when its time is up
             (``TimeoutError``) and the next call goes on.
-        read_timeout_s: how long the port waits for bytes in one read (default 20 ms); a :meth:`read` with a
-            timeout waits no longer than its time left.
+        read_timeout_s: how long the port waits for bytes in one read (default 20 ms), and at most for
+            room to write; a :meth:`read` with a timeout waits no longer than its time left.
         stale_periods, down_after_s: host-side liveness (see :class:`~bridge.protocol.host_link.HostLink`).
         backoff: delays between tries to open the port.
         clock: the host clock (monotonic seconds).
         dtype: floating dtype of the readings.
 
     Raises:
+        NotASerialPort: ``url`` can never be a serial port (refused at once).
         Disconnected: the port would not open, or the robot did not answer the handshake.
     """
 
@@ -125,10 +146,15 @@ class SerialRobot:
         self._backoff = backoff or Backoff()
         self.link = HostLink(baudrate=baudrate, stale_periods=stale_periods, down_after_s=down_after_s)
         self._samples: deque[Sample] = deque()
-        #: the ``SENSORS`` frame behind the last :meth:`read` (its ``seq``, flags, raw counts), ``None`` before
-        self.last_sample: Sample | None = None
         self._events: deque[RobotEvent] = deque()
-        self._counts = {"reconnects": 0, "robot_resets": 0, "wrong_sensor_count": 0, "watchdog_trips": 0}
+        self._counts = {
+            "reconnects": 0,
+            "robot_resets": 0,
+            "wrong_sensor_count": 0,
+            "watchdog_trips": 0,
+            "commands_dropped": 0,
+            "write_timeouts": 0,
+        }
         self._flag_counts = {Flags.RX_ERROR: 0, Flags.OVERRUN: 0}
         self._previous_flags = Flags(0)
         self._sensors = 0  # known from the first HELLO
@@ -183,8 +209,9 @@ class SerialRobot:
         """``(sensors,)`` float64, radians counter-clockwise from the heading."""
         return self._bearings
 
-    def read(self, timeout_s: float | None = None) -> SensorFrame:
-        """The robot's next sensor frame: readings ``(1, sensors)`` as counts / 255, timestamp ``(1,)`` in s.
+    def read(self, timeout_s: float | None = None) -> SerialFrame:
+        """The robot's next sensor frame: readings ``(1, sensors)`` as counts / 255, timestamp ``(1,)`` in s,
+        and the ``SENSORS`` frame it came in (:attr:`SerialFrame.sample`).
 
         Waits as long as it takes (reconnecting on the way), or ``timeout_s`` if given: the timeout
         bounds a reconnect too, so a caller with housekeeping to do gets control back while the port
@@ -201,12 +228,12 @@ class SerialRobot:
                 raise TimeoutError(f"{self.url}: no sensor frame within {timeout_s} s ({state})")
             self._pump(deadline)
         sample = self._samples.popleft()
-        self.last_sample = sample
         readings = torch.tensor([sample.readings], dtype=self.dtype) / FULL_SCALE
-        return SensorFrame(readings=readings, timestamp=torch.tensor([sample.robot_s], dtype=torch.float64))
+        return SerialFrame(readings, torch.tensor([sample.robot_s], dtype=torch.float64), sample)
 
     def drive(self, wheels: Tensor) -> None:
-        """Send ``WHEELS`` for wheel speeds ``(1, 2)`` ``(left, right)`` in ``[-1, 1]``.
+        """Send ``WHEELS`` for wheel speeds ``(1, 2)`` ``(left, right)`` in ``[-1, 1]`` (never waits for a
+        port that is gone: the command is dropped and counted).
 
         Raises:
             ValueError: ``wheels`` is not of shape ``(1, 2)`` or holds a value that is not finite.
@@ -217,13 +244,13 @@ class SerialRobot:
         self._command(Wheels(left=left, right=right))
 
     def stop(self) -> None:
-        """Send ``STOP``."""
+        """Send ``STOP`` (dropped and counted if the port is gone)."""
         self._command(Stop())
 
     def close(self) -> None:
         """Send ``STOP`` (if the port is still there) and close the port."""
         try:
-            self._command(Stop(), reconnect=False)
+            self._command(Stop())
         finally:
             self._port.close()
 
@@ -238,31 +265,39 @@ class SerialRobot:
 
         ``robot_flags`` is the flags byte of the last ``SENSORS`` frame; ``watchdog_trips``,
         ``robot_rx_errors`` and ``robot_overruns`` count frames that raised ``WATCHDOG`` (rising
-        edges), ``RX_ERROR`` and ``OVERRUN``.
+        edges), ``RX_ERROR`` and ``OVERRUN``; ``duplicates`` and ``out_of_order`` intact frames dropped
+        for their stamps; ``commands_dropped`` commands while the port was gone, ``write_timeouts``
+        writes that could not go out in time.
         """
         return {
             **self.link.counters.as_dict(),
+            **self.link.samples_dropped.as_dict(),
             **self._counts,
             "robot_rx_errors": self._flag_counts[Flags.RX_ERROR],
             "robot_overruns": self._flag_counts[Flags.OVERRUN],
             "robot_flags": int(self.link.flags),
         }
 
-    def _command(self, message: Wheels | Stop, *, reconnect: bool = True) -> None:
+    def _command(self, message: Wheels | Stop) -> None:
         if self._down_since is not None:
-            if not reconnect:
-                return  # no port to say it on
-            self._reopen(None)
+            self._counts["commands_dropped"] += 1  # no port to say it on; the next read reopens it
+            return
         self.link.send(message)
         try:
-            self._port.write(self.link.data_to_send())
+            self._write(self.link.data_to_send())
         except Disconnected as error:
-            if reconnect:
-                self._reconnect(str(error))
+            self._lose_port(str(error))
+
+    def _write(self, data: bytes) -> None:
+        """Write ``data``, waiting at most the port's timeout (what does not go out in time is counted)."""
+        try:
+            self._port.write(data)
+        except WriteTimeout:
+            self._counts["write_timeouts"] += 1
 
     def _start_link(self) -> None:
         self.link.connect(self._clock())
-        self._port.write(self.link.data_to_send())
+        self._write(self.link.data_to_send())
 
     def _pump(self, deadline: float | None = None) -> None:
         """Read what has arrived (or wait a read timeout), and handle the link's events.
@@ -281,9 +316,10 @@ class SerialRobot:
             events = self.link.receive(data, now) if data else self.link.tick(now)
             outgoing = self.link.data_to_send()
             if outgoing:
-                self._port.write(outgoing)
+                self._write(outgoing)
         except Disconnected as error:
-            self._reconnect(str(error), deadline)
+            self._lose_port(str(error))
+            self._reopen(deadline)
             return
         for event in events:
             self._handle(event, deadline)
@@ -300,7 +336,8 @@ class SerialRobot:
         elif isinstance(event, RequestFailed) and isinstance(event.request, HelloRequest):
             self.link.request(HelloRequest(), self._clock())  # keep asking until the robot answers
         elif isinstance(event, LinkChange) and event.state is LinkState.DOWN and self._down_since is None:
-            self._reconnect(f"link down: no valid frame for {self.link.down_after_s} s", deadline)
+            self._lose_port(f"link down: no valid frame for {self.link.down_after_s} s")
+            self._reopen(deadline)
 
     def _sample(self, sample: Sample) -> None:
         if not self._sensors:
@@ -316,13 +353,12 @@ class SerialRobot:
         self._previous_flags = sample.flags
         self._samples.append(sample)
 
-    def _reconnect(self, reason: str, deadline: float | None = None) -> None:
-        """The port went away: close it, count and report the outage, and open it again."""
+    def _lose_port(self, reason: str) -> None:
+        """The port went away: close it, count and report the outage (reopening it is left to the reads)."""
         self._port.close()
         self._counts["reconnects"] += 1
         self._events.append(Reconnect(self._clock(), reason))
         self._down_since = self._clock()
-        self._reopen(deadline)
 
     def _reopen(self, deadline: float | None) -> None:
         """Open the port again and restart the link, until it works or ``deadline`` (host time) passes.
@@ -347,6 +383,13 @@ class SerialRobot:
                 if deadline is None or (given_up_at is not None and self._clock() >= given_up_at):
                     raise
                 return  # the caller's time is up; the next call goes on
+            except NotASerialPort as error:  # for now (a link being replaced): wait as for a port that will not open
+                delay = self._backoff.next_delay()
+                time.sleep(delay if give_up is None else min(delay, give_up))
+                if given_up_at is not None and self._clock() >= given_up_at:
+                    raise Disconnected(str(error)) from error
+                if deadline is not None and self._clock() >= deadline:
+                    return
             try:
                 self._start_link()
             except Disconnected:

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from bridge.serial_port import Backoff, Disconnected, SerialPort, open_with_backoff
+from bridge.serial_port import Backoff, Disconnected, NotASerialPort, SerialPort, open_with_backoff
 
 
 @pytest.fixture
@@ -75,7 +75,7 @@ def test_vanished_pty_is_disconnected(pty_pair: tuple[int, str]) -> None:
 def test_missing_device() -> None:
     with pytest.raises(Disconnected, match="cannot open /dev/does-not-exist at 9600 baud"):
         SerialPort("/dev/does-not-exist")
-    with pytest.raises(Disconnected, match="cannot open nonsense://x"):
+    with pytest.raises(NotASerialPort, match="'nonsense://x': unknown kind of port 'nonsense://'; known: socket://,"):
         SerialPort("nonsense://x")
 
 
