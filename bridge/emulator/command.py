@@ -1,14 +1,17 @@
 """``neotaxis emulate``: the emulated serial robot, as a process of its own.
 
     neotaxis emulate [--pty [--link PATH] | --tcp 127.0.0.1:PORT] [--scenario FILE] [--baud 9600]
-                     [--speed N] [--faults SPEC] [--record FILE.jsonl] [--seed N] [--hc11]
+                     [--speed N] [--throttle N] [--faults SPEC] [--record FILE.jsonl] [--seed N] [--hc11]
 
 Plays the robot's side of protocol v1 over a real pseudo-terminal (the default) or a loopback TCP
 port, backed by the simulated light world of ``--scenario`` (default: Experiment 1 of
 ``sims/scenarios/table1.toml``; ``--seed`` seeds the world's noise and the faults). The first line
 of stdout, flushed as soon as the port is ready, is what the host opens: the ``--link`` path, the
 pty's path, or ``socket://127.0.0.1:PORT``. Runs until SIGINT or SIGTERM, then exits 0 and prints
-the injected fault counts on stderr.
+the injected fault counts on stderr, with how far the robot fell behind the wall clock (``behind_s``,
+``slips``; a robot that falls behind also says so on stderr when it first does, see
+:mod:`bridge.emulator.emulator`). ``--throttle N`` slows the robot on purpose to at most N robot
+seconds per wall second of its work, as on a busy machine.
 """
 
 from __future__ import annotations
@@ -47,6 +50,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--speed", type=float, default=1.0, help="robot seconds per wall-clock second, at most 1000 (1)")
     parser.add_argument(
+        "--throttle",
+        type=float,
+        default=None,
+        metavar="N",
+        help="slow the robot on purpose: at most N robot seconds per wall second of its work (a busy machine)",
+    )
+    parser.add_argument(
         "--faults", default="", metavar="SPEC", help="e.g. drop=0.02,flip=0.01,garbage=0.01,disconnect=30"
     )
     parser.add_argument(
@@ -62,7 +72,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the emulated robot until SIGINT or SIGTERM."""
-    from bridge.emulator.emulator import Emulator, check_speed
+    from bridge.emulator.emulator import Emulator, check_speed, check_throttle
     from bridge.emulator.faults import FaultSpec
     from bridge.emulator.recorder import Recorder
     from bridge.emulator.transport import parse_tcp_address
@@ -81,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
         if args.baud <= 0:
             raise ValueError(f"--baud: expected a positive integer, got {args.baud}")
         check_speed(args.speed)
+        check_throttle(args.throttle)
         if args.hc11 and args.baud != 9600:
             raise ValueError(f"--hc11: the firmware's SCI runs at 9600 baud (BAUD = $30), got --baud {args.baud}")
         faults = FaultSpec.parse(args.faults)
@@ -102,13 +113,15 @@ def run(args: argparse.Namespace) -> int:
     try:
         hc11 = _hc11_backend(world) if args.hc11 else None
         emulator = Emulator(
-            hc11 if hc11 is not None else SimulatedRobot(world),
+            hc11 if hc11 is not None else SimulatedRobot(world, keep_truths=record is not None),
             end,
             baudrate=args.baud,
             speed=args.speed,
             faults=faults,
             seed=args.seed,
             recorder=Recorder(record, args.baud) if record is not None else None,
+            throttle=args.throttle,
+            warn=lambda line: print(f"neotaxis emulate: {line}", file=sys.stderr, flush=True),
         )
         print(end.url, flush=True)
         emulator.run(lambda: stopping)
@@ -122,6 +135,11 @@ def run(args: argparse.Namespace) -> int:
         "disconnects": emulator.disconnects,
     }
     print(f"neotaxis emulate: faults injected {json.dumps(summary)}", file=sys.stderr)
+    print(
+        f"neotaxis emulate: robot time {emulator.t:.3f} s, behind the wall clock {emulator.behind_s:.3f} s "
+        f"in {emulator.slips} slips",
+        file=sys.stderr,
+    )
     if hc11 is not None:
         print(f"neotaxis emulate: {hc11.firmware_line()} headroom={hc11.headroom():.2f}", file=sys.stderr)
     return 0

@@ -1,19 +1,32 @@
 """The emulated serial robot's front: the line, its pacing, robot time at ``--speed``, faults, recording.
 
 :class:`Emulator` runs a :class:`~bridge.emulator.backend.RobotBackend` behind an
-:class:`~bridge.emulator.transport.End`. Robot time is ``speed`` times the wall-clock time since
-start, so the sample period, the watchdog and the byte pacing all speed up together and nothing on
-the wire shows the speed. Each turn of the loop:
+:class:`~bridge.emulator.transport.End`. Robot time is the robot's own clock: where the backend has
+run to. It follows the wall clock at ``speed`` robot seconds per wall second, so the sample period, the
+watchdog and the byte pacing all speed up together and nothing on the wire shows the speed. Each turn
+of the loop:
 
-1. host bytes that arrived go, after the host-to-robot faults, to the backend at the robot time now;
-2. the backend runs to now; what it sent is recorded (before faults), then passes the robot-to-host
-   faults into the :class:`~bridge.emulator.pacing.Pacer`;
-3. the bytes due by now are written to the line;
+1. host bytes that arrived go, after the host-to-robot faults, to the backend at the robot time now:
+   the backend's receiver (a UART's line) takes them in at the baud rate in robot time, however many
+   came at once, so none is lost whatever the robot's pace against the wall clock;
+2. the backend runs one slice (at most :data:`SLICE_S` of robot time) towards the wall clock's robot
+   time; what it sent is recorded (before faults), then passes the robot-to-host faults into the
+   :class:`~bridge.emulator.pacing.Pacer`;
+3. the bytes due by the robot time now are written to the line, each frame whole (up to its closing
+   delimiter), so that a stall of this process never cuts a frame in two for the host;
 4. every ``disconnect`` seconds of robot time the end is closed and reopened, and bytes still queued
-   are lost (once, after a stall that spanned several periods);
+   are lost;
 5. it waits for host bytes, or the next byte due, or at most 10 ms of robot time (5 ms of wall time):
    the robot's frames are stamped at their sampling instants whatever the wait, which only bounds
    how late an idle robot notices that an instant has come.
+
+**A robot that falls behind.** When the backend cannot keep up with the wall clock (a busy machine, a
+stopped process, an instruction-level board slower than the chip, ``throttle``), robot time slips:
+once it is more than :data:`MAX_LAG_S` behind the wall clock's robot time it goes on from where it is,
+not in a burst to catch up (a burst would pass robot time with no chance for the host to answer, and
+trip the watchdog of a robot whose host did nothing wrong). Bytes keep their baud rate in robot time;
+the robot runs slower than ``speed``, and says so: :attr:`Emulator.behind_s` adds up the robot time
+it slipped (the ``behind_ms`` of every ``--record`` line), and ``warn`` is called the first time.
 """
 
 from __future__ import annotations
@@ -27,11 +40,16 @@ from bridge.emulator.faults import FaultInjector, FaultSpec
 from bridge.emulator.pacing import Pacer
 from bridge.emulator.recorder import Recorder
 from bridge.emulator.transport import End
+from bridge.protocol.codec import MAX_FRAME
 
-__all__ = ["MAX_SPEED", "Emulator", "check_speed"]
+__all__ = ["MAX_LAG_S", "MAX_SPEED", "SLICE_S", "Emulator", "check_speed", "check_throttle"]
 
 _MAX_WAIT_WALL_S = 0.005
 _MAX_WAIT_ROBOT_S = 0.01
+#: robot seconds the backend runs at most in one turn of the loop, between two looks at the line
+SLICE_S = 0.02
+#: how far robot time may fall behind the wall clock's before it slips (robot seconds)
+MAX_LAG_S = 0.05
 
 
 #: the fastest robot time the emulator runs: robot seconds per wall-clock second. Each turn of the loop catches
@@ -56,6 +74,22 @@ def check_speed(speed: float) -> float:
     return speed
 
 
+def check_throttle(throttle: float | None) -> float | None:
+    """``throttle`` (the most robot seconds the backend may run per wall second of its work) if positive.
+
+    >>> check_throttle(0.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: --throttle: expected a positive finite number up to 1000, got 0.0
+
+    Raises:
+        ValueError: it is not a positive number up to :data:`MAX_SPEED` (``None``: no throttle).
+    """
+    if throttle is not None and not (0 < throttle <= MAX_SPEED):
+        raise ValueError(f"--throttle: expected a positive finite number up to {MAX_SPEED:g}, got {throttle}")
+    return throttle
+
+
 class Emulator:
     """A robot backend on an emulated line.
 
@@ -67,10 +101,17 @@ class Emulator:
         faults: what goes wrong on the line.
         seed: seeds the faults (host-to-robot ``seed``, robot-to-host ``seed + 1``).
         recorder: where the ground truth goes (``None``: nowhere).
+        throttle: a slow robot on purpose: the backend runs at most this many robot seconds per wall
+            second of its own work (the turn sleeps to make it so), as on a busy machine (``None``: as
+            fast as it can).
+        warn: told, once, when the robot first falls behind the wall clock (a line for stderr).
         clock: wall clock, monotonic seconds.
 
     Attributes:
+        t: robot time now, seconds since the robot's power-on.
         disconnects: how many times the end was closed and reopened.
+        behind_s: robot seconds the robot fell behind the wall clock's robot time (slipped) so far.
+        slips: how many times it slipped.
     """
 
     def __init__(
@@ -83,23 +124,34 @@ class Emulator:
         faults: FaultSpec | None = None,
         seed: int = 0,
         recorder: Recorder | None = None,
+        throttle: float | None = None,
+        warn: Callable[[str], None] | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.backend = backend
         self.end = end
         self.speed = check_speed(speed)
+        self.throttle = check_throttle(throttle)
         self.faults = faults or FaultSpec()
         self.to_robot = FaultInjector(self.faults, seed)
         self.to_host = FaultInjector(self.faults, seed + 1)
         self.pacer = Pacer(baudrate)
         self.recorder = recorder
+        self.warn = warn
+        self.t = 0.0
         self.disconnects = 0
+        self.behind_s = 0.0
+        self.slips = 0
         self._clock = clock
-        self._start = clock()
+        self._start = clock()  # wall time at robot time 0, moved on by each slip
         self._next_disconnect = self.faults.disconnect
+        self._unsent = bytearray()  # bytes due but held until their frame's closing delimiter is due
+
+    def __repr__(self) -> str:
+        return f"Emulator(t={self.t:.3f}, speed={self.speed:g}, behind_s={self.behind_s:.3f}, disconnects={self.disconnects})"
 
     def robot_time(self) -> float:
-        """Robot seconds since start."""
+        """The robot time the wall clock asks for now: ``speed`` times the wall time since start, less the slips."""
         return (self._clock() - self._start) * self.speed
 
     def run(self, stop: Callable[[], bool]) -> None:
@@ -109,30 +161,62 @@ class Emulator:
 
     def turn(self) -> None:
         """One turn of the loop (see the module docstring)."""
-        t = self.robot_time()
         data = self.end.read()
         if data:
-            self.backend.receive(self.to_robot.corrupt(data), t)
+            self.backend.receive(self.to_robot.corrupt(data), self.t)
+        t = max(self.t, min(self.robot_time(), self.t + SLICE_S))
+        began = self._clock()
         sent = self.backend.advance(t)
+        if self.throttle is not None:  # a slow robot on purpose: its slice takes this long
+            time.sleep(max(0.0, (t - self.t) / self.throttle - (self._clock() - began)))
+        self.t = t
         truths = self.backend.truths()
         if self.recorder is not None:
-            self.recorder.tap(sent, truths, t)
+            self.recorder.tap(sent, truths, t, behind_ms=round(self.behind_s * 1000))
         if sent:
             self.pacer.push(self.to_host.corrupt(sent), t)
-        due = self.pacer.pop_due(t)
-        if due:
-            self.end.write(due)
+        self._send(self.pacer.pop_due(t))
         if self._next_disconnect is not None and t >= self._next_disconnect:
             self.end.reopen()
             self.pacer.clear()
+            self._unsent.clear()
             self.disconnects += 1
             every = self.faults.disconnect or 0.0
             self._next_disconnect += every * (1 + (t - self._next_disconnect) // every)  # periods missed: skipped
+        self._keep_pace()
         self._wait(t)
 
+    def _send(self, due: bytes) -> None:
+        """Write the bytes due, up to the last delimiter among them: frames go out whole."""
+        self._unsent += due
+        cut = self._unsent.rfind(0) + 1
+        if len(self._unsent) > MAX_FRAME:
+            cut = len(self._unsent)  # no delimiter for longer than a frame (garbage, faults): out as it is
+        if cut:
+            self.end.write(bytes(self._unsent[:cut]))
+            del self._unsent[:cut]
+
+    def _keep_pace(self) -> None:
+        """Slip robot time against the wall clock once it is more than :data:`MAX_LAG_S` behind."""
+        lag = self.robot_time() - self.t
+        if lag <= MAX_LAG_S:
+            return
+        self._start += lag / self.speed
+        self.behind_s += lag
+        self.slips += 1
+        if self.slips == 1 and self.warn is not None:
+            self.warn(
+                f"the robot fell behind the wall clock at robot time {self.t:.3f} s (it cannot run at --speed "
+                f"{self.speed:g} here): robot time runs slower; bytes keep their baud rate in robot time "
+                "(behind_ms in the record)"
+            )
+
     def _wait(self, t: float) -> None:
-        wait = min(_MAX_WAIT_WALL_S, _MAX_WAIT_ROBOT_S / self.speed)
-        next_due = self.pacer.next_due()
-        if next_due is not None:
-            wait = min(wait, max(0.0, (next_due - t) / self.speed))
+        if self.robot_time() - t >= SLICE_S:
+            wait = 0.0  # behind: run on, only a look at the line in between
+        else:
+            wait = min(_MAX_WAIT_WALL_S, _MAX_WAIT_ROBOT_S / self.speed)
+            next_due = self.pacer.next_due()
+            if next_due is not None:
+                wait = min(wait, max(0.0, (next_due - t) / self.speed))
         select.select([self.end.fileno()], [], [], wait)

@@ -10,6 +10,8 @@ Fields (flushed line by line):
 ``cmd_seq``       the ``seq`` of the last ``WHEELS`` or ``STOP`` the robot applied (from the frame)
 ``wheels``        ``[left, right]`` wheel speeds in force from that instant on, fractions of full speed
 ``watchdog``      whether the link watchdog had stopped the motors (the frame's ``WATCHDOG`` flag)
+``behind_ms``     robot ms the robot had fallen behind the wall clock by then, in all (0 while it kept
+                  up; see :mod:`bridge.emulator.emulator`)
 ================  ==============================================================================
 
 The recorder reads the robot's bytes as the robot sent them, before any injected fault, and pairs
@@ -42,8 +44,9 @@ class Recorder:
         self._truths: list[Truth] = []
         self.written = 0
 
-    def tap(self, robot_bytes: bytes, truths: list[Truth], t: float) -> None:
-        """Record the ``SENSORS`` frames in ``robot_bytes``, sent by robot time ``t``, with their ``truths``."""
+    def tap(self, robot_bytes: bytes, truths: list[Truth], t: float, *, behind_ms: int = 0) -> None:
+        """Record the ``SENSORS`` frames in ``robot_bytes``, sent by robot time ``t``, with their ``truths``
+        (``behind_ms``: how far the robot has fallen behind the wall clock, in all)."""
         self._truths += truths
         for frame in self.decoder.feed(robot_bytes, t):
             message = frame.message
@@ -62,6 +65,7 @@ class Recorder:
                 "cmd_seq": message.cmd_seq,
                 "wheels": [round(w, 6) for w in truth.wheels],
                 "watchdog": bool(message.flags & Flags.WATCHDOG),
+                "behind_ms": behind_ms,
             }
             self.file.write(json.dumps(line) + "\n")
             self.file.flush()

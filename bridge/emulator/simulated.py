@@ -6,10 +6,12 @@ the one before (bytes put on the line while it is busy wait their turn), so a co
 when its last byte is in, about 9 ms after the host wrote a ``WHEELS`` frame at 9600 baud, as on the
 68HC11 board. Wheel commands move the simulated robot of a one-world :class:`sims.world.LightWorld`
 from that instant; at each of the link's sampling instants the world is moved to that instant and its
-sensors' 8-bit counts go into the ``SENSORS`` frame (the world moves only then and when host bytes
-are received). The world's own sampling jitter is not used: this robot samples on its timer, which
-is the point of protocol v1. A watchdog trip stops the simulated wheels at the next sampling instant
-or command, whichever the link sees first.
+sensors' 8-bit counts go into the ``SENSORS`` frame (the world moves only then and when the wheels
+change: a step of the world is the robot's main cost). The world's own sampling jitter is not used:
+this robot samples on its timer, which is the point of protocol v1. The link watchdog runs on that
+timer too: a trip stops the simulated wheels at its own instant (:attr:`RobotLink.watchdog_due_ms
+<bridge.protocol.robot_link.RobotLink.watchdog_due_ms>`), between ``watchdog_ms - 1`` and
+``watchdog_ms`` after the last command's last byte arrived, whatever the sampling instants.
 
 :func:`experiment_world` builds the world of a scenario file (``sims/scenarios/*.toml``, the format
 of :mod:`sims.experiments.scenario`); without one, Experiment 1 of ``table1.toml``.
@@ -69,12 +71,14 @@ class SimulatedRobot:
         world: a :class:`~sims.world.LightWorld` of one world (``B = 1``), at time 0.
         link: the robot's protocol state (default: a fresh :class:`RobotLink` with the world's sensor
             count, 50 ms sampling and a 500 ms watchdog).
+        keep_truths: keep each sample's :class:`~bridge.emulator.backend.Truth` for :meth:`truths`
+            (``False``, when nobody records them, saves reading the lights at every sample).
 
     Raises:
         ValueError: the world holds more than one robot.
     """
 
-    def __init__(self, world: LightWorld, link: RobotLink | None = None) -> None:
+    def __init__(self, world: LightWorld, link: RobotLink | None = None, *, keep_truths: bool = True) -> None:
         if world.batch_size != 1:
             raise ValueError(
                 f"SimulatedRobot: expected a world of one robot (B = 1), got B = {world.batch_size}"
@@ -82,6 +86,7 @@ class SimulatedRobot:
         self.world = world
         self.link = link or RobotLink(sensors=world.sensors)
         self._truths: list[Truth] = []
+        self._keep_truths = keep_truths
         self._held: tuple[int, int] = (0, 0)
         self._line = Pacer(self.link.baudrate)  # host bytes on their way in
 
@@ -101,25 +106,35 @@ class SimulatedRobot:
         return truths
 
     def _run_until(self, t: float) -> None:
-        """Everything up to robot time ``t`` in order: sampling instants and received host bytes."""
-        while (byte_at := self._line.next_due()) is not None and byte_at <= t:
-            self._sample_until(byte_at)
-            self._move_to(byte_at)  # the wheels held so far drove the robot until now
-            self.link.receive(self._line.pop_due(byte_at), _ms(byte_at))
-            self._hold_wheels()
-        self._sample_until(t)
+        """Everything up to robot time ``t`` in order: sampling instants, watchdog trips, received host bytes."""
+        while True:
+            byte_at = self._line.next_due()
+            watchdog_ms = self.link.watchdog_due_ms
+            sample_at = self.link.next_sample_ms / 1000
+            watchdog_at = math.inf if watchdog_ms is None else watchdog_ms / 1000
+            if byte_at is not None and byte_at <= t and byte_at < min(sample_at, watchdog_at):
+                self.link.receive(self._line.pop_due(byte_at), _ms(byte_at))
+                self._hold_wheels(byte_at)
+            elif watchdog_ms is not None and watchdog_at <= t and watchdog_at < sample_at:
+                self.link.tick(watchdog_ms)  # the link watchdog on its own timer: the motors stop now
+                self._hold_wheels(watchdog_at)
+            elif sample_at <= t:
+                self._sample(sample_at)
+            else:
+                return
 
-    def _sample_until(self, t: float) -> None:
-        while (at := self.link.sample_due(_ms(t))) is not None:
-            self._move_to(at / 1000)
-            counts = self.world.counts()[0]
-            self.link.send_sample([int(c) for c in counts.tolist()])
-            with torch.no_grad():
-                self.world.samples += 1  # the sensor noise of the next sample is a new draw
-            self._hold_wheels()  # the watchdog may have stopped the motors at this instant
+    def _sample(self, at: float) -> None:
+        """The sampling instant ``at``: the world moved there, its counts sent, its truth kept."""
+        self._move_to(at)
+        counts = self.world.counts()[0]
+        self.link.send_sample([int(c) for c in counts.tolist()])
+        with torch.no_grad():
+            self.world.samples += 1  # the sensor noise of the next sample is a new draw
+        self._hold_wheels(at)  # the watchdog may have stopped the motors at this instant
+        if self._keep_truths:
             self._truths.append(
                 Truth(
-                    robot_ms=at,
+                    robot_ms=round(at * 1000),
                     heading_deg=math.degrees(float(self.world.true_heading[0])),
                     lights=tuple(bool(lit) for lit in self.world.lit()[0].tolist()),
                     wheels=(self._held[0] / WHEEL_SCALE, self._held[1] / WHEEL_SCALE),
@@ -131,8 +146,10 @@ class SimulatedRobot:
         if dt > 0:
             self.world.step(dt)
 
-    def _hold_wheels(self) -> None:
+    def _hold_wheels(self, t: float) -> None:
+        """The link's wheels from robot time ``t`` on (the world moves to ``t`` first if they change)."""
         if self.link.wheels != self._held:
+            self._move_to(t)  # the wheels held so far drove the robot until now
             self._held = self.link.wheels
             self.world.set_wheels(torch.tensor([self._held], dtype=torch.float64) / WHEEL_SCALE)
 

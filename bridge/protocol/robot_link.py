@@ -25,7 +25,12 @@ Behaviour, per protocol v1:
 * ``WHEELS`` and ``STOP`` applied at once (latest wins, ``-128`` taken as ``-127``), their ``seq``
   echoed as ``cmd_seq``; each feeds the link watchdog.
 * The watchdog: no ``WHEELS`` or ``STOP`` for ``watchdog_ms`` (from power-on, or from the last one)
-  stops the motors at that instant, sets ``WATCHDOG`` and counts a trip; ``0`` turns it off.
+  stops the motors at that instant, sets ``WATCHDOG`` and counts a trip; ``0`` turns it off. It runs
+  on the robot's own timer: :attr:`RobotLink.watchdog_due_ms` is the instant it will trip, and a
+  caller that runs the robot's time (:meth:`RobotLink.tick`) to that instant stops the motors there,
+  whether or not a byte or a sampling instant falls then. A command that arrives within millisecond
+  ``k`` (``now_ms = k``) is answered by a trip at ``k + watchdog_ms``: between ``watchdog_ms - 1`` and
+  ``watchdog_ms`` after its last byte.
 * ``CONFIG`` answered by ``CONFIG_ACK``; ``STATUS_REQ`` by ``STATUS`` (counters saturate at ``FFFF``).
 * ``RX_ERROR`` in a ``SENSORS`` frame when a received frame was dropped since the previous one.
   ``OVERRUN`` is never set: this robot has no serial receiver to overrun.
@@ -186,10 +191,26 @@ class RobotLink:
 
     def receive(self, data: bytes, now_ms: int) -> None:
         """Handle the host bytes ``data`` that arrived at robot time ``now_ms``."""
-        self._run_watchdog(now_ms)
-        self._transmit(now_ms)
+        self.tick(now_ms)
         for frame in self.decoder.feed(data, now_ms / 1000):
             self._handle(frame.seq, frame.message, now_ms)
+
+    def tick(self, now_ms: int) -> None:
+        """Let robot time pass until ``now_ms``: the watchdog trips if it is due by then (at its instant)."""
+        self._run_watchdog(now_ms)
+        self._transmit(now_ms)
+
+    @property
+    def watchdog_due_ms(self) -> int | None:
+        """The robot time the watchdog will trip at if no command comes first (``None``: off, or tripped)."""
+        if not self.watchdog_ms or self.watchdog_tripped:
+            return None
+        return self._last_command_ms + self.watchdog_ms
+
+    @property
+    def next_sample_ms(self) -> int:
+        """The robot time of the next sampling instant."""
+        return self._last_sample_ms + self.sample_period_ms
 
     def sample_due(self, now_ms: int) -> int | None:
         """The next sampling instant if it is at or before ``now_ms``, else ``None``.
@@ -197,7 +218,7 @@ class RobotLink:
         Call :meth:`send_sample` with the readings at that instant, then ask again: after a
         long gap several instants may be due.
         """
-        due = self._last_sample_ms + self.sample_period_ms
+        due = self.next_sample_ms
         return due if due <= now_ms else None
 
     def send_sample(self, readings: Sequence[int]) -> None:
@@ -211,9 +232,8 @@ class RobotLink:
         """
         if len(readings) != self.sensors:
             raise ValueError(f"RobotLink.send_sample: expected {self.sensors} readings, got {len(readings)}")
-        at = self._last_sample_ms + self.sample_period_ms
-        self._run_watchdog(at)
-        self._transmit(at)
+        at = self.next_sample_ms
+        self.tick(at)
         flags = self.flags
         if self._sample is not None:  # still waiting for the line: the newer sample takes its place
             flags |= Flags(self._sample.flags) & Flags.RX_ERROR

@@ -12,7 +12,7 @@ import pytest
 
 from bridge.emulator import FaultInjector, FaultSpec, Pacer, PtyEnd, Recorder, RobotBackend, TcpEnd
 from bridge.emulator.backend import Truth
-from bridge.emulator.emulator import Emulator
+from bridge.emulator.emulator import MAX_LAG_S, Emulator
 from bridge.emulator.simulated import SimulatedRobot, experiment_world
 from bridge.emulator.transport import parse_tcp_address
 from bridge.protocol import Direction, FrameDecoder, HelloRequest, Sensors, Wheels, encode_frame
@@ -117,10 +117,11 @@ def test_recorder_pairs_frames_with_their_truth() -> None:
     robot.receive(encode_frame(HelloRequest(), 0) + encode_frame(Wheels(left=64, right=64), 1), t=0.0)
     for step in range(1, 9):
         t = step * 0.05
-        recorder.tap(robot.advance(t), robot.truths(), t)
+        recorder.tap(robot.advance(t), robot.truths(), t, behind_ms=7 * step)
     lines = [json.loads(line) for line in out.getvalue().splitlines()]
     assert [line["t"] for line in lines] == pytest.approx([0.05 * k for k in range(1, 9)])
-    assert set(lines[0]) == {"t", "frame_seq", "heading_deg", "lights", "cmd_seq", "wheels", "watchdog"}
+    assert set(lines[0]) == {"t", "frame_seq", "heading_deg", "lights", "cmd_seq", "wheels", "watchdog", "behind_ms"}
+    assert [line["behind_ms"] for line in lines] == [7 * step for step in range(1, 9)]
     assert [line["frame_seq"] for line in lines] == list(range(2, 10))  # after the two HELLOs
     assert lines[-1]["cmd_seq"] == 1
     assert lines[-1]["wheels"] == [pytest.approx(64 / 127)] * 2
@@ -226,13 +227,17 @@ class CountingEnd:
 
     def __init__(self) -> None:
         self.reopened = 0
-        self._read, self._write = os.pipe()
+        self._read, self.writer = os.pipe()
+        os.set_blocking(self._read, False)
 
     def fileno(self) -> int:
         return self._read
 
     def read(self) -> bytes:
-        return b""
+        try:
+            return os.read(self._read, 4096)
+        except BlockingIOError:
+            return b""
 
     def write(self, data: bytes) -> None:
         pass
@@ -242,28 +247,67 @@ class CountingEnd:
 
     def close(self) -> None:
         os.close(self._read)
-        os.close(self._write)
+        os.close(self.writer)
 
 
-def test_disconnects_keep_their_period_after_a_stall() -> None:
+def run_wall_clock(emulator: Emulator, now: list[float], until: float, step: float = 0.005) -> None:
+    """Turn the loop of ``emulator`` every ``step`` s of a fake wall clock ``now`` up to ``until``."""
+    while now[0] < until - 1e-9:
+        now[0] = min(until, now[0] + step)
+        emulator.turn()
+
+
+def test_disconnects_keep_their_period_in_robot_time_and_a_stall_slips_robot_time() -> None:
     now = [0.0]
     end = CountingEnd()
     try:
         emulator = Emulator(IdleRobot(), end, faults=FaultSpec(disconnect=1.0), clock=lambda: now[0])
-        for wall in (0.5, 1.0, 1.5):
-            now[0] = wall
-            emulator.turn()
+        run_wall_clock(emulator, now, 1.5)
         assert end.reopened == 1  # at 1 s
+        assert emulator.t == pytest.approx(1.5) and emulator.behind_s == 0.0
         now[0] = 6.2  # the emulator was held up (a loaded machine, SIGSTOP) for 4.7 s
         for _ in range(5):
             emulator.turn()
             now[0] += 0.001
-        assert end.reopened == 2  # one disconnect for the stall, not one for every period missed
-        now[0] = 6.9
+        # a stopped robot's clock stopped with it: robot time goes on from where it was, not in a burst
+        assert emulator.t < 1.6 and emulator.behind_s == pytest.approx(4.7, abs=0.06) and emulator.slips == 1
+        assert end.reopened == 1
+        run_wall_clock(emulator, now, 6.2 + 0.5)  # robot time 2 s: the next period of the schedule
+        assert (end.reopened, emulator.disconnects) == (2, 2)
+    finally:
+        end.close()
+
+
+class SlowRobot(IdleRobot):
+    """A backend whose work takes ``cost`` wall seconds per robot second (on the fake clock ``now``)."""
+
+    def __init__(self, now: list[float], cost: float) -> None:
+        self.now, self.cost, self.t = now, cost, 0.0
+        self.received: list[tuple[float, bytes]] = []
+
+    def receive(self, data: bytes, t: float) -> None:
+        self.received.append((t, data))
+
+    def advance(self, t: float) -> bytes:
+        self.now[0] += (t - self.t) * self.cost
+        self.t = t
+        return b""
+
+
+def test_a_robot_that_cannot_keep_up_slips_and_says_so_and_gets_host_bytes_at_its_own_time() -> None:
+    now, said = [0.0], []
+    end = CountingEnd()
+    try:
+        robot = SlowRobot(now, cost=2.0)  # half real time
+        emulator = Emulator(robot, end, clock=lambda: now[0], warn=said.append)
+        run_wall_clock(emulator, now, 4.0, step=0.0005)
+        assert emulator.t == pytest.approx(2.0, abs=0.1)  # it ran at half the wall clock's pace
+        assert emulator.behind_s == pytest.approx(2.0, abs=0.1)
+        assert emulator.robot_time() - emulator.t <= MAX_LAG_S + 1e-9  # never further behind than that
+        assert len(said) == 1 and "fell behind the wall clock" in said[0]
+        os.write(end.writer, b"\x00host\x00")
+        at = emulator.t
         emulator.turn()
-        assert end.reopened == 2
-        now[0] = 7.0  # the next period of the schedule (every 1 s from the start)
-        emulator.turn()
-        assert (end.reopened, emulator.disconnects) == (3, 3)
+        assert robot.received == [(at, b"\x00host\x00")]  # at the robot's time when they arrived, not the wall's
     finally:
         end.close()
