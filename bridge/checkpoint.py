@@ -20,6 +20,23 @@ only and refuses anything else. A file that is damaged, not a checkpoint, of ano
 format version, or learned under settings that change the state's shape (another network, unit
 count, lag, sensor count) is refused with a :class:`CheckpointError` that says why.
 
+Restoring (:func:`restore`) checks the values too, against what the modules promise, and refuses a
+state that no learning can produce, naming the tensor: every tensor of the system's type, shape and
+``dtype`` (a flag is boolean, a counter an integer), every floating value finite, and
+
+==========================  ====================================================================
+``efficacy``                in ``[0, y0]`` of its :class:`~neotorch.habituation.Habituation`
+``weight`` (prototypes)     within :data:`PROTOTYPE_BOUND` of the input range ``[0, 1]``: in ``[-1, 2]``
+``window`` (lag vector)     readings, in ``[0, 1]``
+``activity`` (TKM)          in ``[0, 1 / (1 - gamma)]`` (a leaky sum of kernel values in ``(0, 1]``)
+``trace`` (TKM)             within ``(1 + PROTOTYPE_BOUND) / (1 - gamma)`` of 0 (a leaky sum of ``x - w``)
+``firing`` (GWR)            firing counters, in ``[0, 1]``
+``edge_age`` (GWR)          in ``[-1, max_age + 1]`` (``-1``: no edge)
+``refused_insertions``      a counter, ``>= 0``
+==========================  ====================================================================
+
+The state is checked whole before anything is loaded, so a refused checkpoint leaves the system as it was.
+
 Example:
     >>> import tempfile, torch
     >>> from neotorch.neotaxis import Neotaxis, NeotaxisConfig
@@ -42,6 +59,7 @@ from __future__ import annotations
 
 import copy
 import glob
+import math
 import os
 import pickle
 import threading
@@ -53,14 +71,20 @@ from typing import Any
 import torch
 from torch import Tensor
 
+from neotorch.grow_when_required import GrowWhenRequired
+from neotorch.habituation import Habituation
+from neotorch.lag_vector import LagVector
 from neotorch.neotaxis import Neotaxis
+from neotorch.temporal_kohonen_map import TemporalKohonenMap
 
 __all__ = [
     "FORMAT",
+    "PROTOTYPE_BOUND",
     "SHAPE_KEYS",
     "VERSION",
     "CheckpointError",
     "CheckpointWriter",
+    "check_state",
     "load_checkpoint",
     "remove_stale_temporaries",
     "restore",
@@ -72,6 +96,9 @@ FORMAT = "neotaxis-checkpoint"  #: the ``format`` tag every checkpoint carries
 VERSION = 1  #: the layout version; another is refused
 #: settings that fix the shapes of the learned state: a checkpoint must agree on each
 SHAPE_KEYS = ("network", "units", "lag", "span", "shared_filter")
+#: how far outside the input range ``[0, 1]`` a prototype may lie: learning moves prototypes towards the
+#: inputs (the TKM's leaky trace can carry one past them, a little); a prototype further out is damage
+PROTOTYPE_BOUND = 1.0
 
 
 #: what reading a damaged or foreign file raises (zip structure, a compressed record, the unpickler, torch)
@@ -199,13 +226,74 @@ def restore(system: Neotaxis, checkpoint: dict[str, Any]) -> None:
             raise CheckpointError(
                 f"checkpoint learned with {key}={checkpoint['system'].get(key)!r}, this system has {key}={settings[key]!r}"
             )
-    for name, value in checkpoint["state"].items():  # learned state is finite: NaN or inf is damage
-        if isinstance(value, torch.Tensor) and value.is_floating_point() and not bool(value.isfinite().all()):
-            raise CheckpointError(f"checkpoint state {name!r} holds NaN or infinite values: damaged, not restored")
+    check_state(system, checkpoint["state"])
     try:
         system.load_state_dict(checkpoint["state"], strict=True)
     except (RuntimeError, KeyError, TypeError, ValueError) as error:
         raise CheckpointError(f"checkpoint state does not fit this system: {error}") from error
+
+
+def _promised_range(module: torch.nn.Module, name: str) -> tuple[float, float] | None:
+    """The range the module that owns buffer ``name`` keeps it in (``None``: no range, only its type)."""
+    if isinstance(module, Habituation) and name == "efficacy":
+        return 0.0, module.y0
+    if name == "weight":
+        return -PROTOTYPE_BOUND, 1.0 + PROTOTYPE_BOUND
+    if isinstance(module, LagVector) and name == "window":
+        return 0.0, 1.0
+    if isinstance(module, TemporalKohonenMap) and name in ("activity", "trace"):
+        span = (1.0 if name == "activity" else 1.0 + PROTOTYPE_BOUND) / (1.0 - module.gamma)
+        return (0.0 if name == "activity" else -span), span
+    if isinstance(module, GrowWhenRequired):
+        return {
+            "firing": (0.0, 1.0),
+            "edge_age": (-1.0, module.max_age + 1.0),
+            "refused_insertions": (0.0, math.inf),
+        }.get(name)
+    return None
+
+
+def check_state(system: Neotaxis, state: dict[str, Any]) -> None:
+    """Refuse a learned ``state`` that ``system``'s modules could not have produced (see the module docstring).
+
+    Raises:
+        CheckpointError: naming the first tensor that is missing, of another type, shape or ``dtype``,
+            or holds a value out of its range (NaN and infinities included).
+    """
+    ours = system.state_dict()
+    missing = [name for name in ours if name not in state]
+    unknown = [name for name in state if name not in ours]
+    if missing or unknown:
+        raise CheckpointError(
+            f"checkpoint state does not fit this system: missing {missing or 'nothing'}, unknown {unknown or 'nothing'}"
+        )
+    for name, expected in ours.items():
+        value = state[name]
+        where = f"checkpoint state {name!r}"
+        if not isinstance(expected, Tensor):
+            if type(value) is not type(expected) or (
+                isinstance(expected, dict) and {k: type(v) for k, v in expected.items()} != {k: type(v) for k, v in value.items()}
+            ):
+                raise CheckpointError(f"{where}: expected {expected!r}'s layout, got {value!r}: damaged, not restored")
+            continue
+        if not isinstance(value, Tensor) or value.dtype != expected.dtype or value.shape != expected.shape:
+            got = f"{value.dtype} {tuple(value.shape)}" if isinstance(value, Tensor) else type(value).__name__
+            raise CheckpointError(
+                f"{where}: expected a {expected.dtype} tensor of shape {tuple(expected.shape)}, got {got}: not restored"
+            )
+        if value.is_floating_point() and not bool(value.isfinite().all()):
+            raise CheckpointError(f"{where} holds NaN or infinite values: damaged, not restored")
+        owner, _, buffer = name.rpartition(".")
+        bounds = _promised_range(system.get_submodule(owner), buffer) if value.numel() else None
+        if bounds is not None:
+            low, high = bounds
+            smallest, largest = float(value.min()), float(value.max())
+            if smallest < low or largest > high:
+                bad = smallest if smallest < low else largest
+                raise CheckpointError(
+                    f"{where} holds {bad:g}, outside [{low:g}, {high:g}] where its module keeps it: "
+                    "no learning produces it, not restored"
+                )
 
 
 class CheckpointWriter:
