@@ -199,6 +199,8 @@ class SerialPort:
                     view = view[os.write(self._fd, view) :]
                 except BlockingIOError:
                     pass  # full again already: wait once more
+        except WriteTimeout:
+            raise  # (a TimeoutError is an OSError: not a vanished port)
         except serial.SerialTimeoutException as error:
             raise WriteTimeout(f"{self.url}: {len(data)} bytes not sent within {self.timeout} s") from error
         except (serial.SerialException, OSError, ValueError) as error:  # (ValueError: a descriptor closed under us)
