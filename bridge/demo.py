@@ -3,8 +3,9 @@
 ::
 
     neotaxis demo [--json] [--speed N] [--network som|tkm|kmeans|ng] [--forgetting on|off]
-                  [--scenario FILE] [--seed N] [--hc11]
+                  [--scenario FILE] [--seed N] [--hc11] [--throttle N]
 
+``--throttle N`` slows the emulated robot on purpose (``neotaxis emulate --throttle``: a busy machine).
 With ``--hc11`` the robot is the 68HC11 firmware on the emulated board (``neotaxis emulate --hc11``)
 at ``--speed`` :data:`HC11_SPEED` by default, and stderr also gets the line
 ``firmware sha256=<hex> instructions=<n> cycles=<n>``: the SHA-256 of the image's data bytes in address
@@ -313,6 +314,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--hc11", action="store_true", help="the robot is the 68HC11 firmware on the emulated board (emulate --hc11)"
     )
+    parser.add_argument(
+        "--throttle", type=float, metavar="N", help="slow the emulated robot on purpose (emulate --throttle N)"
+    )
 
 
 def _first_line(process: subprocess.Popen[str], timeout_s: float, errors: Path) -> str:
@@ -356,6 +360,7 @@ def run_demo(
     log: Path | None = None,
     record: Path | None = None,
     hc11: bool = False,
+    throttle: float | None = None,
 ) -> list[StageResult]:
     """Run the demo (see the module docstring) and return its stages; ``progress`` gets what happens."""
     from dataclasses import replace
@@ -390,7 +395,7 @@ def run_demo(
         command = [
             sys.executable, "-m", "bridge", "emulate", "--pty", "--scenario", str(scenario_file),
             "--record", str(record), "--speed", f"{speed:g}", "--seed", str(seed),
-        ] + (["--hc11"] if hc11 else [])  # fmt: skip
+        ] + (["--hc11"] if hc11 else []) + ([f"--throttle={throttle:g}"] if throttle is not None else [])  # fmt: skip
         root = str(Path(__file__).resolve().parent.parent)
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
         print(f"neotaxis demo: starting the emulated robot ({' '.join(command[1:])})", file=progress)
@@ -489,13 +494,14 @@ def run(args: argparse.Namespace) -> int:
     """Run the demo and print its stages."""
     from bridge.config import check_seed, network_name
     from bridge.daemon import check_distinct_files, check_in_a_folder
-    from bridge.emulator.emulator import check_speed
+    from bridge.emulator.emulator import check_speed, check_throttle
     from bridge.serial_port import Disconnected
 
     if args.speed is None:
         args.speed = HC11_SPEED if args.hc11 else DEFAULT_SPEED
     try:
         check_speed(args.speed)
+        check_throttle(args.throttle)
         check_seed(args.seed)
         check_distinct_files(log=args.log, record=args.record, scenario=args.scenario)
         check_in_a_folder("--log", args.log)  # found before the run, not after it
@@ -515,6 +521,7 @@ def run(args: argparse.Namespace) -> int:
             log=args.log,
             record=args.record,
             hc11=args.hc11,
+            throttle=args.throttle,
         )
     except ValueError as error:
         print(f"neotaxis demo: {error}", file=sys.stderr)

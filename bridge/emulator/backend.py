@@ -53,3 +53,8 @@ class RobotBackend(Protocol):
     def truths(self) -> list[Truth]:
         """The ground truth at each sampling instant since the last call, oldest first."""
         ...
+
+    def reset(self) -> None:
+        """Power the robot off and on now: it starts again as at power-on (its clock and counters from 0, its
+        power-on ``HELLO``, its motors stopped); the world around it stays as it is."""
+        ...

@@ -133,6 +133,7 @@ def run(args: argparse.Namespace) -> int:
         "to_robot": emulator.to_robot.counts,
         "to_host": emulator.to_host.counts,
         "disconnects": emulator.disconnects,
+        "resets": emulator.resets,
     }
     print(f"neotaxis emulate: faults injected {json.dumps(summary)}", file=sys.stderr)
     print(

@@ -15,7 +15,8 @@ of the loop:
 3. the bytes due by the robot time now are written to the line, each frame whole (up to its closing
    delimiter), so that a stall of this process never cuts a frame in two for the host;
 4. every ``disconnect`` seconds of robot time the end is closed and reopened, and bytes still queued
-   are lost;
+   are lost; every ``reset`` seconds the robot is powered off and on (while unplugged, if both fall due
+   together: its power-on ``HELLO`` goes to a line nobody has opened yet);
 5. it waits for host bytes, or the next byte due, or at most 10 ms of robot time (5 ms of wall time):
    the robot's frames are stamped at their sampling instants whatever the wait, which only bounds
    how late an idle robot notices that an instant has come.
@@ -90,6 +91,13 @@ def check_throttle(throttle: float | None) -> float | None:
     return throttle
 
 
+def _next_of(due: float | None, every: float | None, t: float) -> float | None:
+    """The next instant of a schedule every ``every`` robot seconds after ``due``, past ``t`` (missed ones skipped)."""
+    if due is None or every is None:
+        return None
+    return due + every * (1 + (t - due) // every)
+
+
 class Emulator:
     """A robot backend on an emulated line.
 
@@ -110,6 +118,7 @@ class Emulator:
     Attributes:
         t: robot time now, seconds since the robot's power-on.
         disconnects: how many times the end was closed and reopened.
+        resets: how many times the robot was reset (the ``reset`` fault).
         behind_s: robot seconds the robot fell behind the wall clock's robot time (slipped) so far.
         slips: how many times it slipped.
     """
@@ -140,11 +149,13 @@ class Emulator:
         self.warn = warn
         self.t = 0.0
         self.disconnects = 0
+        self.resets = 0
         self.behind_s = 0.0
         self.slips = 0
         self._clock = clock
         self._start = clock()  # wall time at robot time 0, moved on by each slip
         self._next_disconnect = self.faults.disconnect
+        self._next_reset = self.faults.reset
         self._unsent = bytearray()  # bytes due but held until their frame's closing delimiter is due
 
     def __repr__(self) -> str:
@@ -181,8 +192,11 @@ class Emulator:
             self.pacer.clear()
             self._unsent.clear()
             self.disconnects += 1
-            every = self.faults.disconnect or 0.0
-            self._next_disconnect += every * (1 + (t - self._next_disconnect) // every)  # periods missed: skipped
+            self._next_disconnect = _next_of(self._next_disconnect, self.faults.disconnect, t)
+        if self._next_reset is not None and t >= self._next_reset:
+            self.backend.reset()  # (after a reopening in the same turn: its power-on HELLO meets no host yet)
+            self.resets += 1
+            self._next_reset = _next_of(self._next_reset, self.faults.reset, t)
         self._keep_pace()
         self._wait(t)
 

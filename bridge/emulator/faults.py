@@ -7,23 +7,28 @@ A ``--faults`` spec is a comma-separated list of ``name=value``:
 ``flip=P``      each byte has one random bit flipped with probability ``P``
 ``garbage=P``   after each byte, with probability ``P``, a burst of 1 to 8 random bytes
 ``disconnect=N``  the emulator closes and reopens its end every ``N`` seconds of robot time
+``reset=N``     the robot resets every ``N`` seconds of robot time: powered off and on, its clock and
+                counters start again from 0 and it sends its power-on ``HELLO``; at the instant of a
+                disconnect (``disconnect=N,reset=N``) it resets while unplugged, and its ``HELLO`` is
+                lost on the closed line
 ==============  =================================================================
 
 >>> spec = FaultSpec.parse("drop=0.02,flip=0.01,garbage=0.01,disconnect=30")
 >>> spec
-FaultSpec(drop=0.02, flip=0.01, garbage=0.01, disconnect=30.0)
+FaultSpec(drop=0.02, flip=0.01, garbage=0.01, disconnect=30.0, reset=None)
 >>> injector = FaultInjector(FaultSpec(flip=1.0), seed=1)
 >>> injector.corrupt(bytes(4)) != bytes(4), injector.counts["flip"]
 (True, 4)
 >>> FaultSpec.parse("drip=0.1")
 Traceback (most recent call last):
 ...
-ValueError: --faults: unknown fault 'drip'; valid faults: drop, flip, garbage, disconnect
+ValueError: --faults: unknown fault 'drip'; valid faults: drop, flip, garbage, disconnect, reset
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import random
 from dataclasses import dataclass
 
@@ -34,20 +39,23 @@ _MAX_BURST = 8
 
 @dataclass(frozen=True)
 class FaultSpec:
-    """Fault rates: per-byte probabilities, and the disconnect interval in robot seconds (``None``: never)."""
+    """Fault rates: per-byte probabilities, and the disconnect and reset intervals in robot seconds (``None``: never)."""
 
     drop: float = 0.0
     flip: float = 0.0
     garbage: float = 0.0
     disconnect: float | None = None
+    reset: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("drop", "flip", "garbage"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"--faults: {name} is a probability in [0, 1], got {value}")
-        if self.disconnect is not None and not self.disconnect > 0:
-            raise ValueError(f"--faults: disconnect is a positive number of seconds, got {self.disconnect}")
+        for name in ("disconnect", "reset"):
+            value = getattr(self, name)
+            if value is not None and not 0 < value < math.inf:
+                raise ValueError(f"--faults: {name} is a positive number of seconds, got {value}")
 
     @classmethod
     def parse(cls, text: str) -> FaultSpec:

@@ -85,6 +85,11 @@ class SimulatedRobot:
             )
         self.world = world
         self.link = link or RobotLink(sensors=world.sensors)
+        link = self.link
+        #: what a power-on makes the link again (the settings it started with, whatever CONFIG changed since)
+        self._power_on = (link.sensors, link.firmware_id, link.sample_period_ms, link.watchdog_ms, link.baudrate)
+        self._epoch = 0.0  # robot time of the last power-on (the link's clock counts from it)
+        self._now = 0.0  # robot time the robot has been run to
         self._truths: list[Truth] = []
         self._keep_truths = keep_truths
         self._held: tuple[int, int] = (0, 0)
@@ -99,32 +104,48 @@ class SimulatedRobot:
 
     def advance(self, t: float) -> bytes:
         self._run_until(t)
-        return self.link.data_to_send(_ms(t))
+        return self.link.data_to_send(self._ms(t))
 
     def truths(self) -> list[Truth]:
         truths, self._truths = self._truths, []
         return truths
+
+    def reset(self) -> None:
+        sensors, firmware_id, period_ms, watchdog_ms, baudrate = self._power_on
+        self.link = RobotLink(
+            sensors, firmware_id=firmware_id, sample_period_ms=period_ms, watchdog_ms=watchdog_ms, baudrate=baudrate
+        )
+        self._epoch = self._now  # the new link's clock counts from now
+        self._line.clear()  # bytes on their way in are lost with the receiver that was taking them
+        self._hold_wheels(self._now)
+
+    def _ms(self, t: float) -> int:
+        """Robot time ``t`` (s, since the emulator's start) on the link's millisecond clock (since its power-on)."""
+        return _ms(t - self._epoch)
 
     def _run_until(self, t: float) -> None:
         """Everything up to robot time ``t`` in order: sampling instants, watchdog trips, received host bytes."""
         while True:
             byte_at = self._line.next_due()
             watchdog_ms = self.link.watchdog_due_ms
-            sample_at = self.link.next_sample_ms / 1000
-            watchdog_at = math.inf if watchdog_ms is None else watchdog_ms / 1000
+            sample_ms = self.link.next_sample_ms
+            sample_at = self._epoch + sample_ms / 1000
+            watchdog_at = math.inf if watchdog_ms is None else self._epoch + watchdog_ms / 1000
             if byte_at is not None and byte_at <= t and byte_at < min(sample_at, watchdog_at):
-                self.link.receive(self._line.pop_due(byte_at), _ms(byte_at))
+                self.link.receive(self._line.pop_due(byte_at), self._ms(byte_at))
                 self._hold_wheels(byte_at)
             elif watchdog_ms is not None and watchdog_at <= t and watchdog_at < sample_at:
                 self.link.tick(watchdog_ms)  # the link watchdog on its own timer: the motors stop now
                 self._hold_wheels(watchdog_at)
             elif sample_at <= t:
-                self._sample(sample_at)
+                self._sample(sample_at, sample_ms)
             else:
+                self._now = max(self._now, t)
                 return
 
-    def _sample(self, at: float) -> None:
-        """The sampling instant ``at``: the world moved there, its counts sent, its truth kept."""
+    def _sample(self, at: float, robot_ms: int) -> None:
+        """The sampling instant ``at`` (``robot_ms`` on the robot's clock): the world moved there, its counts
+        sent, its truth kept."""
         self._move_to(at)
         counts = self.world.counts()[0]
         self.link.send_sample([int(c) for c in counts.tolist()])
@@ -134,7 +155,7 @@ class SimulatedRobot:
         if self._keep_truths:
             self._truths.append(
                 Truth(
-                    robot_ms=round(at * 1000),
+                    robot_ms=robot_ms,
                     heading_deg=math.degrees(float(self.world.true_heading[0])),
                     lights=tuple(bool(lit) for lit in self.world.lit()[0].tolist()),
                     wheels=(self._held[0] / WHEEL_SCALE, self._held[1] / WHEEL_SCALE),

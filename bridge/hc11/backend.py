@@ -95,6 +95,10 @@ class Hc11Backend:
         truths, self._truths = self._truths, []
         return truths
 
+    def reset(self) -> None:
+        """Power the chip off and on: the reset vector, every peripheral at its reset state."""
+        self.robot.board.reset()
+
     def headroom(self) -> float:
         """Robot seconds per wall second spent running the board (inf before any run)."""
         return self.robot.seconds / self._busy if self._busy > 0 else math.inf
