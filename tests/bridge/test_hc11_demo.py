@@ -3,7 +3,7 @@
 The real thing end to end: the emulator process runs the committed firmware image on the instruction-level
 board behind a real pseudo-terminal, the daemon's loop drives it through the serial path, and the stages are
 scored from the emulator's recorded true heading. About a minute of wall time (the board runs locked to the
-wall clock).
+wall clock, or slower on a busy machine: then it falls behind, and must still lose no byte).
 """
 
 from __future__ import annotations
@@ -18,11 +18,13 @@ from processes import ENV
 
 from bridge.firmware import IMAGE
 from bridge.hc11.srecord import load_srecords
+from bridge.telemetry import read_records
 
 
 def test_demo_with_the_firmware_in_the_loop_shows_experiment_1(tmp_path: Path) -> None:
+    log = tmp_path / "run.jsonl"
     process = subprocess.run(
-        [sys.executable, "-m", "bridge", "demo", "--hc11", "--json", "--seed", "0"],
+        [sys.executable, "-m", "bridge", "demo", "--hc11", "--json", "--seed", "0", "--log", str(log)],
         check=False,
         capture_output=True,
         text=True,
@@ -39,3 +41,6 @@ def test_demo_with_the_firmware_in_the_loop_shows_experiment_1(tmp_path: Path) -
     assert line is not None, process.stderr
     assert line.group(1) == load_srecords(IMAGE).sha256()
     assert int(line.group(3)) > int(line.group(2)) > 0
+    counters = [r for r in read_records(log) if r["type"] == "counters"][-1]
+    lost = ("crc_errors", "framing_errors", "oversize", "unknown_type", "seq_gaps", "robot_rx_errors", "robot_overruns")
+    assert {key: counters[key] for key in lost} == dict.fromkeys(lost, 0)  # not a byte lost either way
