@@ -7,9 +7,11 @@ Two figures:
    loop (:class:`bridge.daemon.Daemon`, telemetry to a file) handles them for ``--seconds`` of robot
    time. The ratio is the frames the daemon handled over the frames the emulator's record says it
    sent in that span (1.0: none missed), and the wall time it took beside the robot time over the
-   speed (equal: the daemon kept pace; longer: frames waited in the port's buffer). Run at speed 1
-   (the real robot's rate) and at faster robot clocks, which multiply the frame rate and the baud
-   rate alike, to show the headroom.
+   speed (equal: both kept pace; longer: the emulated robot fell behind the wall clock and its time
+   slipped, ``behind`` in robot seconds, or frames waited in the port's buffer). ``watchdog`` is the
+   fraction of the robot's frames sent with its link watchdog holding the motors (0: every command
+   came within ``watchdog_ms`` of robot time). Run at speed 1 (the real robot's rate) and at faster
+   robot clocks, which multiply the frame rate and the baud rate alike, to show the headroom.
 2. *Processing time per sensor frame as a fraction of its wire time*: one daemon cycle without the
    port (decode the frame's bytes with the host link, the agent's step, the ``WHEELS`` command
    encoded, the ``frame`` record written as JSON to memory), median over many frames, divided by
@@ -52,6 +54,13 @@ PERIOD_S = 0.05
 
 def link_ratio(speed: float, seconds: float, network: str) -> tuple[int, int, float]:
     """Frames handled, frames carried, and wall seconds, for ``seconds`` of robot time at ``speed``."""
+    handled, carried, wall, _, _ = link_run(speed, seconds, network)
+    return handled, carried, wall
+
+
+def link_run(speed: float, seconds: float, network: str) -> tuple[int, int, float, float, float]:
+    """:func:`link_ratio`'s figures, and the fraction of frames sent with the watchdog tripped and the robot
+    seconds the emulated robot fell behind the wall clock."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
     with tempfile.TemporaryDirectory(prefix="neotaxis-bench-") as folder:
         record, log = Path(folder) / "truth.jsonl", Path(folder) / "run.jsonl"
@@ -82,9 +91,9 @@ def link_ratio(speed: float, seconds: float, network: str) -> tuple[int, int, fl
         finally:
             process.terminate()
             process.wait(10)
-        sent = [round(r["t"] * 1000) for r in read_records(record)]
-    carried = sum(1 for ms in sent if handled[0] <= ms <= handled[-1])
-    return len(handled), carried, wall
+        rows = [r for r in read_records(record) if handled[0] <= round(r["t"] * 1000) <= handled[-1]]
+    held = sum(1 for r in rows if r["watchdog"]) / max(len(rows), 1)
+    return len(handled), len(rows), wall, held, rows[-1]["behind_ms"] / 1000 if rows else 0.0
 
 
 def processing_per_frame(network: str, frames: int = 1200) -> tuple[float, int]:
@@ -136,11 +145,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     print(f"  sensor frame: {size} bytes on the wire = {on_wire * 1e3:.2f} ms at {BAUD} baud; one every {PERIOD_S * 1e3:.0f} ms")
     print(f"  processing per frame (no port): {per_frame * 1e3:.3f} ms = {per_frame / on_wire:.3f} of its wire time, "
           f"{per_frame / PERIOD_S:.3f} of the sample period")  # fmt: skip
-    print(f"  {'speed':>6} {'equiv. baud':>11} {'frames/s':>8} {'carried':>8} {'handled':>8} {'handled/carried':>15} {'wall s':>7} {'robot s/speed':>13}")
+    print(f"  {'speed':>6} {'equiv. baud':>11} {'frames/s':>8} {'carried':>8} {'handled':>8} {'handled/carried':>15} "
+          f"{'wall s':>7} {'robot s/speed':>13} {'behind s':>8} {'watchdog':>8}")  # fmt: skip
     for speed in args.speeds:
-        handled, carried, wall = link_ratio(speed, args.seconds, args.network)
+        handled, carried, wall, held, behind = link_run(speed, args.seconds, args.network)
         print(f"  {speed:>6g} {BAUD * speed:>11.0f} {speed / PERIOD_S:>8.0f} {carried:>8} {handled:>8} "
-              f"{handled / max(carried, 1):>15.3f} {wall:>7.2f} {args.seconds / speed:>13.2f}")  # fmt: skip
+              f"{handled / max(carried, 1):>15.3f} {wall:>7.2f} {args.seconds / speed:>13.2f} {behind:>8.2f} "
+              f"{held:>8.3f}")  # fmt: skip
 
 
 if __name__ == "__main__":

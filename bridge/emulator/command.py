@@ -48,7 +48,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--baud", type=int, default=9600, help="baud rate the robot's bytes are paced at (9600)"
     )
-    parser.add_argument("--speed", type=float, default=1.0, help="robot seconds per wall-clock second, at most 1000 (1)")
+    parser.add_argument("--speed", type=float, default=1.0, help="robot seconds per wall-clock second, at most 32 (1)")
     parser.add_argument(
         "--throttle",
         type=float,

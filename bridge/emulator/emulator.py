@@ -53,10 +53,11 @@ SLICE_S = 0.02
 MAX_LAG_S = 0.05
 
 
-#: the fastest robot time the emulator runs: robot seconds per wall-clock second. Each turn of the loop catches
-#: up on every sampling instant since the last, so at far higher speeds one turn holds a burst of thousands of
-#: samples and the emulator stops answering (signals included) until it has worked through them.
-MAX_SPEED = 1000.0
+#: the fastest robot clock ``--speed`` asks for, robot seconds per wall-clock second: what one free core can
+#: give. The Python robot's simulated world costs about 1 ms of CPU a sample (one world's step and sensor
+#: reading), which tops out near 40 times real time, and the daemon's cycle about 1.5 ms a frame (about 30);
+#: the 68HC11 board runs at 0.6 to 1.5 times. Above what the machine gives, robot time slips (see above).
+MAX_SPEED = 32.0
 
 
 def check_speed(speed: float) -> float:
@@ -65,7 +66,7 @@ def check_speed(speed: float) -> float:
     >>> check_speed(float("inf"))
     Traceback (most recent call last):
     ...
-    ValueError: --speed: expected a positive finite number up to 1000, got inf
+    ValueError: --speed: expected a positive finite number up to 32, got inf
 
     Raises:
         ValueError: it is not.
@@ -81,7 +82,7 @@ def check_throttle(throttle: float | None) -> float | None:
     >>> check_throttle(0.0)
     Traceback (most recent call last):
     ...
-    ValueError: --throttle: expected a positive finite number up to 1000, got 0.0
+    ValueError: --throttle: expected a positive finite number up to 32, got 0.0
 
     Raises:
         ValueError: it is not a positive number up to :data:`MAX_SPEED` (``None``: no throttle).

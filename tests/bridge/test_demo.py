@@ -115,7 +115,7 @@ def test_demo_json(tmp_path: Path) -> None:
 def test_demo_bad_arguments(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     for speed in ("0", "inf", "nan", "1e6"):
         assert main(["demo", "--speed", speed]) == 2
-        assert f"--speed: expected a positive finite number up to 1000, got {float(speed)}" in capsys.readouterr().err
+        assert f"--speed: expected a positive finite number up to 32, got {float(speed)}" in capsys.readouterr().err
     assert main(["demo", "--seed", str(-(2**63) - 1)]) == 2
     assert f"--seed: expected an integer from -2**63 to 2**63 - 1, got {-(2**63) - 1}" in capsys.readouterr().err
     assert main(["demo", "--scenario", str(tmp_path / "none.toml")]) == 2

@@ -169,9 +169,9 @@ def test_watchdog_stops_the_motors_when_the_host_is_killed(tmp_path: Path) -> No
         (["--faults", "drip=0.1"], "unknown fault 'drip'"),
         (["--tcp", "0.0.0.0:5555"], "loopback only"),
         (["--tcp", "127.0.0.1:0", "--link", "/tmp/x"], "--link goes with --pty"),
-        (["--speed", "0"], "--speed: expected a positive finite number up to 1000, got 0.0"),
-        (["--speed", "inf"], "--speed: expected a positive finite number up to 1000, got inf"),
-        (["--speed", "1e6"], "--speed: expected a positive finite number up to 1000, got 1000000.0"),
+        (["--speed", "0"], "--speed: expected a positive finite number up to 32, got 0.0"),
+        (["--speed", "inf"], "--speed: expected a positive finite number up to 32, got inf"),
+        (["--speed", "1e6"], "--speed: expected a positive finite number up to 32, got 1000000.0"),
         (["--seed", str(2**63)], f"--seed: expected an integer from -2**63 to 2**63 - 1, got {2**63}"),
     ],
 )
