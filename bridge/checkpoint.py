@@ -16,7 +16,8 @@ of its own, so the daemon's command path never waits for a disk.
 
 Reading (:func:`load_checkpoint`) checks the CRC-32 of every record in the file (a torch file is a zip
 archive) and then uses ``torch.load(weights_only=True)``, which builds tensors and plain containers
-only and refuses anything else. A file that is damaged, not a checkpoint, of another
+only and refuses anything else; before that, an archive with members outside its folder (absolute, or
+climbing out with ``..``) or that would inflate to more than :data:`MAX_INFLATED_BYTES` is refused unread. A file that is damaged, not a checkpoint, of another
 format version, or learned under settings that change the state's shape (another network, unit
 count, lag, sensor count) is refused with a :class:`CheckpointError` that says why.
 
@@ -79,6 +80,7 @@ from neotorch.temporal_kohonen_map import TemporalKohonenMap
 
 __all__ = [
     "FORMAT",
+    "MAX_INFLATED_BYTES",
     "PROTOTYPE_BOUND",
     "SHAPE_KEYS",
     "VERSION",
@@ -99,6 +101,9 @@ SHAPE_KEYS = ("network", "units", "lag", "span", "shared_filter")
 #: how far outside the input range ``[0, 1]`` a prototype may lie: learning moves prototypes towards the
 #: inputs (the TKM's leaky trace can carry one past them, a little); a prototype further out is damage
 PROTOTYPE_BOUND = 1.0
+#: the most a checkpoint's records may inflate to (a system of four filters with thousands of units is a few
+#: megabytes); a larger archive is refused before it is read (an archive that inflates to gigabytes)
+MAX_INFLATED_BYTES = 256 << 20
 
 
 #: what reading a damaged or foreign file raises (zip structure, a compressed record, the unpickler, torch)
@@ -190,10 +195,13 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     where = f"checkpoint {str(path)!r}"
     try:
         with zipfile.ZipFile(path) as archive:
+            _check_members(where, archive)
             damaged = archive.testzip()  # torch.load itself does not check the records' CRC-32
         data = None if damaged is not None else torch.load(path, map_location="cpu", weights_only=True)
     except FileNotFoundError as error:
         raise CheckpointError(f"{where}: no such file") from error
+    except CheckpointError:
+        raise
     except _UNREADABLE as error:
         first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise CheckpointError(f"{where}: damaged or not a checkpoint ({first})") from error
@@ -209,13 +217,33 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     return data
 
 
+def _check_members(where: str, archive: zipfile.ZipFile) -> None:
+    """Refuse an archive that no checkpoint writer makes: members outside its folder, or too large to read.
+
+    Raises:
+        CheckpointError: a member's name is absolute or climbs out of the folder (a file made to be unpacked
+            where it should not be), or the records inflate to more than :data:`MAX_INFLATED_BYTES`.
+    """
+    members = archive.infolist()
+    strays = [m.filename for m in members if m.filename.startswith("/") or ".." in m.filename.split("/")]
+    if strays:
+        raise CheckpointError(f"{where}: not a checkpoint: archive members outside its folder: {strays[:3]}")
+    inflated = sum(m.file_size for m in members)
+    if inflated > MAX_INFLATED_BYTES:
+        raise CheckpointError(
+            f"{where}: not a checkpoint: its records inflate to {inflated} bytes, more than the "
+            f"{MAX_INFLATED_BYTES} of any system a daemon runs"
+        )
+
+
 def restore(system: Neotaxis, checkpoint: dict[str, Any]) -> None:
     """Load ``checkpoint`` into ``system`` (in place).
 
     Raises:
         CheckpointError: it was learned by a system of another shape (sensors, robots, or one of
-            :data:`SHAPE_KEYS`), its state holds NaN or infinite values, or it does not fit this system's
-            buffers; ``system`` is then left as it was.
+            :data:`SHAPE_KEYS`), or its state is not one this system's modules can hold (:func:`check_state`:
+            another type, ``dtype`` or shape, NaN or infinite values, a value out of its range); ``system`` is
+            then left as it was.
     """
     for key, ours in (("sensors", system.sensors), ("batch_size", system.batch_size)):
         if checkpoint[key] != ours:
