@@ -25,6 +25,7 @@ import pytest
 import torch
 from processes import emulator
 
+from bridge.cli import main
 from bridge.config import parse_config
 from bridge.daemon import WAIT_S, Daemon, build_agent
 from bridge.protocol.host_link import RobotReset
@@ -171,3 +172,41 @@ def test_a_robot_that_stops_reading_costs_bounded_writes_and_comes_back(tmp_path
         assert max(waits) < 0.5, waits  # each gave up at the port's timeout (10 ms), with scheduling slack
         assert robot.counters()["write_timeouts"] >= 10
         frames(robot, 10)  # and it goes on once the robot runs again
+
+
+@pytest.mark.parametrize(
+    ("port", "says"),
+    [
+        ("{tmp}", "a folder, not a serial port"),
+        ("{tmp}/notes.txt", "a file, not a serial port"),
+        ("/dev/null", "a device that is not a terminal"),
+        ("socket://:", "expected socket://HOST:PORT with a port number from 1 to 65535"),
+        ("socket://localhost", "expected socket://HOST:PORT"),
+        ("socket://127.0.0.1:99999", "expected socket://HOST:PORT"),
+        ("rfc2217://:", "expected rfc2217://HOST:PORT"),
+        ("nonsense://x", "unknown kind of port 'nonsense://'; known: socket://, rfc2217://, loop://"),
+    ],
+)
+def test_a_port_that_can_never_be_a_serial_port_is_refused_at_once(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], port: str, says: str
+) -> None:
+    (tmp_path / "notes.txt").write_text("not a robot")
+    port = port.format(tmp=tmp_path)
+    began = time.monotonic()
+    assert main(["run", "--port", port, "--steps", "1"]) == 2  # a bad setting, not a robot out of reach
+    assert time.monotonic() - began < 5.0  # at once: not the 10 s of retries a port that may come back gets
+    err = capsys.readouterr().err
+    assert err == f"neotaxis run: port {port!r}: {says}" + err.split(says, 1)[1] and err.count("\n") == 1, err
+    for internal in ("Traceback", "<=", "NoneType", "debug|info", "[Errno"):
+        assert internal not in err
+
+
+def test_a_port_that_is_not_there_yet_is_waited_for_and_then_named_in_words(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    config = tmp_path / "quick.toml"
+    config.write_text("[link]\nopen_timeout_s = 0.3\n")
+    for port, says in [(str(tmp_path / "ttyUSB9"), "No such file or directory"), ("socket://127.0.0.1:1", "refused")]:
+        assert main(["run", "--port", port, "--config", str(config)]) == 1  # may come: tried, then given up
+        err = capsys.readouterr().err
+        assert f"cannot open {port} at 9600 baud: " in err and says in err and "[Errno" not in err, err
