@@ -9,8 +9,8 @@ of the loop:
 1. host bytes that arrived go, after the host-to-robot faults, to the backend at the robot time now:
    the backend's receiver (a UART's line) takes them in at the baud rate in robot time, however many
    came at once, so none is lost whatever the robot's pace against the wall clock;
-2. the backend runs one slice (at most :data:`SLICE_S` of robot time) towards the wall clock's robot
-   time; what it sent is recorded (before faults), then passes the robot-to-host faults into the
+2. the backend runs one slice (at most :data:`SLICE_S` of robot time, or :data:`SLICE_WALL_S` of wall
+   time's worth at a fast clock) towards the wall clock's robot time; what it sent is recorded (before faults), then passes the robot-to-host faults into the
    :class:`~bridge.emulator.pacing.Pacer`;
 3. the bytes due by the robot time now are written to the line, each frame whole (up to its closing
    delimiter), so that a stall of this process never cuts a frame in two for the host;
@@ -23,7 +23,8 @@ of the loop:
 
 **A robot that falls behind.** When the backend cannot keep up with the wall clock (a busy machine, a
 stopped process, an instruction-level board slower than the chip, ``throttle``), robot time slips:
-once it is more than :data:`MAX_LAG_S` behind the wall clock's robot time it goes on from where it is,
+once it is more than :data:`MAX_LAG_S` behind the wall clock's robot time (or :data:`MAX_LAG_WALL_S`
+of wall time's worth, at a fast clock, where the host's own latency is longer) it goes on from where it is,
 not in a burst to catch up (a burst would pass robot time with no chance for the host to answer, and
 trip the watchdog of a robot whose host did nothing wrong). Bytes keep their baud rate in robot time;
 the robot runs slower than ``speed``, and says so: :attr:`Emulator.behind_s` adds up the robot time
@@ -43,14 +44,27 @@ from bridge.emulator.recorder import Recorder
 from bridge.emulator.transport import End
 from bridge.protocol.codec import MAX_FRAME
 
-__all__ = ["MAX_LAG_S", "MAX_SPEED", "SLICE_S", "Emulator", "check_speed", "check_throttle"]
+__all__ = [
+    "MAX_LAG_S",
+    "MAX_LAG_WALL_S",
+    "MAX_SPEED",
+    "SLICE_S",
+    "SLICE_WALL_S",
+    "Emulator",
+    "check_speed",
+    "check_throttle",
+]
 
 _MAX_WAIT_WALL_S = 0.005
 _MAX_WAIT_ROBOT_S = 0.01
-#: robot seconds the backend runs at most in one turn of the loop, between two looks at the line
+#: robot seconds the backend runs at most in one turn of the loop, between two looks at the line ...
 SLICE_S = 0.02
-#: how far robot time may fall behind the wall clock's before it slips (robot seconds)
+#: ... or this much wall time's worth of them at a fast clock (at ``--speed 16``: 32 ms)
+SLICE_WALL_S = 0.002
+#: how far robot time may fall behind the wall clock's before it slips (robot seconds) ...
 MAX_LAG_S = 0.05
+#: ... or this much wall time's worth (at ``--speed 16``: 160 ms, a few of the host's own latencies)
+MAX_LAG_WALL_S = 0.01
 
 
 #: the fastest robot clock ``--speed`` asks for, robot seconds per wall-clock second: what one free core can
@@ -157,6 +171,8 @@ class Emulator:
         self._start = clock()  # wall time at robot time 0, moved on by each slip
         self._next_disconnect = self.faults.disconnect
         self._next_reset = self.faults.reset
+        self._slice = max(SLICE_S, SLICE_WALL_S * self.speed)
+        self._max_lag = max(MAX_LAG_S, MAX_LAG_WALL_S * self.speed)
         self._unsent = bytearray()  # bytes due but held until their frame's closing delimiter is due
 
     def __repr__(self) -> str:
@@ -176,7 +192,7 @@ class Emulator:
         data = self.end.read()
         if data:
             self.backend.receive(self.to_robot.corrupt(data), self.t)
-        t = max(self.t, min(self.robot_time(), self.t + SLICE_S))
+        t = max(self.t, min(self.robot_time(), self.t + self._slice))
         began = self._clock()
         sent = self.backend.advance(t)
         if self.throttle is not None:  # a slow robot on purpose: its slice takes this long
@@ -212,9 +228,9 @@ class Emulator:
             del self._unsent[:cut]
 
     def _keep_pace(self) -> None:
-        """Slip robot time against the wall clock once it is more than :data:`MAX_LAG_S` behind."""
+        """Slip robot time against the wall clock once it is further behind than the lag allowed."""
         lag = self.robot_time() - self.t
-        if lag <= MAX_LAG_S:
+        if lag <= self._max_lag:
             return
         self._start += lag / self.speed
         self.behind_s += lag
@@ -227,7 +243,7 @@ class Emulator:
             )
 
     def _wait(self, t: float) -> None:
-        if self.robot_time() - t >= SLICE_S:
+        if self.robot_time() - t >= self._slice:
             wait = 0.0  # behind: run on, only a look at the line in between
         else:
             wait = min(_MAX_WAIT_WALL_S, _MAX_WAIT_ROBOT_S / self.speed)
