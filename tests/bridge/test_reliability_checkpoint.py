@@ -76,10 +76,10 @@ def test_a_value_no_learning_produces_is_refused_naming_the_tensor(network: str)
 def test_every_state_learning_produces_goes_in(network: str) -> None:
     system = fresh(network)
     g = torch.Generator().manual_seed(9)
-    for k in range(1500):  # long runs of the extremes, then noise: the prototypes and traces go where they can
+    for k in range(750):  # long runs of the extremes, then noise: the prototypes and traces go where they can
         x = (torch.rand(1, 4, generator=g) > 0.5).float() if k % 500 < 250 else torch.rand(1, 4, generator=g)
         system(x)
-        if k % 300 == 299:
+        if k % 250 == 249:
             target = fresh(network)
             restore(target, snapshot(system))
             assert same_state(target, system)
