@@ -24,6 +24,7 @@ from pathlib import Path
 import pytest
 import torch
 from processes import emulator
+from test_daemon import daemon, lines, wait_for
 
 from bridge.cli import main
 from bridge.config import parse_config
@@ -210,3 +211,24 @@ def test_a_port_that_is_not_there_yet_is_waited_for_and_then_named_in_words(
         assert main(["run", "--port", port, "--config", str(config)]) == 1  # may come: tried, then given up
         err = capsys.readouterr().err
         assert f"cannot open {port} at 9600 baud: " in err and says in err and "[Errno" not in err, err
+
+
+def test_sigterm_while_the_robot_is_unplugged_stops_the_daemon_at_once_with_its_last_words(tmp_path: Path) -> None:
+    link, log, checkpoint = tmp_path / "robot", tmp_path / "run.jsonl", tmp_path / "state.pt"
+    with (
+        emulator(tmp_path, "--pty", "--link", str(link), "--speed", "2") as (url, robot_process),
+        daemon(tmp_path, "--port", url, "--log", str(log), "--checkpoint", str(checkpoint)) as process,
+    ):
+        wait_for(lambda: len(lines(log, "frame")) >= 20, "20 frames")
+        robot_process.send_signal(signal.SIGKILL)  # unplugged, for good
+        robot_process.wait(10)
+        wait_for(lambda: any(r["event"] == "reconnect" for r in lines(log, "link")), "the outage to be seen")
+        time.sleep(1.5)  # well into the outage: the daemon is reopening the port
+        process.send_signal(signal.SIGTERM)
+        began = time.monotonic()
+        assert process.wait(20) == 0
+        assert time.monotonic() - began < 5.0
+    records = lines(log)
+    assert records[-1]["type"] == "counters" and records[-1]["reconnects"] == 1
+    assert records[-1]["checkpoints_written"] >= 1 and checkpoint.exists()
+    assert len([r for r in records if r["type"] == "counters"]) >= 3  # at least once a second, outage included
