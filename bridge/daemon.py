@@ -337,7 +337,7 @@ class Daemon:
         return (
             f"neotaxis run: link {self.robot.link.state.value}, robot {robot_s}, frames {self.frames_handled}, "
             f"decisions {self.decisions}, crc {c['crc_errors']}, framing {c['framing_errors']}, "
-            f"gaps {c['seq_gaps']}, reconnects {c['reconnects']}"
+            f"gaps {c['seq_gaps']}, reconnects {c['reconnects']}, resets {c['robot_resets']}"
         )
 
 
