@@ -184,9 +184,9 @@ def test_sigkill_mid_drive_the_robot_stops_within_the_watchdog_time(tmp_path: Pa
     with emulator(tmp_path, "--pty", "--speed", "2", "--record", str(record)) as (port, _):
         with daemon(tmp_path, "--port", port, "--config", str(config)) as process:
             wait_for(lambda: any(any(r["wheels"]) for r in lines(record)), "the daemon to turn the robot")
-            process.send_signal(signal.SIGKILL)
+            killed_at = lines(record)[-1]["t"]  # (read before the kill: on a busy machine the watchdog may
+            process.send_signal(signal.SIGKILL)  # have tripped by the time the record is read after it)
             process.wait(10)
-            killed_at = lines(record)[-1]["t"]
         wait_for(lambda: lines(record)[-1]["t"] > killed_at + 1.5, "the emulator to run on", 20)
     rows = lines(record)
     after = [r for r in rows if r["t"] >= killed_at]
