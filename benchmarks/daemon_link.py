@@ -37,7 +37,6 @@ from pathlib import Path
 import torch
 
 from benchmarks.timing import median_seconds
-from bridge.config import Config, with_overrides
 from bridge.daemon import Daemon, build_agent, open_robot
 from bridge.protocol.codec import encode_frame, wire_time
 from bridge.protocol.host_link import HostLink, Sample
@@ -45,6 +44,8 @@ from bridge.protocol.messages import Hello, Sensors, Wheels
 from bridge.serial_robot import wheel_command
 from bridge.telemetry import TelemetryLog, read_records
 from neotorch.robot import SensorFrame
+from sims.sensors import FULL_SCALE
+from sims.settings import Settings, with_values
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -72,7 +73,7 @@ def link_run(speed: float, seconds: float, network: str) -> tuple[int, int, floa
             port = process.stdout.readline().strip() if ready else ""
             if not port:
                 raise RuntimeError("the emulated robot did not start")
-            config = with_overrides(Config(), port=port, network=network)
+            config = with_values(Settings(), {"daemon.port": port, "system.network": network})
             robot = open_robot(config)
             handled: list[int] = []
             with log.open("w", encoding="utf-8") as file:
@@ -98,7 +99,7 @@ def link_run(speed: float, seconds: float, network: str) -> tuple[int, int, floa
 
 def processing_per_frame(network: str, frames: int = 1200) -> tuple[float, int]:
     """Median seconds of one daemon cycle without the port, and the sensor frame's size on the wire."""
-    config = with_overrides(Config(), network=network)
+    config = with_values(Settings(), {"system.network": network})
     bearings = torch.tensor([0.0, 90.0, 180.0, 270.0], dtype=torch.float64).deg2rad()
     agent = build_agent(config, 4, bearings)
     link = HostLink(baudrate=BAUD)
@@ -117,7 +118,7 @@ def processing_per_frame(network: str, frames: int = 1200) -> tuple[float, int]:
         state["k"] += 1
         events = link.receive(wire[k], 0.05 * k)
         sample = next(e for e in events if isinstance(e, Sample))
-        readings = torch.tensor([sample.readings], dtype=torch.get_default_dtype()) / 255
+        readings = torch.tensor([sample.readings], dtype=torch.get_default_dtype()) / FULL_SCALE
         step = agent.step(SensorFrame(readings, torch.tensor([sample.robot_s], dtype=torch.float64)))
         left, right = (wheel_command(float(v)) for v in step.wheels[0])
         link.send(Wheels(left=left, right=right))

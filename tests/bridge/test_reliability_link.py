@@ -27,12 +27,12 @@ from processes import emulator
 from test_daemon import daemon, lines, wait_for
 
 from bridge.cli import main
-from bridge.config import parse_config
 from bridge.daemon import WAIT_S, Daemon, build_agent
 from bridge.protocol.host_link import RobotReset
 from bridge.serial_port import Backoff
 from bridge.serial_robot import Reconnect, SerialFrame, SerialRobot
 from bridge.telemetry import TelemetryLog
+from sims.settings import Settings
 
 STILL = torch.zeros(1, 2)
 
@@ -110,7 +110,7 @@ def test_the_daemon_through_a_cut_between_its_read_and_its_write_and_a_reset_whi
     cycles: list[tuple[float, float]] = []  # (start, duration) of every cycle during the outage
     with emulator(tmp_path, "--pty", "--link", str(link), "--speed", "2") as (url, process):
         robot = SerialRobot(url, read_timeout_s=0.01, reconnect_timeout_s=60.0, backoff=Backoff(0.05, 0.2))
-        agent = build_agent(parse_config(""), robot.sensors, robot.sensor_bearings)
+        agent = build_agent(Settings(), robot.sensors, robot.sensor_bearings)
         origin = time.monotonic()
         daemon = Daemon(robot, agent, TelemetryLog(out, clock=lambda: time.monotonic() - origin))  # host_s: since origin
         daemon.run(steps=20)

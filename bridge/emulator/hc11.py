@@ -10,9 +10,10 @@ and returns what the SCI transmitted. The simulated light world is tied to the c
 * the wheel speeds are read off the motor pins every millisecond of robot time, and the world's
   wheels follow them from that instant.
 
-Robot time is the board's E-clock time since power-on; it never runs ahead of the front's robot time
-and may lag it on a busy host (each :meth:`Hc11Backend.advance` runs at most 20 ms of it, so the
-front keeps writing due bytes while the board catches up). The firmware's millisecond clock counts
+Robot time is the board's E-clock time since power-on, and it is the front's robot time: the front
+runs the board in slices of at most 20 ms and takes host bytes onto the SCI's line at the board's own
+time, where they are shifted in at 9600 baud of that time however slow the board runs against the wall
+clock (a board that falls behind slips; see :mod:`bridge.emulator.emulator`). The firmware's millisecond clock counts
 its 1 ms ticks (output compare 4) since reset, which is what a :class:`~bridge.emulator.backend.Truth`
 carries as ``robot_ms`` so that the recorder pairs it with the frame's ``time_ms``.
 
@@ -25,22 +26,30 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import torch
 
 from bridge.emulator.backend import Truth
 from bridge.hc11.registers import E_CLOCK_HZ, VECTOR_OC
 from bridge.hc11.robot import Hc11Robot
+from sims.sensors import FULL_SCALE
 from sims.world import LightWorld
 
-__all__ = ["Hc11Backend"]
+__all__ = ["Hc11Backend", "firmware_line"]
 
-#: robot seconds one call of :meth:`Hc11Backend.advance` runs at most
-MAX_ADVANCE_S = 0.02
 #: E cycles between looks at the motor pins (1 ms)
 WHEEL_POLL_CYCLES = E_CLOCK_HZ // 1000
 TICK_VECTOR = VECTOR_OC[4]
-FULL_SCALE = 255
+
+
+def firmware_line(report: dict[str, Any]) -> str:
+    """The line ``firmware sha256=<hex> instructions=<n> cycles=<n>`` of a :meth:`Hc11Backend.report`.
+
+    >>> firmware_line({"sha256": "ab" * 32, "instructions": 5, "cycles": 9, "headroom": None})[:24]
+    'firmware sha256=abababab'
+    """
+    return f"firmware sha256={report['sha256']} instructions={report['instructions']} cycles={report['cycles']}"
 
 
 class Hc11Backend:
@@ -78,17 +87,13 @@ class Hc11Backend:
         return f"Hc11Backend({self.robot!r}, headroom={self.headroom():.1f})"
 
     def receive(self, data: bytes, t: float) -> None:
-        """Host bytes onto the SCI's line at ``t``, or (a board that lags) at most one slice later than now."""
-        self._run_until(min(t, self.robot.seconds + MAX_ADVANCE_S))
+        """Host bytes onto the SCI's line at ``t``: they wait there and are shifted in at its baud rate."""
+        self._run_until(t)
         self.robot.receive(data)
 
     def advance(self, t: float) -> bytes:
-        """Run the board towards ``t``, at most :data:`MAX_ADVANCE_S` per call; the bytes it sent meanwhile.
-
-        A board that fell behind the wall clock (a busy host) catches up in slices, so the front keeps
-        writing the bytes already due between them instead of stalling the line in mid-frame.
-        """
-        self._run_until(min(t, self.robot.seconds + MAX_ADVANCE_S))
+        """Run the board to ``t`` (the front's slice); the bytes it sent meanwhile."""
+        self._run_until(t)
         return self.robot.take_output()
 
     def truths(self) -> list[Truth]:
@@ -103,10 +108,22 @@ class Hc11Backend:
         """Robot seconds per wall second spent running the board (inf before any run)."""
         return self.robot.seconds / self._busy if self._busy > 0 else math.inf
 
-    def firmware_line(self) -> str:
-        """``firmware sha256=<hex> instructions=<n> cycles=<n>``: what the chip ran."""
+    def report(self) -> dict[str, str | int | float | None]:
+        """What the chip ran, as data: the ``sha256`` of the image's data bytes in address order, the
+        ``instructions`` and E-clock ``cycles`` it executed, and its :meth:`headroom` (``None`` before any run).
+        """
         board = self.robot.board
-        return f"firmware sha256={self.robot.image.sha256()} instructions={board.instructions} cycles={board.cpu.cycles}"
+        headroom = self.headroom()
+        return {
+            "sha256": self.robot.image.sha256(),
+            "instructions": board.instructions,
+            "cycles": board.cpu.cycles,
+            "headroom": headroom if math.isfinite(headroom) else None,
+        }
+
+    def firmware_line(self) -> str:
+        """``firmware sha256=<hex> instructions=<n> cycles=<n>``: what the chip ran (:meth:`report`)."""
+        return firmware_line(self.report())
 
     def _run_until(self, t: float) -> None:
         began = self._clock()
