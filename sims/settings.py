@@ -35,14 +35,19 @@ scenario key (``world.noise_lsb``, ``timing.stage``, ``experiment.0.stages.1.kin
 (and of the scenario format): an unknown table or key is refused with the valid names; a boolean is
 never taken for a number; an integer is accepted where a number is expected (and becomes one); numbers
 are finite (NaN and the infinities are refused: they pass every range check written as "not below" and
-overflow timers); bounds written as ``Annotated[float, Range(...)]`` are checked and stated. Then the
+overflow timers); bounds written as ``Annotated[float, Range(...)]`` are checked and stated. Settings that
+would make the robot unsafe or the link unusable have bounds by meaning, each with its reason in the
+message: the baud rate (:data:`BAUD`), the link's timeouts (:class:`LinkSettings`) and the agent's turning
+rate (:data:`LIBRARY_BOUNDS`). Then the
 table's class checks its values together (``confirm <= span``), once, and what it refuses is reported
 under the table's name.
 
 **Adding a setting or a bound**: a setting is a field of its table's class with a type hint; a bound is
 ``Annotated[T, Range(low, high, low_open=..., high_open=..., why="...")]`` on that hint (the messages
 state it, and ``why`` after it; :class:`DaemonSettings` and :class:`LinkSettings` show how), a list that
-must not be empty ``Annotated[list[T], NonEmpty()]``. A scenario table is a ``TypedDict`` of
+must not be empty ``Annotated[list[T], NonEmpty()]``. A bound on a setting whose class is the library's
+(``[agent]``'s :class:`~neotorch.agent.AgentConfig`, which cannot import this module) goes in
+:data:`LIBRARY_BOUNDS` and is checked the same way on every door but the Python one. A scenario table is a ``TypedDict`` of
 :mod:`sims.scenario` (its keys required; optional ones in a ``total=False`` class), checked by the same
 :func:`check`. The dataclass tables also check themselves where they are made, so the Python door
 (``DaemonSettings(baudrate=0)``) refuses what the file and ``--set`` refuse.
@@ -84,7 +89,9 @@ from neotorch.agent import AgentConfig
 from neotorch.neotaxis import NETWORKS, NeotaxisConfig, network
 
 __all__ = [
+    "BAUD",
     "DEFAULT_NETWORK",
+    "LIBRARY_BOUNDS",
     "NETWORK_ALIASES",
     "SEED",
     "TABLES",
@@ -99,6 +106,7 @@ __all__ = [
     "add_settings_flags",
     "assignment",
     "check",
+    "check_baudrate",
     "check_seed",
     "network_choices",
     "network_name",
@@ -106,6 +114,7 @@ __all__ = [
     "read_settings",
     "read_toml",
     "resolve",
+    "table_hints",
     "with_values",
 ]
 
@@ -176,6 +185,14 @@ class NonEmpty:
 
 #: The seeds the filters' and the simulated world's generators take: signed 64-bit integers.
 SEED = Range(-(2**63), 2**63 - 1, label="from -2**63 to 2**63 - 1")
+#: The line speeds the serial link works at (8N1, docs/protocol.md).
+BAUD = Range(
+    1200,
+    4_000_000,
+    label="from 1200 to 4000000",
+    why="below 1200 baud a four-sensor frame takes longer than the three sample periods after which the link "
+    "is stale; above 4 Mbaud no serial port goes",
+)
 
 
 def check_seed(seed: int, flag: str = "--seed") -> int:
@@ -189,6 +206,17 @@ def check_seed(seed: int, flag: str = "--seed") -> int:
     if not SEED.holds(seed):
         raise SettingsError(flag, f"expected an integer {SEED.describe()}, got {seed}")
     return seed
+
+
+def check_baudrate(baudrate: int, flag: str = "--baud") -> int:
+    """``baudrate`` (a flag's value) if the link works at it (:data:`BAUD`).
+
+    >>> check_baudrate(10**30)
+    Traceback (most recent call last):
+    ...
+    sims.settings.SettingsError: --baud: expected an integer from 1200 to 4000000, got 1000000000000000000000000000000 (below 1200 baud a four-sensor frame takes longer than the three sample periods after which the link is stale; above 4 Mbaud no serial port goes)
+    """
+    return int(check(flag, baudrate, Annotated[int, BAUD]))
 
 
 @dataclass(frozen=True)
@@ -205,7 +233,7 @@ class DaemonSettings:
     """
 
     port: str | None = None
-    baudrate: Annotated[int, Range(1)] = 9600
+    baudrate: Annotated[int, BAUD] = 9600
     log: str | None = None
     checkpoint: str | None = None
     checkpoint_every: Annotated[float, Range(0, low_open=True)] = 10.0
@@ -219,14 +247,21 @@ class DaemonSettings:
 class LinkSettings:
     """The ``[link]`` table: keyword arguments of :class:`~bridge.serial_robot.SerialRobot` (seconds)."""
 
-    handshake_timeout_s: Annotated[float, Range(0, low_open=True)] = 3.0
-    open_timeout_s: Annotated[float, Range(0, low_open=True)] = 10.0
-    read_timeout_s: Annotated[float, Range(0, low_open=True)] = 0.02
+    handshake_timeout_s: Annotated[
+        float, Range(0, 600, low_open=True, why="a robot answers at once: ten minutes is waiting for none")
+    ] = 3.0
+    open_timeout_s: Annotated[float, Range(0, 86400, low_open=True, why="a day: longer is waiting for none")] = 10.0
+    read_timeout_s: Annotated[
+        float,
+        Range(0, 1, low_open=True, why="one wait for bytes: the daemon's counters, status and checkpoints wait on it"),
+    ] = 0.02
     stale_periods: Annotated[
         float,
-        Range(1, low_open=True, why="a frame comes once a sample period: the link would go stale between any two"),
+        Range(1, 1000, low_open=True, why="a frame comes once a sample period: the link would go stale between any two"),
     ] = 3.0
-    down_after_s: Annotated[float, Range(0, low_open=True)] = 1.0
+    down_after_s: Annotated[
+        float, Range(0, 60, low_open=True, why="a robot silent for a minute is unplugged: its port is reopened")
+    ] = 1.0
 
     def __post_init__(self) -> None:
         _check_fields(self)
@@ -244,6 +279,27 @@ class Settings:
 
 #: The tables of :class:`Settings` (the configuration file's), by name.
 TABLES: dict[str, type[Any]] = typing.get_type_hints(Settings)
+
+#: Bounds of settings whose classes are the library's (:mod:`neotorch`, which cannot import this module):
+#: table -> key -> bound, checked by the validator as if written on the field's type hint.
+LIBRARY_BOUNDS: dict[str, dict[str, Range]] = {
+    "agent": {
+        "turn_rate_dps": Range(
+            1,
+            36000,
+            why="the robot's turning rate times a turn: below 1 degree a second a quarter turn takes minutes "
+            "(a rate near 0 makes a turn that never ends); no wheeled robot turns 100 times a second",
+        ),
+    },
+}
+
+
+def table_hints(name: str, cls: type[Any]) -> dict[str, Any]:
+    """The type hints of the table ``name`` (its class ``cls``), with :data:`LIBRARY_BOUNDS` on them."""
+    hints = typing.get_type_hints(cls, include_extras=True)
+    for key, bound in LIBRARY_BOUNDS.get(name, {}).items():
+        hints[key] = Annotated[hints[key], bound]
+    return hints
 
 
 def network_name(name: str) -> str:
@@ -322,10 +378,10 @@ def check(key: str, value: Any, hint: Any) -> Any:
 
     >>> check("world.noise_lsb", 2, float), check("timing.jitter", [0, 0.01], list[float])
     (2.0, [0.0, 0.01])
-    >>> check("daemon.baudrate", 0, Annotated[int, Range(1)])
+    >>> check("daemon.checkpoint_every", 0, Annotated[float, Range(0, low_open=True)])
     Traceback (most recent call last):
     ...
-    sims.settings.SettingsError: daemon.baudrate: expected an integer >= 1, got 0
+    sims.settings.SettingsError: daemon.checkpoint_every: expected a number (float) > 0, got 0
     >>> check("system.threshold", float("nan"), float)
     Traceback (most recent call last):
     ...
@@ -575,7 +631,7 @@ def resolve(
             raise SettingsError(one.key, f"unknown table {one.table!r}; valid tables: {valid}", one.where)
     changes = {}
     for name, cls in TABLES.items():
-        hints = typing.get_type_hints(cls, include_extras=True)
+        hints = table_hints(name, cls)
         names = [f.name for f in dataclasses.fields(cls)]
         typed = {}
         for key, (value, where) in raw[name].items():

@@ -23,8 +23,8 @@ BAD = {
     "system.tau=abc": "system.tau: expected a number (float), got 'abc' (str)",
     "system.tau=true": "system.tau: expected a number (float), got True (bool)",
     "agent.warmup=nan": "agent.warmup: expected a number (float), got nan (float)",
-    "daemon.baudrate=0": "daemon.baudrate: expected an integer >= 1, got 0",
-    "link.read_timeout_s=inf": "link.read_timeout_s: expected a number (float) > 0, got inf (float)",
+    "daemon.baudrate=0": "daemon.baudrate: expected an integer from 1200 to 4000000, got 0 (below 1200 baud",
+    "link.read_timeout_s=inf": "link.read_timeout_s: expected a number (float) in (0, 1], got inf (float)",
     "system.tua=1": "system.tua: unknown key; valid keys: network, tuned_network, units, lag, tau, alpha,",
 }
 
@@ -83,7 +83,7 @@ def test_a_flag_is_a_key_and_goes_through_the_same_check(capsys: pytest.CaptureF
 def test_scenario_keys_go_to_the_commands_with_a_scenario_and_are_refused_by_the_others(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    message = "--set: timing.stage: expected a number (float) > 0, got 'abc' (str)"
+    message = "--set: timing.stage: expected a number (float) in (0, 3600], got 'abc' (str)"
     for name in ("experiment", "demo"):
         assert refusal(capsys, [*COMMANDS[name], "--set", "timing.stage=abc"]) == f"neotaxis {name}: {message}\n"
     for name in ("run", "replay"):

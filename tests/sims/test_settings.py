@@ -71,9 +71,9 @@ def test_empty_file_is_the_defaults() -> None:
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("[daemon]\nbaudrate = 9600.5\n", "daemon.baudrate: expected an integer >= 1, got 9600.5 (float)"),
-        ("[daemon]\nbaudrate = true\n", "daemon.baudrate: expected an integer >= 1, got True (bool)"),
-        ("[daemon]\nbaudrate = 0\n", "daemon.baudrate: expected an integer >= 1, got 0"),
+        ("[daemon]\nbaudrate = 9600.5\n", "daemon.baudrate: expected an integer from 1200 to 4000000, got 9600.5 (float)"),
+        ("[daemon]\nbaudrate = true\n", "daemon.baudrate: expected an integer from 1200 to 4000000, got True (bool)"),
+        ("[daemon]\nbaudrate = 0\n", "daemon.baudrate: expected an integer from 1200 to 4000000, got 0 (below 1200 baud"),
         ("[daemon]\nseed = 100000000000000000000000\n", "daemon.seed: expected an integer from -2**63 to 2**63 - 1"),
         ("[system]\nforgetting = 1\n", "system.forgetting: expected a boolean, got 1 (int)"),
         ("[system]\nthreshold = false\n", "system.threshold: expected a number (float), got False (bool)"),
@@ -87,8 +87,8 @@ def test_empty_file_is_the_defaults() -> None:
         ("[system]\nnetwork = \"hopfield\"\n", "system: unknown network 'hopfield'; valid networks: som"),
         ("[agent]\nsettle = -1\n", "agent: settle"),
         ("[agent]\nsettel = 1\n", "agent.settel: unknown key; valid keys: turn_rate_dps, turn_speed, settle,"),
-        ("[link]\ndown_after_s = 0\n", "link.down_after_s: expected a number (float) > 0, got 0"),
-        ("[link]\nstale_periods = 0.5\n", "link.stale_periods: expected a number (float) > 1, got 0.5 (a frame comes"),
+        ("[link]\ndown_after_s = 0\n", "link.down_after_s: expected a number (float) in (0, 60], got 0 (a robot silent"),
+        ("[link]\nstale_periods = 0.5\n", "link.stale_periods: expected a number (float) in (1, 1000], got 0.5 (a frame comes"),
         ("[daemon\n", "configuration file: not valid TOML"),
         ("a = " + "[" * 5000 + "]" * 5000 + "\n", "configuration file: not valid TOML"),
     ],
