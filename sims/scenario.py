@@ -28,7 +28,9 @@ The pattern scenario (``sims/scenarios/patterns.toml``, format ``patterns``) has
 
 Every file is checked against its format by the settings' validator (:func:`sims.settings.check`):
 unknown tables and keys are refused with the valid names, missing ones named, types and ranges
-checked (periods and distances positive, fractions within ``[0, 1]``, a stage list not empty), and
+checked by meaning (times of a run from 0 to an hour, distances up to a kilometre, a sample period from
+1 ms to 10 s, noise within an 8-bit count, fractions within ``[0, 1]``, a stage list not empty, each
+bound with its reason in the message), and
 the stages' meaning (a light switched off before it is switched on...); every error names the key
 (``timing.stage``, ``experiment.0.stages.1.kind``) and the file, or the ``--set`` that gave the value.
 
@@ -50,7 +52,7 @@ Example:
     >>> load_scenario(overrides=["timing.stage=-1"])
     Traceback (most recent call last):
     ...
-    sims.settings.SettingsError: --set: timing.stage: expected a number (float) > 0, got -1
+    sims.settings.SettingsError: --set: timing.stage: expected a number (float) in (0, 3600], got -1 (seconds of a run: more than an hour is no experiment's)
 """
 
 from __future__ import annotations
@@ -102,45 +104,51 @@ PLACEMENTS = ("different", "same")
 #: How :func:`fixed_lights` places a run's lights in a world that does not move them.
 LAYOUTS = ("start", "chain")
 
-_POSITIVE = Range(0, low_open=True)
-_NON_NEGATIVE = Range(0)
 _FRACTION = Range(0, 1)
+#: bounds by meaning: what keeps a run finite and its arithmetic within floats (messages give the reason)
+_HOUR = "seconds of a run: more than an hour is no experiment's"
+_DURATION = Range(0, 3600, low_open=True, why=_HOUR)
+_TIME = Range(0, 3600, why=_HOUR)
+_DISTANCE = Range(0, 1000, low_open=True, why="metres: farther than a kilometre is no light to a robot's sensor")
+_SAMPLE_PERIOD = Range(
+    0.001, 10, why="seconds: the simulator steps once a sample, so below 1 ms a run is millions of steps"
+)
 
 
 class World(TypedDict):
     """``[world]``: the simulated robot, its sensors and the lights' distance and brightness (see the files)."""
 
-    sample_period: Annotated[float, _POSITIVE]
-    sample_jitter: Annotated[float, _NON_NEGATIVE]
-    noise_lsb: Annotated[float, _NON_NEGATIVE]
+    sample_period: Annotated[float, _SAMPLE_PERIOD]
+    sample_jitter: Annotated[float, Range(0, 10, why="seconds of jitter in a sample period of at most 10")]
+    noise_lsb: Annotated[float, Range(0, 255, why="8-bit steps: an A/D count spans 255")]
     ambient: Annotated[float, _FRACTION]
-    lobe_exponent: Annotated[float, _POSITIVE]
-    falloff_distance: Annotated[float, _POSITIVE]
-    wheel_noise: Annotated[float, _NON_NEGATIVE]
-    wheel_base: Annotated[float, _POSITIVE]
-    max_speed: Annotated[float, _POSITIVE]
-    distance: Annotated[float, _POSITIVE]
-    intensity: Annotated[float, _NON_NEGATIVE]
+    lobe_exponent: Annotated[float, Range(0, 100, low_open=True, why="cos(phi)^100 is a lobe of 7 degrees")]
+    falloff_distance: Annotated[float, _DISTANCE]
+    wheel_noise: Annotated[float, Range(0, 1, high_open=True, why="a fraction of the wheel's speed")]
+    wheel_base: Annotated[float, Range(0, 10, low_open=True, why="metres between the wheels")]
+    max_speed: Annotated[float, Range(0, 100, low_open=True, why="metres a second")]
+    distance: Annotated[float, _DISTANCE]
+    intensity: Annotated[float, Range(0, 100, why="fractions of full scale at a metre: 100 saturates any sensor")]
 
 
 class Table1Timing(TypedDict):
     """``[timing]`` of a Table 1 scenario."""
 
-    lead_in: Annotated[float, _NON_NEGATIVE]
-    stage: Annotated[float, _POSITIVE]
-    window: Annotated[float, _POSITIVE]
+    lead_in: Annotated[float, _TIME]
+    stage: Annotated[float, _DURATION]
+    window: Annotated[float, _DURATION]
     tolerance_deg: Annotated[float, Range(0, 180, low_open=True)]
-    scan_stage: Annotated[float, _POSITIVE]
+    scan_stage: Annotated[float, _DURATION]
 
 
 class Kind(TypedDict, total=False):
     """A light kind of ``[kinds]``: :class:`~sims.lights.LightSpec` fields (the scenario places the light)."""
 
     kind: str
-    intensity: Annotated[float, _NON_NEGATIVE]
-    period: Annotated[float, _POSITIVE]
+    intensity: Annotated[float, Range(0, 100, why="fractions of full scale at a metre: 100 saturates any sensor")]
+    period: Annotated[float, _DURATION]
     duty: Annotated[float, Range(0, 1, low_open=True)]
-    pattern: list[Annotated[float, _NON_NEGATIVE]]
+    pattern: list[Annotated[float, _TIME]]
     phase: float
 
 
@@ -201,19 +209,19 @@ class Table1Format(TypedDict):
 class PatternsTiming(TypedDict):
     """``[timing]`` of the pattern scenario."""
 
-    lead_in: Annotated[float, _NON_NEGATIVE]
-    segment: Annotated[float, _POSITIVE]
-    window: Annotated[float, _POSITIVE]
-    jitter: Annotated[list[Annotated[float, _NON_NEGATIVE]], NonEmpty()]
+    lead_in: Annotated[float, _TIME]
+    segment: Annotated[float, _DURATION]
+    window: Annotated[float, _DURATION]
+    jitter: Annotated[list[Annotated[float, Range(0, 10, why="seconds of jitter in a sample period of at most 10")]], NonEmpty()]
     forgetting: bool
 
 
 class Patterns(TypedDict):
     """``[patterns]``: flash codes (``"SSLL"``) shown in ``sequence``, with their durations in seconds."""
 
-    short: Annotated[float, _POSITIVE]
-    long: Annotated[float, _POSITIVE]
-    gap: Annotated[float, _NON_NEGATIVE]
+    short: Annotated[float, _DURATION]
+    long: Annotated[float, _DURATION]
+    gap: Annotated[float, _TIME]
     codes: dict[str, str]
     sequence: Annotated[list[str], NonEmpty()]
 

@@ -146,10 +146,10 @@ def test_an_emulator_that_cannot_start_is_reported_with_its_reason(
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (("window = 4.0", 'window = "4 s"'), "timing.window: expected a number (float) > 0, got '4 s' (str)"),
-        (("sample_period = 0.05", "sample_period = nan"), "world.sample_period: expected a number (float) > 0, got nan"),
-        (("lead_in = 3.025", 'lead_in = "x"'), "timing.lead_in: expected a number (float) >= 0, got 'x' (str)"),
-        (("wheel_base = 0.12", 'wheel_base = "x"'), "world.wheel_base: expected a number (float) > 0, got 'x' (str)"),
+        (("window = 4.0", 'window = "4 s"'), "timing.window: expected a number (float) in (0, 3600], got '4 s' (str)"),
+        (("sample_period = 0.05", "sample_period = nan"), "world.sample_period: expected a number (float) from 0.001 to 10, got nan"),
+        (("lead_in = 3.025", 'lead_in = "x"'), "timing.lead_in: expected a number (float) from 0 to 3600, got 'x' (str)"),
+        (("wheel_base = 0.12", 'wheel_base = "x"'), "world.wheel_base: expected a number (float) in (0, 10], got 'x' (str)"),
     ],
 )
 def test_a_scenario_number_that_is_not_one_is_refused_before_the_run(

@@ -105,7 +105,7 @@ def test_bad_settings_exit_2_with_a_message(capsys: pytest.CaptureFixture[str]) 
     err = capsys.readouterr().err
     assert "--set: kinds.fast.period: unknown table 'kinds'; valid tables: daemon, link, system, agent, world, timing, patterns" in err
     assert main(["experiment", "table1", "--set", "timing.window=0"]) == 2
-    assert "--set: timing.window: expected a number (float) > 0, got 0" in capsys.readouterr().err
+    assert "--set: timing.window: expected a number (float) in (0, 3600], got 0" in capsys.readouterr().err
 
 
 def test_plot_writes_the_trajectory_and_novelty_figures(

@@ -140,8 +140,8 @@ TABLE1 = (SCENARIOS / "table1.toml").read_text()
     [
         (("[kinds]", "[kind]"), "kinds: missing table; the file needs world, timing, kinds, experiment"),
         (("stage = 10.0", "stage = 10.0\nstages = 3"), "timing.stages: unknown key; valid keys: lead_in, stage, window,"),
-        (("lead_in = 3.025", "lead_in = -1"), "timing.lead_in: expected a number (float) >= 0, got -1"),
-        (("distance = 1.0            #", "distance = 1e400          #"), "world.distance: expected a number (float) > 0, got inf"),
+        (("lead_in = 3.025", "lead_in = -1"), "timing.lead_in: expected a number (float) from 0 to 3600, got -1"),
+        (("distance = 1.0            #", "distance = 1e400          #"), "world.distance: expected a number (float) in (0, 1000], got inf"),
         (("number = 1\nstages = [", "number = 1\nstages = []\nx = ["), "experiment.0.stages: expected a list of at least one item, got []"),
         (("number = 2\n", "numbr = 2\n"), "experiment.1.numbr: unknown key; valid keys: number, stages"),
         (('kind = "fast", relative_deg', 'kind = "rapid", relative_deg'), "experiment.0.stages.2.kind: no light kind 'rapid'; kinds: constant, slow, fast"),
@@ -151,7 +151,7 @@ TABLE1 = (SCENARIOS / "table1.toml").read_text()
         (('expected = { on = "turn", off = "none" }', 'expected = { on = "turn", of = "none" }'),
          "experiment.0.stages.3.expected: expected one of 'turn', 'none' or a table of on, off or a table of different"),
         (('fast = { kind = "flashing", period = 0.2', 'fast = { kind = "flashing", period = -0.2'),
-         "kinds.fast.period: expected a number (float) > 0, got -0.2"),
+         "kinds.fast.period: expected a number (float) in (0, 3600], got -0.2"),
     ],
 )
 def test_a_scenario_file_is_checked_naming_the_file_and_the_key(
@@ -166,7 +166,7 @@ def test_a_scenario_file_is_checked_naming_the_file_and_the_key(
 
 
 def test_a_bad_value_from_set_is_blamed_on_set_and_an_empty_stage_list_refused() -> None:
-    with pytest.raises(SettingsError, match=r"^--set: world.noise_lsb: expected a number \(float\) >= 0, got 'abc' \(str\)$"):
+    with pytest.raises(SettingsError, match=r"^--set: world.noise_lsb: expected a number \(float\) from 0 to 255, got 'abc' \(str\)$"):
         load_scenario(overrides=["world.noise_lsb=abc"])
     with pytest.raises(SettingsError, match=r"^--set: experiment.1.stages: expected a list of at least one item, got \[\]$"):
         load_scenario(overrides=["experiment.1.stages=[]"])
