@@ -41,6 +41,7 @@ __all__ = [
     "MAX_BODY",
     "MAX_ENCODED",
     "MAX_FRAME",
+    "MIN_FRAME_TIMEOUT_S",
     "DecoderCounters",
     "Frame",
     "FrameDecoder",
@@ -53,6 +54,9 @@ MAX_BODY = 32  #: type, seq, payload and CRC
 MAX_ENCODED = cobs.encoded_size(MAX_BODY)  #: 33: the most bytes between two delimiters
 MAX_FRAME = MAX_ENCODED + 2  #: 35: with both delimiters
 BITS_PER_BYTE = 10  #: 8N1: start bit, 8 data bits, stop bit
+#: the shortest frame timeout: a USB serial adapter hands bytes over in packets up to 16 ms apart, and a busy
+#: host reads late; twice a frame's wire time falls below it above 14000 baud
+MIN_FRAME_TIMEOUT_S = 0.05
 _MIN_BODY = 4  #: type, seq and the two CRC bytes
 _MAX_SEQ_STEP = 128  #: the largest step forward of ``seq`` taken as frames lost; a larger one is a frame behind
 
@@ -63,12 +67,13 @@ def wire_time(size: int, baudrate: int) -> float:
 
 
 def frame_timeout(baudrate: int) -> float:
-    """How long a half-received frame may go without a byte: twice a maximum frame's wire time.
+    """How long a half-received frame may go without a byte: twice a maximum frame's wire time, and at
+    least :data:`MIN_FRAME_TIMEOUT_S` (at fast lines, where twice a frame is shorter than a host's delays).
 
-    >>> round(frame_timeout(9600), 4)
-    0.0729
+    >>> round(frame_timeout(9600), 4), frame_timeout(115200)
+    (0.0729, 0.05)
     """
-    return 2 * wire_time(MAX_FRAME, baudrate)
+    return max(2 * wire_time(MAX_FRAME, baudrate), MIN_FRAME_TIMEOUT_S)
 
 
 def frame_check(body: bytes, version: int = PROTOCOL_VERSION) -> int:

@@ -138,7 +138,8 @@ def test_decoder_rejects_bad_arguments() -> None:
 
 def test_frame_timeout_follows_baud_rate() -> None:
     assert frame_timeout(9600) == pytest.approx(2 * 35 * 10 / 9600)
-    assert frame_timeout(115200) == pytest.approx(frame_timeout(9600) * 9600 / 115200)
+    assert frame_timeout(4800) == pytest.approx(frame_timeout(9600) * 2)
+    assert frame_timeout(115200) == frame_timeout(4_000_000) == 0.05  # never less than a host's delays
 
 
 def test_frame_cut_off_by_timeout_is_framing_and_its_rest_skipped() -> None:
