@@ -119,8 +119,6 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.link is not None and args.tcp is not None:
             raise ValueError("--link goes with --pty, not with --tcp")
-        if args.baud <= 0:
-            raise ValueError(f"--baud: expected a positive integer, got {args.baud}")
         check_speed(args.speed)
         check_throttle(args.throttle)
         if args.hc11 and args.baud != 9600:
@@ -131,9 +129,10 @@ def run(args: argparse.Namespace) -> int:
 
         from bridge.daemon import check_in_a_folder
         from bridge.emulator.simulated import SimulatedRobot, experiment_world
-        from sims.settings import assignment, check_seed
+        from sims.settings import assignment, check_baudrate, check_seed
 
         check_in_a_folder("--report", args.report)  # found now, not when it stops
+        check_baudrate(args.baud)
 
         world = experiment_world(
             args.scenario,
