@@ -102,9 +102,13 @@ def run(args: argparse.Namespace) -> int:
     """Compute the curves, write PNG, JSON and CSV into ``args.out``; 1 if the PNG could not be drawn."""
     document = curves(integrator=args.integrator)
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "figure1.json").write_text(json.dumps(document, indent=1) + "\n")
-    write_csv(document, out / "figure1.csv")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "figure1.json").write_text(json.dumps(document, indent=1) + "\n")
+        write_csv(document, out / "figure1.csv")
+    except OSError as error:
+        print(f"figure1: --out {out}: cannot be written ({error.strerror or error})", file=sys.stderr)
+        return 2
     print(f"figure1: wrote {out / 'figure1.json'} and {out / 'figure1.csv'}", file=sys.stderr)
     for s in document["series"]:
         lowest = min(s["efficacy"][: STIMULUS_OFF[0] + 1])
