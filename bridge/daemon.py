@@ -7,7 +7,7 @@
                  [--steps N]
 
 One cycle per sensor frame, at the robot's own sensor rate (the robot samples on its timer; the
-daemon waits for each frame): the frame goes to the agent (:class:`neotorch.agent.Agent`), its wheel
+daemon waits for each frame): the frame goes to the agent (:class:`neotorch.neotaxis.Agent`), its wheel
 command goes straight back to the robot (every cycle, zero speeds included, so the robot's watchdog
 fires only when the daemon is gone), and then the cycle is written down: a ``frame`` record, a
 ``decision`` record when the agent acted, ``link`` records for link events, ``counters`` at least
@@ -46,8 +46,7 @@ from bridge.checkpoint import CheckpointError, CheckpointWriter, load_checkpoint
 from bridge.protocol.host_link import Handshake, LinkChange, RequestFailed, RobotReset, Sample
 from bridge.serial_robot import Reconnect, RobotEvent, SerialRobot
 from bridge.telemetry import StatusLine, TelemetryLog, open_log
-from neotorch.agent import DWELL, HOLD, READY, TURN, Agent, AgentStep
-from neotorch.neotaxis import Neotaxis, NeotaxisConfig
+from neotorch.neotaxis import DWELL, HOLD, READY, TURN, Agent, AgentStep, Neotaxis, NeotaxisConfig
 from sims.settings import (
     DEFAULT_NETWORK,
     Settings,

@@ -12,7 +12,7 @@
 ``[system]``
     any field of :class:`neotorch.neotaxis.NeotaxisConfig` (``network``, ``forgetting``, ``threshold``...).
 ``[agent]``
-    any field of :class:`neotorch.agent.AgentConfig`; ``turn_rate_dps`` is the robot's turning rate at
+    any field of :class:`neotorch.neotaxis.agent.AgentConfig`; ``turn_rate_dps`` is the robot's turning rate at
     full turning speed, a calibration of the robot.
 
 **Where values come from**, each overriding the one before: the command's defaults (:class:`Settings`'s own
@@ -46,7 +46,7 @@ under the table's name.
 ``Annotated[T, Range(low, high, low_open=..., high_open=..., why="...")]`` on that hint (the messages
 state it, and ``why`` after it; :class:`DaemonSettings` and :class:`LinkSettings` show how), a list that
 must not be empty ``Annotated[list[T], NonEmpty()]``. A bound on a setting whose class is the library's
-(``[agent]``'s :class:`~neotorch.agent.AgentConfig`, which cannot import this module) goes in
+(``[agent]``'s :class:`~neotorch.neotaxis.AgentConfig`, which cannot import this module) goes in
 :data:`LIBRARY_BOUNDS` and is checked the same way on every door but the Python one. A scenario table is a ``TypedDict`` of
 :mod:`sims.scenario` (its keys required; optional ones in a ``total=False`` class), checked by the same
 :func:`check`. The dataclass tables also check themselves where they are made, so the Python door
@@ -85,8 +85,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Annotated, Any, Literal, NamedTuple, is_typeddict
 
-from neotorch.agent import AgentConfig
-from neotorch.neotaxis import NETWORKS, NeotaxisConfig, network
+from neotorch.neotaxis import NETWORKS, AgentConfig, NeotaxisConfig
 
 __all__ = [
     "BAUD",
@@ -313,7 +312,6 @@ def network_name(name: str) -> str:
 
 def network_choices() -> list[str]:
     """Every name ``--network`` accepts: the registered networks and their aliases."""
-    network("som")  # fills the registry
     return [*NETWORKS, *NETWORK_ALIASES]
 
 
