@@ -263,9 +263,7 @@ class Daemon:
             return None
         step = self.agent.step(frame)
         self.robot.drive(step.wheels)  # first: nothing may stand between a frame and its command
-        sample = self.robot.last_sample
-        if sample is None:
-            raise RuntimeError("Daemon.cycle: the robot returned a frame but no sample")
+        sample = frame.sample
         self.frames_handled += 1
         self.last_robot_ms = sample.robot_ms
         self._write_frame(sample, step)
@@ -364,7 +362,7 @@ class Daemon:
         return (
             f"neotaxis run: link {self.robot.link.state.value}, robot {robot_s}, frames {self.frames_handled}, "
             f"decisions {self.decisions}, crc {c['crc_errors']}, framing {c['framing_errors']}, "
-            f"gaps {c['seq_gaps']}, reconnects {c['reconnects']}"
+            f"gaps {c['seq_gaps']}, reconnects {c['reconnects']}, resets {c['robot_resets']}"
         )
 
 
@@ -431,10 +429,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _serve(config: Settings, checkpoint: dict[str, Any] | None, steps: int | None) -> int:
-    from bridge.serial_port import Disconnected
+    from bridge.serial_port import Disconnected, NotASerialPort
 
     try:
         robot = open_robot(config)
+    except NotASerialPort as error:
+        print(f"neotaxis run: port {error}", file=sys.stderr)
+        return 2
     except (Disconnected, ValueError) as error:
         print(f"neotaxis run: {error}", file=sys.stderr)
         return 1
