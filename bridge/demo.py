@@ -343,11 +343,18 @@ def run_demo(
             finally:
                 _stop(process)
         headings = settled_headings(list(read_records(record)))
+        said = emulator_report(report, errors_file)
+        robot_time = said["robot"]
+        print(
+            f"neotaxis demo: the emulated robot ran {robot_time['robot_s']:.3f} s of robot time, behind the wall "
+            f"clock {robot_time['behind_s']:.3f} s in {robot_time['slips']} slips",
+            file=progress,
+        )
         if hc11:
-            firmware = emulator_report(report, errors_file)["firmware"]
+            firmware = said["firmware"]
             print(firmware_line(firmware), file=progress)
             headroom = "inf" if firmware["headroom"] is None else f"{firmware['headroom']:.2f}"
-            print(f"neotaxis demo: the emulated 68HC11 ran {headroom} times faster than real time", file=progress)
+            print(f"neotaxis demo: the emulated 68HC11 can run {headroom} times real time here", file=progress)
     return score(
         variant.stages,
         [float(light.bearing_deg or 0.0) for light in fixed_lights(variant, "chain")],
