@@ -1,6 +1,6 @@
 """Benchmark: does the bridge daemon keep up with the robot's full sensor rate at 9600 baud?
 
-Two figures:
+Three figures:
 
 1. *Frames handled per frame the link carried*: the emulated robot (``neotaxis emulate``, a separate
    process on a pty, paced at 9600 baud in robot time) sends sensor frames every 50 ms; the daemon's
@@ -16,6 +16,12 @@ Two figures:
    port (decode the frame's bytes with the host link, the agent's step, the ``WHEELS`` command
    encoded, the ``frame`` record written as JSON to memory), median over many frames, divided by
    the sensor frame's time on the wire at 9600 baud 8N1 (10 bits a byte).
+3. *The emulated Python robot's cost per sample*: one sampling instant of ``neotaxis emulate``'s robot
+   without the port (:class:`bridge.emulator.simulated.SimulatedRobot`: its one-world simulator moved to the
+   instant, the sensors read, the ``SENSORS`` frame encoded, the record's truth kept), median over many
+   samples, and the fastest robot clock one free core gives it (the sample period over that cost), beside
+   the largest ``--speed`` accepted (:data:`bridge.emulator.emulator.MAX_SPEED`). The world's step and
+   sensor reading are most of it.
 
 Run: ``.venv/bin/python -m benchmarks daemon_link`` or
 ``.venv/bin/python -m benchmarks.daemon_link [--seconds 10] [--speeds 1 4 16] [--network kmeans]``
@@ -38,6 +44,8 @@ import torch
 
 from benchmarks.timing import median_seconds
 from bridge.daemon import Daemon, build_agent, open_robot
+from bridge.emulator.emulator import MAX_SPEED
+from bridge.emulator.simulated import SimulatedRobot, experiment_world
 from bridge.protocol.codec import encode_frame, wire_time
 from bridge.protocol.host_link import HostLink, Sample
 from bridge.protocol.messages import Hello, Sensors, Wheels
@@ -133,6 +141,19 @@ def processing_per_frame(network: str, frames: int = 1200) -> tuple[float, int]:
     return seconds, len(wire[0])
 
 
+def robot_per_sample(samples: int = 1200) -> float:
+    """Median seconds of one sampling instant of the emulated Python robot (world, sensors, frame, truth)."""
+    robot = SimulatedRobot(experiment_world(seed=0))
+    state = {"t": 0.0}
+
+    def sample() -> None:
+        state["t"] += PERIOD_S
+        robot.advance(state["t"])
+        robot.truths()
+
+    return median_seconds({"sample": sample}, calls=100, rounds=(samples - 100) // 100, warmup=100)["sample"]
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("--seconds", type=float, default=10.0, help="robot seconds per link run (10)")
@@ -146,6 +167,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     print(f"  sensor frame: {size} bytes on the wire = {on_wire * 1e3:.2f} ms at {BAUD} baud; one every {PERIOD_S * 1e3:.0f} ms")
     print(f"  processing per frame (no port): {per_frame * 1e3:.3f} ms = {per_frame / on_wire:.3f} of its wire time, "
           f"{per_frame / PERIOD_S:.3f} of the sample period")  # fmt: skip
+    per_sample = robot_per_sample()
+    print(f"  emulated Python robot per sample (no port): {per_sample * 1e3:.3f} ms: one free core gives "
+          f"--speed {PERIOD_S / per_sample:.0f} (accepted up to {MAX_SPEED:g})")  # fmt: skip
     print(f"  {'speed':>6} {'equiv. baud':>11} {'frames/s':>8} {'carried':>8} {'handled':>8} {'handled/carried':>15} "
           f"{'wall s':>7} {'robot s/speed':>13} {'behind s':>8} {'watchdog':>8}")  # fmt: skip
     for speed in args.speeds:

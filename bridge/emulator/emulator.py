@@ -68,8 +68,9 @@ MAX_LAG_WALL_S = 0.01
 
 
 #: the fastest robot clock ``--speed`` asks for, robot seconds per wall-clock second: what one free core can
-#: give. The Python robot's simulated world costs about 1 ms of CPU a sample (one world's step and sensor
-#: reading), which tops out near 40 times real time, and the daemon's cycle about 1.5 ms a frame (about 30);
+#: give. The Python robot's simulated world costs 1 to 1.5 ms of CPU a sample (one world's step and sensor
+#: reading; ``benchmarks.daemon_link``'s third figure), which tops out at 35 to 50 times real time, and the
+#: daemon's cycle about 1.5 ms a frame (about 30);
 #: the 68HC11 board runs at 0.6 to 1.5 times. Above what the machine gives, robot time slips (see above).
 MAX_SPEED = 32.0
 
