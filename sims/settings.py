@@ -644,8 +644,9 @@ def resolve(
         if typed:
             try:
                 changes[name] = replace(getattr(base, name), **typed)
-            except ValueError as error:
-                raise SettingsError(name, str(error)) from error
+            except ValueError as error:  # the table's own class refused the values together: name their doors
+                doors = ", ".join(dict.fromkeys(where for _, where in raw[name].values() if where))
+                raise SettingsError(name, str(error), doors) from error
     given = {f"{name}.{key}": where for name in TABLES for key, (_, where) in raw[name].items()}
     return Resolved(replace(base, **changes), tuple(scenario), given)
 

@@ -66,7 +66,7 @@ def test_values_the_settings_refuse_together_are_named_by_table_on_every_command
 ) -> None:
     for name, argv in COMMANDS.items():
         err = refusal(capsys, [*argv, "--set", "agent.settle=-1"])
-        assert err == f"neotaxis {name}: agent: settle: expected a finite number >= 0, got -1.0\n"
+        assert err == f"neotaxis {name}: --set: agent: settle: expected a finite number >= 0, got -1.0\n"
 
 
 def test_a_flag_is_a_key_and_goes_through_the_same_check(capsys: pytest.CaptureFixture[str]) -> None:

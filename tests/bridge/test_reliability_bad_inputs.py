@@ -74,6 +74,8 @@ RUN: list[Case] = [
     ("an unknown table", lambda t: ["--config", config(t, "[deamon]\nport = 'x'\n")],
      "deamon: unknown table; valid tables: daemon, link, system, agent"),
     ("no steps", lambda t: ["--steps", "0"], "--steps: expected a positive number of cycles, got 0"),
+    ("a turn that never starts", lambda t: ["--config", config(t, "[agent]\nturn_speed = 0\n")],
+     "configuration file '{tmp}/settings.toml': agent: turn_speed must be in (0, 1], got 0.0"),
 ]
 EMULATE: list[Case] = [
     ("an empty scenario", lambda t: ["--scenario", config(t, "")],
@@ -127,6 +129,8 @@ EXPERIMENT: list[Case] = [
      "--set: experiment.1.stages: expected a list of at least one item, got []"),
     ("an empty scenario", lambda t: ["table1", "--scenario", config(t, "")], "world: missing table"),
     ("no seeds", lambda t: ["table1", "--seeds", "0"], "--seeds must be >= 1, got 0"),
+    ("values the system refuses together", lambda t: ["table1", "--set", "system.tau=0", "--config",
+     config(t, "[system]\nalpha = 1\n")], "configuration file '{tmp}/settings.toml', --set: system: tau: expected"),
     ("no jitter", lambda t: ["patterns", "--set", "timing.jitter=[]"],
      "--set: timing.jitter: expected a list of at least one item, got []"),
     ("a pattern segment of forever", lambda t: ["patterns", "--set", "timing.segment=1e300"],

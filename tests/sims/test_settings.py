@@ -164,7 +164,7 @@ def test_values_are_checked_together_once_whatever_their_order() -> None:
     paper = Settings(system=Settings().system.paper())  # confirm = span = 1
     both = [assignment("system.confirm=6"), assignment("system.span=16")]
     assert resolve(paper, assignments=both).settings.system.confirm == 6  # not refused half way
-    with pytest.raises(SettingsError, match=r"^system: need 1 <= confirm <= span cycles, got confirm=6, span=1$"):
+    with pytest.raises(SettingsError, match=r"^--set: system: need 1 <= confirm <= span cycles, got confirm=6, span=1$"):
         resolve(paper, assignments=both[:1])
 
 
