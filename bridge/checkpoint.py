@@ -34,6 +34,8 @@ state that no learning can produce, naming the tensor: every tensor of the syste
 ``firing`` (GWR)            firing counters, in ``[0, 1]``
 ``edge_age`` (GWR)          in ``[-1, max_age + 1]`` (``-1``: no edge)
 ``refused_insertions``      a counter, ``>= 0``
+``clock`` (novelty filter)  a counter of steps, ``>= 0`` (recruitment's)
+``last_won`` (same)         the step a unit last won, ``>= -1`` (``-1``: never)
 ==========================  ====================================================================
 
 The state is checked whole before anything is loaded, so a refused checkpoint leaves the system as it was.
@@ -76,6 +78,7 @@ from neotorch.grow_when_required import GrowWhenRequired
 from neotorch.habituation import Habituation
 from neotorch.lag_vector import LagVector
 from neotorch.neotaxis import Neotaxis
+from neotorch.novelty_filter import NoveltyFilter
 from neotorch.temporal_kohonen_map import TemporalKohonenMap
 
 __all__ = [
@@ -272,6 +275,8 @@ def _promised_range(module: torch.nn.Module, name: str) -> tuple[float, float] |
     if isinstance(module, TemporalKohonenMap) and name in ("activity", "trace"):
         span = (1.0 if name == "activity" else 1.0 + PROTOTYPE_BOUND) / (1.0 - module.gamma)
         return (0.0 if name == "activity" else -span), span
+    if isinstance(module, NoveltyFilter) and name in ("clock", "last_won"):
+        return (0.0 if name == "clock" else -1.0), math.inf
     if isinstance(module, GrowWhenRequired):
         return {
             "firing": (0.0, 1.0),

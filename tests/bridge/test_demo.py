@@ -83,7 +83,7 @@ def test_emulate_refuses_settings_that_are_not_the_scenarios(tmp_path: Path) -> 
     )
     assert done.returncode == 2 and done.stdout == ""
     assert done.stderr == (
-        "neotaxis emulate: --set: system: unknown table; valid tables: world, timing, kinds, experiment\n"
+        "neotaxis emulate: --set: system: unknown table; valid tables: world, timing, kinds, experiment, family\n"
     )
 
 
