@@ -8,7 +8,7 @@ import torch
 from torch import Tensor, nn
 
 from neotorch._grad_mode import without_grad
-from neotorch._validation import check_count, check_input, check_positive
+from neotorch._validation import check_count, check_input, check_non_negative, check_positive
 
 #: the integrators :class:`Habituation` accepts
 INTEGRATORS = ("exact", "euler")
@@ -46,6 +46,12 @@ class Habituation(nn.Module):
 
     Both steps are affine in ``y``: the module precomputes per-step coefficients so that a step is
     ``y <- y * M + Q`` (see :meth:`coefficients`), which makes forgetting cost nothing extra.
+
+    **Steps of other lengths.** ``forward(stimulus, dt=...)`` advances one step of another length, a number or
+    one per filter (``(filters,)``): irregularly timed readings take a step of the time since the one before, and
+    a gap in the readings is a step with ``S = 0`` of the gap's length, over which every synapse recovers by
+    exactly as much as that time allows. With the exact integrator a step of ``a + b`` equals a step of ``a`` then
+    one of ``b`` under the same stimulus (to rounding); a step of length 0 changes nothing.
 
     Synapses with ``S = 0``:
 
@@ -122,14 +128,7 @@ class Habituation(nn.Module):
             raise ValueError(f"integrator: expected one of {INTEGRATORS}, got {integrator!r}")
         self.integrator = integrator
         recovery = self.tau if self.recovery_tau is None else self.recovery_tau
-        if integrator == "euler":
-            for label, constant in (("tau", self.tau), ("recovery_tau", recovery)):
-                if self.alpha * self.dt / constant >= 1:
-                    raise ValueError(
-                        f"the Euler step overshoots the resting level when alpha * dt / {label} >= 1 "
-                        f"(got {self.alpha} * {self.dt} / {constant} = {self.alpha * self.dt / constant:.4g}); "
-                        "use integrator='exact', which is exact for any step length"
-                    )
+        self._refuse_overshoot(self.dt)
         self._decay = step_decay(self.alpha, self.dt, self.tau, integrator)
         self._recovery_decay = step_decay(self.alpha, self.dt, recovery, integrator)
         self.register_buffer("efficacy", torch.full((self.filters, units), self.y0, device=device, dtype=dtype))
@@ -158,22 +157,33 @@ class Habituation(nn.Module):
         """
         return max_stimulus <= self.alpha * self.y0
 
-    def coefficients(self, stimulus: Tensor) -> tuple[Tensor, Tensor]:
+    def coefficients(self, stimulus: Tensor, dt: float | Tensor | None = None) -> tuple[Tensor, Tensor]:
         """The affine step for ``stimulus``: ``(M, Q)`` such that one step is ``y <- y * M + Q`` (before the clamp).
 
         A pure function of the stimulus, of any shape; :class:`~neotorch.NoveltyFilter` tabulates it once per
         winner. ``M`` is :func:`step_decay` (of ``tau`` where ``S > 0``, of ``recovery_tau`` where ``S = 0``) and
         ``Q = (y0 - S/alpha) * (1 - M)``; without forgetting, ``M = 1`` and ``Q = 0`` where ``S = 0``.
 
-        >>> m, q = Habituation(2, tau=20.0, alpha=1.05, dtype=torch.float64).coefficients(
-        ...     torch.tensor([1.0, 0.0], dtype=torch.float64))
+        ``dt``: the step's length, ``None`` for the module's ``dt`` (its precomputed decays), or a number ``>= 0``
+        or a tensor that broadcasts against ``stimulus`` (:meth:`check_step` checks one).
+
+        >>> h = Habituation(2, tau=20.0, alpha=1.05, dtype=torch.float64)
+        >>> m, q = h.coefficients(torch.tensor([1.0, 0.0], dtype=torch.float64))
         >>> m
         tensor([0.9489, 0.9489], dtype=torch.float64)
         >>> q
         tensor([0.0024, 0.0511], dtype=torch.float64)
+        >>> h.coefficients(torch.tensor([1.0, 0.0], dtype=torch.float64), dt=2.0)[0]  # M for two steps: M**2
+        tensor([0.9003, 0.9003], dtype=torch.float64)
         """
         stimulated = stimulus > 0
-        decay = torch.full_like(stimulus, self._recovery_decay).masked_fill_(stimulated, self._decay)
+        if dt is None:
+            decay = torch.full_like(stimulus, self._recovery_decay).masked_fill_(stimulated, self._decay)
+        else:
+            recovery = self.tau if self.recovery_tau is None else self.recovery_tau
+            rate = torch.full_like(stimulus, self.alpha / recovery).masked_fill_(stimulated, self.alpha / self.tau)
+            elapsed = (rate * dt).neg_()
+            decay = elapsed.exp_() if self.integrator == "exact" else elapsed.add_(1.0)
         offset = (self.y0 - stimulus / self.alpha) * (1.0 - decay)
         if not self.forgetting:
             resting = stimulated.logical_not_()
@@ -182,10 +192,12 @@ class Habituation(nn.Module):
         return decay, offset
 
     @without_grad
-    def forward(self, stimulus: Tensor, *, validate: bool = True) -> Tensor:
+    def forward(self, stimulus: Tensor, *, dt: float | Tensor | None = None, validate: bool = True) -> Tensor:
         """Advance one step with ``stimulus`` ``(filters, units)`` and return the new efficacy.
 
-        ``validate=False`` skips the input checks (shape, dtype, device, finite, ``>= 0``).
+        ``dt``: the step's length, ``None`` for the module's ``dt``, a number or one per filter ``(filters,)``
+        (see :meth:`check_step`). ``validate=False`` skips the input checks (shape, dtype, device, finite,
+        ``>= 0``).
         """
         if validate:
             check_input(
@@ -196,10 +208,45 @@ class Habituation(nn.Module):
                 self.efficacy,
                 minimum=0.0,
             )
+            if dt is not None:
+                dt = self.check_step(dt)
         if not self.training:
             return self.efficacy.clone()
-        decay, offset = self.coefficients(stimulus)
+        if isinstance(dt, Tensor):
+            dt = dt.unsqueeze(1)
+        decay, offset = self.coefficients(stimulus, dt)
         return self.advance(decay, offset, clamp=True).clone()
+
+    def check_step(self, dt: float | Tensor) -> float | Tensor:
+        """``dt`` if it is a valid step length: a number, or a ``(filters,)`` tensor of the module's dtype and
+        device, finite and ``>= 0``, and short enough for the Euler integrator (``alpha * dt / tau < 1`` for
+        both time constants). Raises ValueError otherwise.
+
+        >>> Habituation(1, tau=2.0, alpha=1.0, integrator="euler").check_step(3.0)
+        Traceback (most recent call last):
+        ...
+        ValueError: dt: the Euler step overshoots the resting level when alpha * dt / tau >= 1 (got 1.0 * 3.0 / 2.0 = 1.5); use integrator='exact', which is exact for any step length
+        """
+        if isinstance(dt, Tensor):
+            check_input("Habituation dt", dt, (self.filters,), "(filters,)", self.efficacy, minimum=0.0)
+            longest = float(dt.max())
+        else:
+            longest = check_non_negative("dt", dt)
+        self._refuse_overshoot(longest, "dt: ")
+        return dt
+
+    def _refuse_overshoot(self, dt: float, prefix: str = "") -> None:
+        """Raise ValueError if an Euler step of length ``dt`` overshoots the resting level for a time constant."""
+        if self.integrator != "euler":
+            return
+        recovery = self.tau if self.recovery_tau is None else self.recovery_tau
+        for label, constant in (("tau", self.tau), ("recovery_tau", recovery)):
+            if self.alpha * dt / constant >= 1:
+                raise ValueError(
+                    f"{prefix}the Euler step overshoots the resting level when alpha * dt / {label} >= 1 "
+                    f"(got {self.alpha} * {dt} / {constant} = {self.alpha * dt / constant:.4g}); "
+                    "use integrator='exact', which is exact for any step length"
+                )
 
     def advance(self, decay: Tensor, offset: Tensor, *, clamp: bool) -> Tensor:
         """Apply an affine step in place, ``y <- y * decay + offset`` (clamped to ``[0, y0]`` if ``clamp``).

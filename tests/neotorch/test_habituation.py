@@ -161,3 +161,60 @@ def test_bad_settings(kwargs: dict[str, object], message: str) -> None:
 def test_negative_stimulus_is_refused() -> None:
     with pytest.raises(ValueError, match="expected values >= 0.0, got -0.5"):
         Habituation(2, tau=5.0, alpha=1.05)(torch.tensor([[1.0, -0.5]]))
+
+
+def test_a_step_of_the_modules_own_length_is_the_default_step() -> None:
+    stimulus = torch.tensor([[1.0, 0.0, 0.5]], dtype=F64)
+    default = Habituation(3, tau=4.0, alpha=1.05, recovery_tau=30.0, dtype=F64)
+    timed = Habituation(3, tau=4.0, alpha=1.05, recovery_tau=30.0, dtype=F64)
+    for _ in range(5):
+        assert torch.allclose(default(stimulus), timed(stimulus, dt=1.0), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("forgetting", [True, False])
+def test_exact_steps_of_any_length_compose(forgetting: bool) -> None:
+    """One step of 2.5 equals steps of 1 and 1.5 under the same stimulus; a step of 0 changes nothing."""
+    stimulus = torch.tensor([[1.0, 0.0]], dtype=F64)
+    whole = Habituation(2, tau=3.0, alpha=1.2, recovery_tau=20.0, forgetting=forgetting, dtype=F64)
+    parts = Habituation(2, tau=3.0, alpha=1.2, recovery_tau=20.0, forgetting=forgetting, dtype=F64)
+    for h in (whole, parts):
+        h(torch.tensor([[0.0, 1.0]], dtype=F64), dt=4.0)  # somewhere below y0 on both synapses
+    expected = whole(stimulus, dt=2.5)
+    parts(stimulus, dt=1.0)
+    assert torch.allclose(parts(stimulus, dt=1.5), expected, rtol=0, atol=1e-15)
+    assert torch.equal(parts(stimulus, dt=0.0), parts.efficacy)
+
+
+def test_a_gap_recovers_by_the_analytic_amount_per_filter() -> None:
+    """S = 0 for dt: y0 - y shrinks by exp(-alpha dt / recovery_tau), each filter by its own dt."""
+    h = Habituation(1, tau=2.0, alpha=1.05, recovery_tau=50.0, filters=2, dtype=F64)
+    h(torch.ones(2, 1, dtype=F64), dt=torch.tensor([3.0, 3.0], dtype=F64))
+    before = h.efficacy.clone()
+    after = h(torch.zeros(2, 1, dtype=F64), dt=torch.tensor([10.0, 200.0], dtype=F64))
+    for f, gap in enumerate((10.0, 200.0)):
+        expected = 1 - (1 - float(before[f, 0])) * math.exp(-1.05 * gap / 50.0)
+        assert float(after[f, 0]) == pytest.approx(expected, abs=1e-15)
+
+
+def test_euler_steps_of_other_lengths_by_hand() -> None:
+    h = Habituation(1, tau=10.0, alpha=1.05, recovery_tau=40.0, integrator="euler", dtype=F64)
+    y1 = float(h(torch.ones(1, 1, dtype=F64), dt=2.0)[0, 0])
+    assert y1 == pytest.approx(1 + 2.0 / 10.0 * (1.05 * 0.0 - 1.0), abs=1e-15)
+    y2 = float(h(torch.zeros(1, 1, dtype=F64), dt=3.0)[0, 0])
+    assert y2 == pytest.approx(y1 + 3.0 / 40.0 * 1.05 * (1 - y1), abs=1e-15)
+
+
+@pytest.mark.parametrize(
+    "dt, message",
+    [
+        (-1.0, "dt: expected a finite number >= 0"),
+        (float("nan"), "dt: expected a finite number >= 0"),
+        (torch.ones(3, dtype=F64), r"Habituation dt: expected shape \(2,\) \(filters,\)"),
+        (torch.tensor([1.0, -1.0], dtype=F64), "expected values >= 0.0"),
+        (20.0, r"dt: the Euler step overshoots .* alpha \* dt / tau >= 1"),
+    ],
+)
+def test_bad_step_lengths(dt: float | torch.Tensor, message: str) -> None:
+    h = Habituation(1, tau=10.0, alpha=1.05, integrator="euler", filters=2, dtype=F64)
+    with pytest.raises(ValueError, match=message):
+        h(torch.ones(2, 1, dtype=F64), dt=dt)

@@ -65,3 +65,15 @@ def test_constant_stimulus_moves_monotonically_towards_the_clamped_resting_level
         assert (y - level) * (previous - level) >= -1e-12 * h.y0 * abs(previous - level)
         previous = y
     assert math.isfinite(previous)
+
+
+@settings(max_examples=100, deadline=None)
+@given(habituations(), stimuli, st.lists(st.floats(min_value=0.0, max_value=1e4), min_size=40, max_size=40))
+def test_steps_of_any_length_keep_the_efficacy_within_zero_and_y0(
+    h: Habituation, sequence: list[list[float]], lengths: list[float]
+) -> None:
+    for row, dt in zip(sequence, lengths, strict=False):
+        if h.integrator == "euler":
+            dt = min(dt, h.dt)  # longer Euler steps are refused
+        y = h(torch.tensor([row], dtype=F64), dt=dt)
+        assert float(y.min()) >= 0.0 and float(y.max()) <= h.y0
