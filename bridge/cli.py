@@ -22,6 +22,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("bridge.daemon", "the bridge daemon: the neotaxis agent driving a robot on a serial port"),
     "replay": ("bridge.replay", "a recorded sensor stream (the daemon's frame records) through any filter, offline"),
     "demo": ("bridge.demo", "Experiment 1 through the serial path: the emulated robot driven by the daemon, scored"),
+    "detect": ("bridge.detect", "novelty scores and alarms for every reading of a CSV file"),
+    "detect-benchmark": ("bridge.detect_benchmark", "score detectors on a labelled collection (the public benchmarks' layout)"),
 }
 
 

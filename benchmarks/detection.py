@@ -1,0 +1,153 @@
+"""Detection quality on the project's synthetic labelled streams: the detector's defaults beside River's detectors.
+
+For each seed, a corpus of :func:`benchmarks.detection_streams.corpus` (``--per-kind`` streams of each anomaly kind,
+default 4) is scored by every detector (:data:`bridge.detect_benchmark.DETECTORS`: ``neotaxis``, the
+:class:`neotorch.NoveltyDetector` with its defaults, and River's ``hst``, ``loda`` and ``gaussian``), online, each
+reading scored before it is learnt, and scored by the window rule of :mod:`neotorch.detection_score` (standard
+profile, each detector at its best threshold on that seed's corpus). The table gives, per kind and overall, the mean
+over the seeds of the normalised score (0 = never detecting, 100 = perfect), with the overall score of each seed, the
+windows detected, false alarms and earliness summed or averaged over the seeds. A last row scores the detector's
+default alarm threshold (``AlarmSettings.threshold``), untuned: what a user gets without any labels.
+
+Then the cost per reading, one stream, one reading at a time, median of round-robin batches in one process: the
+detector's ``update`` beside each River detector's ``score_one`` + ``learn_one``, and the detector's
+``score_series`` per reading of the whole stream.
+
+Run: ``python -m benchmarks detection`` or ``python -m benchmarks.detection [--seeds 0 1 2] [--per-kind 4]
+[--detector NAME ...] [--json] [--write DIR]`` (``--write`` also writes each seed's corpus in the public
+benchmarks' layout, to score with ``neotaxis detect-benchmark DIR/seed-N``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from benchmarks.detection_streams import KINDS, corpus, write_collection
+from benchmarks.timing import median_seconds
+from bridge.detect import AlarmSettings
+from bridge.detect_benchmark import (
+    DETECTORS,
+    Evaluation,
+    PerChannelGaussian,
+    evaluate,
+    half_space_trees,
+    loda,
+)
+from neotorch.detection_score import score_collection
+from neotorch.novelty_detector import DetectorConfig, NoveltyDetector
+
+
+def quality(seeds: Sequence[int], per_kind: int, detectors: Sequence[str], write: Path | None = None
+            ) -> dict[str, Any]:  # fmt: skip
+    """Every detector's evaluation on each seed's corpus, and the default alarm's score."""
+    results: dict[str, list[Evaluation]] = {name: [] for name in detectors}
+    alarm: list[float] = []
+    for seed in seeds:
+        streams = corpus(seed, per_kind)
+        if write is not None:
+            write_collection(streams, write / f"seed-{seed}")
+        for evaluation in evaluate(streams, detectors, seed=seed):
+            results[evaluation.detector].append(evaluation)
+        if "neotaxis" in detectors:
+            scores = DETECTORS["neotaxis"](streams, DetectorConfig(), seed)
+            fixed = score_collection(scores, [s.weights() for s in streams], threshold=AlarmSettings().threshold)
+            alarm.append(fixed.normalised)
+        print(f"detection: seed {seed}: " + ", ".join(f"{name} {results[name][-1].score.normalised:.1f}"
+                                                    for name in detectors), file=sys.stderr, flush=True)  # fmt: skip
+    return {"results": results, "default_alarm": alarm}
+
+
+def table(seeds: Sequence[int], results: dict[str, list[Evaluation]], default_alarm: list[float]) -> str:
+    kinds = [kind for kind in KINDS if any(kind in e.groups for runs in results.values() for e in runs)]
+    columns = ["detector", "mean", *kinds, "per seed", "detected", "false alarms", "earliness", "us / reading (batch)"]
+    lines = ["| " + " | ".join(columns) + " |", "|" + "|".join(" --- " for _ in columns) + "|"]
+    for name, runs in results.items():
+        overall = [r.score.normalised for r in runs]
+        cells = [name, f"{np.mean(overall):.1f}", *(f"{np.mean([r.groups[k] for r in runs]):.1f}" for k in kinds),
+                 " / ".join(f"{v:.1f}" for v in overall),
+                 f"{sum(r.score.detected for r in runs)}/{sum(r.score.windows for r in runs)}",
+                 str(sum(r.score.false_alarms for r in runs)),
+                 f"{np.nanmean([r.score.earliness for r in runs]):.2f}",
+                 f"{np.mean([r.seconds_per_reading for r in runs]) * 1e6:.1f}"]  # fmt: skip
+        lines.append("| " + " | ".join(cells) + " |")
+    if default_alarm:
+        threshold = AlarmSettings().threshold
+        lines.append(f"| neotaxis, alarm at {threshold} (untuned) | {np.mean(default_alarm):.1f} | "
+                     + " | ".join("" for _ in kinds) + f" | {' / '.join(f'{v:.1f}' for v in default_alarm)} | | | | |")
+    return "\n".join(lines)
+
+
+def cost(seed: int = 0, readings: int = 2000) -> dict[str, float]:
+    """Seconds per reading of one univariate stream, one reading at a time (and ``score_series``), round-robin."""
+    stream = corpus(seed, 1, ("level_shift",))[0]
+    values = stream.values[:readings, 0]
+    rows = [{"value_0": float(v)} for v in values]
+    detector = NoveltyDetector(dtype=torch.float32)
+    detector.score_series(torch.tensor(values, dtype=torch.float32))  # warmed up, learning on
+    stream_values = torch.tensor(values, dtype=torch.float32)
+    models = {"hst": half_space_trees(seed)(), "loda": loda(seed)(), "gaussian": PerChannelGaussian()}
+    for model in models.values():
+        for x in rows[:300]:
+            model.score_one(x)
+            model.learn_one(x)
+    counter = iter(range(1 << 62))
+
+    def ours() -> object:
+        return detector.update(float(values[next(counter) % len(values)]))
+
+    def river(model: Any) -> object:
+        x = rows[next(counter) % len(rows)]
+        score = model.score_one(x)
+        model.learn_one(x)
+        return score
+
+    series_model = NoveltyDetector(dtype=torch.float32)
+    cases = {"neotaxis update": ours, **{f"{name} score_one + learn_one": functools.partial(river, model)
+                                          for name, model in models.items()}}  # fmt: skip
+    timed = median_seconds(cases, calls=200, rounds=7, warmup=100)
+    series = median_seconds({"series": lambda: series_model.score_series(stream_values)}, calls=1, rounds=3, warmup=1)
+    timed["neotaxis score_series, per reading"] = series["series"] / len(values)
+    return timed
+
+
+def main(argv: Sequence[str] = ()) -> None:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks detection", description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--per-kind", type=int, default=4)
+    parser.add_argument("--detector", action="append", choices=list(DETECTORS))
+    parser.add_argument("--no-cost", action="store_true", help="skip the cost per reading")
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--write", type=Path, metavar="DIR", help="also write each seed's corpus under DIR")
+    args = parser.parse_args(list(argv))
+    torch.set_num_threads(1)
+    detectors = args.detector or list(DETECTORS)
+    found = quality(args.seeds, args.per_kind, detectors, args.write)
+    timed = {} if args.no_cost else cost()
+    if args.json:
+        document = {"seeds": args.seeds, "per_kind": args.per_kind, "default_alarm": found["default_alarm"],
+                    "results": {name: [e.as_json() for e in runs] for name, runs in found["results"].items()},
+                    "us_per_reading": {name: seconds * 1e6 for name, seconds in timed.items()}}  # fmt: skip
+        json.dump(document, sys.stdout, indent=1)
+        print()
+        return
+    print(f"detection: {len(KINDS)} kinds x {args.per_kind} streams, seeds {', '.join(map(str, args.seeds))}; "
+          "normalised score (standard profile, each detector at its best threshold per seed), mean over seeds\n")
+    print(table(args.seeds, found["results"], found["default_alarm"]))
+    if timed:
+        print("\n| case | us / reading |\n| --- | --- |")
+        for name, seconds in timed.items():
+            print(f"| {name} | {seconds * 1e6:.1f} |" if math.isfinite(seconds) else f"| {name} | - |")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
