@@ -86,7 +86,11 @@ class AlarmSettings:
     release: float | None = None
     refractory: float = 0.0
 
+    def __post_init__(self) -> None:
+        self.alarm()  # the alarm's own checks
+
     def alarm(self) -> Alarm:
+        """A fresh :class:`~neotorch.alarm.Alarm` of these settings."""
         return Alarm(self.threshold, release=self.release, refractory=self.refractory)
 
 

@@ -145,7 +145,8 @@ class DetectorConfig:
         low, high: the given range of every channel's readings (``scaler="fixed"``, required there).
         margin: how far outside ``[0, 1]`` a scaled reading is clipped.
         init: ``"data"``: the prototypes start on the readings (all on the first, then prototype ``k`` moves to
-            the reading at step ``k * warmup // units``), so nothing depends on a random draw; ``"random"``:
+            the input of step ``k * max(warmup, units) // units`` after that step, afresh), so nothing depends on a
+            random draw; ``"random"``:
             uniform draws in ``[0, 1)`` from the generator. (A growing network starts from its first readings
             either way.)
         time_unit: the sampling interval, in the timestamps' unit; ``None``: each series' first interval.
@@ -381,6 +382,8 @@ class NoveltyDetector(nn.Module):
         synapses = nf.habituation
         if gap is not None:  # the time in which nothing was read: every synapse recovers, with no stimulus
             synapses.advance(*synapses.coefficients(torch.zeros_like(synapses.efficacy), gap.unsqueeze(1)), clamp=True)
+        if self.steps == 0 and self._placements:  # init="data": every prototype starts on the first input
+            nf.clusterer.weight.copy_(x.unsqueeze(1).expand_as(nf.clusterer.weight))
         e = self._distance(x)
         result = nf(x, validate=False)
         score = self._combine(result.novelty, self._mismatch(e))
@@ -423,41 +426,47 @@ class NoveltyDetector(nn.Module):
         diff, d2 = squared_distances(x, clusterer.weight)
         if clusterer.grows:
             d2 = d2.masked_fill(clusterer.active.logical_not(), math.inf)
-        nearest = d2.argmin(1)
-        newest = diff.index_select(2, self._newest)
-        error = newest.gather(1, nearest.view(-1, 1, 1).expand(-1, 1, len(self._newest))).squeeze(1)
-        e = error.square_().mean(1)
+        nearest = d2.argmin(1, keepdim=True)
+        if self.config.joint:
+            newest = diff.index_select(2, self._newest)
+            e = newest.gather(1, nearest.unsqueeze(2).expand(-1, 1, len(self._newest))).squeeze(1).square_().mean(1)
+        else:  # one channel per filter: its newest reading is the first component
+            e = diff.select(2, 0).gather(1, nearest).squeeze(1).square_()
         if clusterer.grows:
             e = torch.where(torch.isinf(d2.amin(1)), math.inf, e)
         return e
 
     def _mismatch(self, e: Tensor) -> Tensor:
         """``m = e / (e + c^2 ebar)`` for distances ``e`` ``(filters,)``; 1 where no prototype is active yet."""
-        usual = self.reference.clamp_min(MIN_REFERENCE) * self.config.contrast**2
-        return torch.where(torch.isinf(e), torch.ones_like(e), e / (e + usual))
+        usual = self.reference.clamp_min(MIN_REFERENCE).mul_(self.config.contrast**2)
+        m = e / usual.add_(e)
+        if self.filter.clusterer.grows:
+            m = torch.where(torch.isinf(e), 1.0, m)
+        return m
 
     def _combine(self, novelty: Tensor, mismatch: Tensor) -> Tensor:
-        """``1 - (1 - lambda h)(1 - m)``, with ``h`` the efficacy's place between resting level and ``y0``."""
+        """``1 - (1 - lambda h)(1 - m) = m + lambda h (1 - m)``, with ``h`` the efficacy's place between the
+        resting level and ``y0``."""
         y0 = self.filter.habituation.y0
-        h = ((novelty - self._resting) / (y0 - self._resting)).clamp_(0.0, 1.0)
-        return 1.0 - (1.0 - self.config.habituation_weight * h) * (1.0 - mismatch)
+        h = novelty.sub(self._resting).div_(y0 - self._resting).clamp_(0.0, 1.0)
+        return torch.addcmul(mismatch, h, 1.0 - mismatch, value=self.config.habituation_weight)
 
     def _learn_reference(self, e: Tensor) -> None:
         """``ebar``: the mean of ``e`` over the readings so far, then a running mean over ``recovery_tau``."""
-        known = torch.where(torch.isinf(e), self.reference, e)
-        weight = 1.0 / min(self.steps + 1, self.config.recovery_tau)
-        self.reference.add_((known - self.reference) * weight)
+        if self.filter.clusterer.grows:
+            e = torch.where(torch.isinf(e), self.reference, e)
+        self.reference.lerp_(e, 1.0 / min(self.steps + 1, self.config.recovery_tau))
 
     def _place(self, x: Tensor) -> None:
-        """``init="data"``: put prototype ``k`` on the current input at its step (all of them at step 0)."""
+        """``init="data"``: after step ``k * max(warmup, units) // units``, prototype ``k`` (> 0) moves onto the input
+        and starts afresh (never fired, synapse at ``y0``)."""
         unit = self._placements.get(self.steps)
-        if unit is None:
+        if not unit:
             return
         clusterer, synapses = self.filter.clusterer, self.filter.habituation
-        targets = slice(None) if self.steps == 0 else slice(unit, unit + 1)
-        clusterer.weight[:, targets] = x.unsqueeze(1)
-        clusterer.fired[:, targets] = False
-        synapses.efficacy[:, targets] = synapses.y0
+        clusterer.weight[:, unit] = x
+        clusterer.fired[:, unit] = False
+        synapses.efficacy[:, unit] = synapses.y0
 
     # ------------------------------------------------------------------------------------------- time
 
@@ -553,6 +562,10 @@ class NoveltyDetector(nn.Module):
 
     def _tensor(self, x: Readings, what: str) -> Tensor:
         like = self.reference
+        if isinstance(x, float | int) and not isinstance(x, bool):  # the common live reading: no NumPy round trip
+            if not math.isfinite(x):
+                raise ValueError(f"NoveltyDetector {what}: expected finite values, got NaN or infinite values")
+            return torch.tensor(float(x), dtype=like.dtype, device=like.device)
         try:
             if isinstance(x, Tensor):
                 value = x.detach().to(like.device, like.dtype)
@@ -568,13 +581,13 @@ class NoveltyDetector(nn.Module):
         """The ``span - 1`` scaled readings before a series, oldest first: the delay line's, or the first reading's."""
         lag = self.lag
         if lag.primed:
-            return lag.window[:, 1:].flip(1).t()
+            return lag.window[:, :-1].flip(1).t()
         first = z[:1] if len(z) else lag.window[:, 0].unsqueeze(0)
         return first.expand(lag.length - 1, -1)
 
     def _channel_max(self, scores: Tensor) -> Tensor:
         """``(..., filters)`` -> ``(..., series)``: each series' largest channel score."""
-        if self.config.joint:
+        if self.config.joint or self.channels == 1:
             return scores
         return scores.reshape(*scores.shape[:-1], self.series, self.channels).amax(-1)
 

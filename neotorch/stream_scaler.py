@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from typing import Any
 
 import torch
 from torch import Tensor, nn
@@ -118,6 +119,9 @@ class StreamScaler(nn.Module):
         self.register_buffer("count", torch.zeros(filters, dtype=torch.long, device=device))
         self.register_buffer("out_of_range", torch.zeros(filters, dtype=torch.long, device=device))
         self._warned = False
+        # readings learned (the count, which every filter shares, kept in Python too so a step needs no read-back)
+        self._seen = 0
+        self._settled = method == "fixed"  # the range no longer changes and has a width everywhere
 
     @without_grad
     def reset_state(self) -> None:
@@ -127,6 +131,18 @@ class StreamScaler(nn.Module):
             self.high.fill_(-math.inf)
         self.count.zero_()
         self.out_of_range.zero_()
+        self._seen = 0
+        self._settled = self.method == "fixed"
+
+    def _load_from_state_dict(self, *args: Any, **kwargs: Any) -> None:
+        super()._load_from_state_dict(*args, **kwargs)
+        self._seen = int(self.count.min())
+        self._settle()
+
+    def _settle(self) -> None:
+        """Note when the range can no longer change (the ``"range"`` method after its warm-up, with a width)."""
+        if not self._settled and self.method == "range" and self._seen >= self.warmup:
+            self._settled = bool((self.high > self.low).all())
 
     def check_input(self, x: Tensor) -> None:
         """Raise ValueError unless ``x`` is a finite ``(filters,)`` tensor of the module's dtype and device."""
@@ -137,12 +153,17 @@ class StreamScaler(nn.Module):
         """Scale one reading per filter, ``(filters,)``, learning the range in training mode."""
         if validate:
             self.check_input(x)
-        low, high = self._next_range(x)
-        z = self._map(x, low, high)
-        if self.training:
+        if self._settled or not self.training:
+            z = self._map(x, self.low, self.high)
+        else:
+            low, high = self._next_range(x)
+            z = self._map(x, low, high)
             self.low.copy_(low)
             self.high.copy_(high)
+        if self.training:
             self.count.add_(1)
+            self._seen += 1
+            self._settle()
             self._count_outside(z)
         return self._clip(z)
 
@@ -168,7 +189,7 @@ class StreamScaler(nn.Module):
         if len(xs) == 0:
             return xs.clone()
         if self.method == "quantile" and self.training:
-            warm = max(0, min(len(xs), self.warmup - int(self.count.min())))
+            warm = max(0, min(len(xs), self.warmup - self._seen))
             if warm < len(xs):  # the warm-up is the "range" method's, then one step per reading
                 head = [self._warm_series(xs[:warm])] if warm else []
                 return torch.cat([*head, torch.stack([self.forward(x, validate=False) for x in xs[warm:]])])
@@ -176,7 +197,7 @@ class StreamScaler(nn.Module):
 
     def _warm_series(self, xs: Tensor) -> Tensor:
         """:meth:`series` where every reading either warms the range up or leaves it as it is."""
-        if self.method == "fixed" or not self.training:
+        if self._settled or not self.training:
             z = self._map(xs, self.low.expand_as(xs), self.high.expand_as(xs))
         else:
             steps = torch.arange(1, len(xs) + 1, device=xs.device).unsqueeze(1)
@@ -188,6 +209,8 @@ class StreamScaler(nn.Module):
             self.high.copy_(high[-1])
         if self.training:
             self.count.add_(len(xs))
+            self._seen += len(xs)
+            self._settle()
             self._count_outside(z)
         return self._clip(z)
 
@@ -211,6 +234,8 @@ class StreamScaler(nn.Module):
 
     def _map(self, x: Tensor, low: Tensor, high: Tensor) -> Tensor:
         width = high - low
+        if self._settled:
+            return (x - low) / width
         flat = width <= 0
         z = (x - low) / torch.where(flat, torch.ones_like(width), width)
         if bool(flat.any()):  # no width yet: the reading itself sits in the middle, any other at a clip
