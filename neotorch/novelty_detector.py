@@ -67,7 +67,7 @@ Example (a sine with one spike: the spike scores near 1, the familiar cycle far 
     >>> readings[500] = 4.0
     >>> scores = detector.score_series(readings)
     >>> round(float(scores[500]), 2), round(float(scores[400:500].max()), 2)
-    (0.95, 0.35)
+    (0.96, 0.41)
 """
 
 from __future__ import annotations
@@ -124,7 +124,8 @@ class DetectorConfig:
         network: the clustering network, a name in :data:`DETECTOR_NETWORKS`: ``"kmeans"`` (online K-means),
             ``"gas"`` (Neural Gas), ``"som"`` (the ring SOM) or ``"gwr"`` (Grow When Required).
         units: prototypes per filter (a growing network's capacity). More units cover a series' rarer normal
-            shapes (the edges of a duty cycle) at a cost per step that grows slowly up to about 100.
+            shapes (the edges of a duty cycle) finely; on the detection benchmark the score rises up to about 50
+            units and levels off beyond, while the cost per step hardly grows at these sizes.
         lr: the network's learning rate; ``None`` takes the network's own default.
         joint: one filter over all channels' lag vectors together (it learns how the channels move together, so
             a channel that breaks step with the others is novel) instead of one filter per channel.
@@ -153,7 +154,7 @@ class DetectorConfig:
     """
 
     network: str = "kmeans"
-    units: int = 24
+    units: int = 48
     lr: float | None = None
     joint: bool = False
     lag: int = 6
