@@ -32,6 +32,7 @@ from neotorch import (
     Habituation,
     LagVector,
     NeuralGas,
+    NoveltyDetector,
     NoveltyFilter,
     OnlineKMeans,
     RingSOM,
@@ -57,6 +58,9 @@ class Case:
     peek: Callable[[nn.Module, Tensor], Any] | None = None
     #: False for a delay line, which keeps shifting in eval mode (it has nothing to learn)
     frozen_in_eval: bool = True
+    #: True for a module that takes any numeric input and converts it (the stream detector): only bad shapes and
+    #: non-finite values are refused
+    converts_input: bool = False
 
 
 def module_dtype(module: nn.Module) -> torch.dtype:
@@ -134,6 +138,24 @@ def lag_vector(length: int) -> Case:
     return Case(f"LagVector({length})", make, readings(shape), frozen_in_eval=False)
 
 
+def detector(channels: int, **settings: Any) -> Case:
+    """A NoveltyDetector of ``channels`` per series, one series per filter row of the contract (the rows of its
+    modules are series times channels, so the contract's batch test needs ``channels=1``)."""
+
+    def make(filters: int, dtype: torch.dtype, generator: torch.Generator) -> nn.Module:
+        return NoveltyDetector(channels, series=filters, **settings, generator=generator, dtype=dtype)
+
+    def shape(module: nn.Module) -> tuple[int, ...]:
+        assert isinstance(module, NoveltyDetector)
+        return (module.series, module.channels)
+
+    def peek(module: nn.Module, x: Tensor) -> Any:
+        assert isinstance(module, NoveltyDetector)
+        return module.score(x)
+
+    return Case(f"NoveltyDetector({channels}, {settings})", make, readings(shape), peek, converts_input=True)
+
+
 HABITUATION = {"tau": 3.33, "alpha": 1.05, "recovery_tau": 40.0}
 
 CASES: list[Case] = [
@@ -153,6 +175,8 @@ CASES: list[Case] = [
     habituation(tau=2.0, alpha=0.5, forgetting=False, integrator="euler"),
     habituation(tau=3.0, alpha=1.2, recovery_tau=50.0, dt=0.5),
     lag_vector(6),
+    detector(1, units=6, warmup=5),
+    detector(1, network="gwr", units=8, warmup=5, lag=3, scaler="quantile"),
 ]
 
 
@@ -229,7 +253,7 @@ def test_to_float64_moves_every_buffer(case: Case) -> None:
     assert floating and all(b.dtype == F64 for b in floating)
     outputs = run(module, xs.to(F64))
     assert all(t.dtype == F64 for out in outputs for t in out if t.is_floating_point())
-    if case.peek is not None or isinstance(module, (Habituation, LagVector)):
+    if (case.peek is not None or isinstance(module, (Habituation, LagVector))) and not case.converts_input:
         with pytest.raises(ValueError, match="expected dtype torch.float64"):
             module(xs[0])
 
@@ -328,8 +352,11 @@ def test_bad_input_raises_value_error_saying_expected_and_got(case: Case) -> Non
     if case.peek is not None:
         peek = case.peek
         calls.append(lambda x: peek(module, x))
+    refused = bad_inputs(module, xs[0])
+    if case.converts_input:  # other dtypes and lists are converted; shapes and values are still checked
+        refused = [(bad, message) for bad, message in refused if not message.startswith(("expected dtype", "expected a"))]
     for call in calls:
-        for bad, message in bad_inputs(module, xs[0]):
+        for bad, message in refused:
             with pytest.raises(ValueError, match=re.escape(message)) as raised:
                 call(bad)
             assert "got" in str(raised.value)
