@@ -307,7 +307,8 @@ class NoveltyDetector(nn.Module):
             return self._finish(self._peek(readings, stamps), single)
         gap = self._advance_clock(stamps)
         z = self.scaler(readings, validate=False)
-        taps = self.lag(z, validate=False).index_select(1, self._taps)
+        window = self.lag(z, validate=False)
+        taps = window if self.config.delay == 1 else window.index_select(1, self._taps)
         return self._finish(self._learn(taps, gap), single)
 
     @without_grad

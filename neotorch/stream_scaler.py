@@ -10,7 +10,7 @@ import torch
 from torch import Tensor, nn
 
 from neotorch._grad_mode import without_grad
-from neotorch._validation import check_count, check_input, check_non_negative
+from neotorch._validation import SMALL_INPUT, check_count, check_input, check_non_negative
 
 #: the scaling methods :class:`StreamScaler` offers
 METHODS = ("range", "quantile", "fixed")
@@ -247,7 +247,13 @@ class StreamScaler(nn.Module):
         return z.clamp_(-self.margin, 1.0 + self.margin)
 
     def _count_outside(self, z: Tensor) -> None:
-        outside = ((z < 0) | (z > 1)).sum(0) if z.dim() == 2 else (z < 0) | (z > 1)
+        if z.dim() == 1 and z.numel() <= SMALL_INPUT:  # one reading per filter: compared in Python, one op
+            flags = [not 0.0 <= value <= 1.0 for value in z.tolist()]
+            if not any(flags):
+                return
+            outside = torch.tensor(flags, device=z.device)
+        else:
+            outside = ((z < 0) | (z > 1)).sum(0) if z.dim() == 2 else (z < 0) | (z > 1)
         self.out_of_range.add_(outside)
         if not self._warned and bool(outside.any()):
             self._warned = True
