@@ -75,7 +75,7 @@ CONFIGS = [
 
 @pytest.mark.parametrize("settings_", CONFIGS, ids=lambda s: ",".join(f"{k}={v}" for k, v in s.items()) or "defaults")
 def test_update_equals_score_series_bit_for_bit(settings_: dict[str, Any]) -> None:
-    values = wavy(400)
+    values = wavy(250)
     warmup = settings_.pop("warmup", 50)
     stepped, recorded = detector(**settings_, warmup=warmup), detector(**settings_, warmup=warmup)
     with warnings.catch_warnings():

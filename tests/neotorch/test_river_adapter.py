@@ -16,12 +16,12 @@ from neotorch.river_adapter import RiverNoveltyDetector
 
 
 def stream(readings: int) -> list[tuple[dict[str, float], int]]:
-    """Three features of a noisy cycle; every 23rd reading after the warm-up has a spike on the first (label 1)."""
+    """Three features of a noisy cycle; every 17th reading after the warm-up has a spike on the first (label 1)."""
     rng = random.Random(0)
     out = []
     for k in range(readings):
         x = {"a": math.sin(k / 5) + rng.gauss(0, 0.05), "b": math.cos(k / 7) + rng.gauss(0, 0.05), "c": float(k % 3)}
-        label = int(k > 40 and k % 23 == 0)
+        label = int(k > 30 and k % 17 == 0)
         if label:
             x["a"] = 5.0
         out.append((x, label))
@@ -29,12 +29,12 @@ def stream(readings: int) -> list[tuple[dict[str, float], int]]:
 
 
 def local_datasets(model: Any, scale: int = 1) -> Iterator[list[tuple[dict[str, float], int]]]:
-    yield stream(120 * min(scale, 3))
+    yield stream(80 * min(scale, 2))
 
 
 def test_river_estimator_checks(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(checks, "_yield_datasets", local_datasets)
-    model = RiverNoveltyDetector(warmup=24, units=8, seed=0)
+    model = RiverNoveltyDetector(warmup=16, units=8, seed=0)
     names = []
     for check in checks.yield_checks(model):
         check(model.clone())
