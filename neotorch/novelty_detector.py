@@ -67,7 +67,7 @@ Example (a sine with one spike: the spike scores near 1, the familiar cycle far 
     >>> readings[500] = 4.0
     >>> scores = detector.score_series(readings)
     >>> round(float(scores[500]), 2), round(float(scores[400:500].max()), 2)
-    (0.96, 0.41)
+    (0.88, 0.27)
 """
 
 from __future__ import annotations
@@ -102,9 +102,28 @@ DETECTOR_NETWORKS: dict[str, Callable[..., Clusterer]] = {
     "gas": lambda units, dim, lr, **common: NeuralGas(units, dim, **({} if lr is None else {"lr": lr}), **common),
     "som": lambda units, dim, lr, **common: RingSOM(units, dim, **({} if lr is None else {"lr": lr}), **common),
     "gwr": lambda units, dim, lr, **common: GrowWhenRequired(
-        dim, max_units=units, **({} if lr is None else {"lr_winner": lr}), **common
+        dim, max_units=units, activity_threshold=gwr_activity_threshold(dim),
+        **({} if lr is None else {"lr_winner": lr}), **common
     ),
 }
+
+#: GWR inserts a node for an input farther than this from its best node, root mean square per component, in
+#: units of the scaled range (see :func:`gwr_activity_threshold`)
+GWR_INSERTION_DISTANCE = 0.1
+
+
+def gwr_activity_threshold(dim: int) -> float:
+    """GWR's activity threshold for inputs of ``dim`` components scaled to ``[0, 1]``: ``exp(-0.1 * sqrt(dim))``.
+
+    GWR inserts a node where the best node's activity ``exp(-||x - w||)`` falls below its threshold, an absolute
+    distance. The detector sets it relative to the data's own scale: the scaler maps the series' range to
+    ``[0, 1]``, and the threshold is :data:`GWR_INSERTION_DISTANCE` (a tenth of that range) per component, root mean
+    square, so that the same rule holds for any lag length and any number of joint channels.
+
+    >>> round(gwr_activity_threshold(6), 4), round(gwr_activity_threshold(24), 4)
+    (0.7827, 0.6126)
+    """
+    return math.exp(-GWR_INSERTION_DISTANCE * math.sqrt(dim))
 
 #: the ways a detector's prototypes can start
 INITS = ("data", "random")
@@ -121,8 +140,10 @@ class DetectorConfig:
     """The settings of a :class:`NoveltyDetector`; every one has a default chosen by a rule, not by a data set.
 
     Args:
-        network: the clustering network, a name in :data:`DETECTOR_NETWORKS`: ``"kmeans"`` (online K-means),
-            ``"gas"`` (Neural Gas), ``"som"`` (the ring SOM) or ``"gwr"`` (Grow When Required).
+        network: the clustering network, a name in :data:`DETECTOR_NETWORKS`: ``"gwr"`` (Grow When Required,
+            the default: it starts from the first readings and adds a node where an input lies farther than a
+            tenth of the range from every node, see :func:`gwr_activity_threshold`), ``"kmeans"`` (online
+            K-means), ``"gas"`` (Neural Gas) or ``"som"`` (the ring SOM).
         units: prototypes per filter (a growing network's capacity). More units cover a series' rarer normal
             shapes (the edges of a duty cycle) finely; on the detection benchmark the score rises up to about 50
             units and levels off beyond, while the cost per step hardly grows at these sizes.
@@ -153,7 +174,7 @@ class DetectorConfig:
         time_unit: the sampling interval, in the timestamps' unit; ``None``: each series' first interval.
     """
 
-    network: str = "kmeans"
+    network: str = "gwr"
     units: int = 48
     lr: float | None = None
     joint: bool = False

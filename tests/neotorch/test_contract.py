@@ -176,7 +176,7 @@ CASES: list[Case] = [
     habituation(tau=3.0, alpha=1.2, recovery_tau=50.0, dt=0.5),
     lag_vector(6),
     detector(1, units=6, warmup=5),
-    detector(1, network="gwr", units=8, warmup=5, lag=3, scaler="quantile"),
+    detector(1, network="kmeans", units=8, warmup=5, lag=3, scaler="quantile"),
 ]
 
 

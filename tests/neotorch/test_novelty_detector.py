@@ -65,11 +65,11 @@ def test_hand_computed_scores_on_a_tiny_stream() -> None:
 
 CONFIGS = [
     {},
+    {"network": "kmeans"},
     {"network": "gas", "units": 8},
     {"network": "som", "units": 8, "delay": 3},
-    {"network": "gwr", "units": 10},
-    {"scaler": "quantile", "warmup": 40},
-    {"init": "random", "forgetting": False},
+    {"scaler": "quantile", "warmup": 40, "units": 10},
+    {"network": "kmeans", "init": "random", "forgetting": False},
 ]
 
 
@@ -124,7 +124,7 @@ def test_score_has_no_side_effects_and_agrees_with_update() -> None:
 def test_a_gap_lets_every_synapse_recover_by_exactly_that_time() -> None:
     """Readings 1 s apart, then one 11 s later: 10 steps of recovery, then the reading's own step (S = 0 but for the
     winner), so every synapse but the winner's is 11 steps of recovery further on."""
-    d = detector(warmup=5, recovery_tau=30.0)
+    d = detector(warmup=5, recovery_tau=30.0, network="kmeans")
     for k in range(40):
         d.update(math.sin(k), float(k))
     synapses = d.filter.habituation
