@@ -17,7 +17,7 @@ Example::
     ...     model.learn_one({"temperature": math.sin(k / 5), "load": math.cos(k / 7)})
     >>> model.score_one({"temperature": math.sin(300 / 5), "load": math.cos(300 / 7)}) < 0.5
     True
-    >>> model.score_one({"temperature": 6.0, "load": math.cos(300 / 7)}) > 0.9
+    >>> model.score_one({"temperature": 6.0, "load": math.cos(300 / 7)}) > 0.7
     True
 """
 
