@@ -10,8 +10,10 @@ windows detected, false alarms and earliness summed or averaged over the seeds. 
 default alarm threshold (``AlarmSettings.threshold``), untuned: what a user gets without any labels.
 
 Then the cost per reading, one stream, one reading at a time, median of round-robin batches in one process: the
-detector's ``update`` beside each River detector's ``score_one`` + ``learn_one``, and the detector's
-``score_series`` per reading of the whole stream.
+detector's ``update`` beside each River detector's ``score_one`` + ``learn_one``; the detector's ``score_series``
+per reading of the whole stream with Grow When Required and with K-means; and the bare novelty filters' sequence
+path (``forward_sequence``, 48 units, 6-dim inputs), Grow When Required's against K-means' (target: at most 5
+times).
 
 Run: ``python -m benchmarks detection`` or ``python -m benchmarks.detection [--seeds 0 1 2] [--per-kind 4]
 [--detector NAME ...] [--json] [--write DIR]`` (``--write`` also writes each seed's corpus in the public
@@ -111,12 +113,18 @@ def cost(seed: int = 0, readings: int = 2000) -> dict[str, float]:
         model.learn_one(x)
         return score
 
-    series_model = NoveltyDetector(dtype=torch.float32)
     cases = {"neotaxis update": ours, **{f"{name} score_one + learn_one": functools.partial(river, model)
                                           for name, model in models.items()}}  # fmt: skip
     timed = median_seconds(cases, calls=200, rounds=7, warmup=100)
-    series = median_seconds({"series": lambda: series_model.score_series(stream_values)}, calls=1, rounds=3, warmup=1)
-    timed["neotaxis score_series, per reading"] = series["series"] / len(values)
+    # recorded streams, whole series per call: the detector with each network, and the bare filters' sequence path
+    steps = torch.rand(len(values), 1, 6, generator=torch.Generator().manual_seed(seed))
+    filters = {name: NoveltyDetector(network=name, dtype=torch.float32).filter for name in ("gwr", "kmeans")}
+    whole = {f"neotaxis score_series ({name}), per reading": functools.partial(
+        NoveltyDetector(network=name, dtype=torch.float32).score_series, stream_values) for name in ("gwr", "kmeans")}
+    whole |= {f"NoveltyFilter({name}).forward_sequence, per step": functools.partial(f.forward_sequence, steps)
+              for name, f in filters.items()}  # fmt: skip
+    for name, seconds in median_seconds(whole, calls=1, rounds=3, warmup=1).items():
+        timed[name] = seconds / len(values)
     return timed
 
 
@@ -147,6 +155,10 @@ def main(argv: Sequence[str] = ()) -> None:
         print("\n| case | us / reading |\n| --- | --- |")
         for name, seconds in timed.items():
             print(f"| {name} | {seconds * 1e6:.1f} |" if math.isfinite(seconds) else f"| {name} | - |")
+        ratio = timed["NoveltyFilter(gwr).forward_sequence, per step"] / timed[
+            "NoveltyFilter(kmeans).forward_sequence, per step"]
+        print(f"\n- {'met' if ratio <= 5 else 'MISSED'}: GWR's sequence path per step / K-means' {ratio:.3g} "
+              "(target <= 5), 48 units, 6-dim inputs")
 
 
 if __name__ == "__main__":
