@@ -14,7 +14,8 @@ through :class:`neotorch.alarm.Alarm`.
 Settings (``--set``, repeatable): ``detector.KEY=VALUE`` for any field of :class:`neotorch.DetectorConfig`
 (``detector.units=48``, ``detector.joint=true``), ``alarm.threshold``, ``alarm.release`` (hysteresis) and
 ``alarm.refractory`` (in readings, or in the time column's unit when there is one). ``--network`` is
-``detector.network``.
+``detector.network``. With a time column and no ``detector.time_unit``, the time unit is the median interval
+between readings.
 
 Output: a summary on stdout (readings, alarms with their rows, readings outside the learned range), or with
 ``--json`` one JSON document; ``--out`` writes a CSV with the time (if any), the readings, ``score`` (the largest
@@ -46,7 +47,7 @@ import json
 import math
 import sys
 import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -130,6 +131,18 @@ def timestamp_seconds(text: str) -> float:
         pass
     stamp = datetime.fromisoformat(text.strip())
     return (stamp if stamp.tzinfo is not None else stamp.replace(tzinfo=UTC)).timestamp()
+
+
+def sampling_interval(times: FloatArray) -> float | None:
+    """The median of the positive intervals between ``times`` (``None`` if there is none): a recorded series' time
+    unit, which one odd first interval cannot set.
+
+    >>> sampling_interval(np.array([0.0, 60.0, 360.0, 660.0, 660.0, 960.0]))
+    300.0
+    """
+    steps = np.diff(times)
+    steps = steps[steps > 0]
+    return float(np.median(steps)) if len(steps) else None
 
 
 def read_table(path: str | Path, columns: list[str] | None = None, time_column: str | None = None) -> Table:
@@ -261,6 +274,8 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as error:
         print(f"neotaxis detect: {error}", file=sys.stderr)
         return 2
+    if table.times is not None and config.time_unit is None:
+        config = replace(config, time_unit=sampling_interval(table.times))
     detector = NoveltyDetector(len(table.names), config=config, dtype=torch.float64,
                                generator=torch.Generator().manual_seed(args.seed))  # fmt: skip
     per_channel = len(table.names) > 1 and not config.joint

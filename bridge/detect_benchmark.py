@@ -34,7 +34,7 @@ import math
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -60,20 +60,24 @@ class CollectionError(ValueError):
 def neotaxis_scores(streams: Sequence[LabelledStream], config: DetectorConfig, seed: int) -> list[FloatArray]:
     """:class:`~neotorch.NoveltyDetector` scores of every stream, each stream an independent series.
 
-    Streams with the same number of channels are scored side by side as the series of one detector (float64),
+    Each stream's time unit (unless ``config`` gives one) is the median interval between its readings. Streams with
+    the same number of channels and time unit are scored side by side as the series of one detector (float64),
     each padded at its end to the longest with its last reading; the series are independent, so a stream's scores
     are those it would get alone, and the padding is dropped.
     """
+    from bridge.detect import sampling_interval
+
     out: list[FloatArray | None] = [None] * len(streams)
-    groups: dict[int, list[int]] = {}
+    groups: dict[tuple[int, float | None], list[int]] = {}
     for i, item in enumerate(streams):
-        groups.setdefault(item.values.shape[1], []).append(i)
-    for channels, members in groups.items():
+        unit = config.time_unit if config.time_unit is not None else sampling_interval(item.times)
+        groups.setdefault((item.values.shape[1], unit), []).append(i)
+    for (channels, unit), members in groups.items():
         length = max(len(streams[i].times) for i in members)
         values = np.stack([_pad(streams[i].values, length) for i in members])
         times = np.stack([_pad_times(streams[i].times, length) for i in members])
-        detector = NoveltyDetector(channels, series=len(members), config=config, dtype=torch.float64,
-                                   generator=torch.Generator().manual_seed(seed))  # fmt: skip
+        detector = NoveltyDetector(channels, series=len(members), config=replace(config, time_unit=unit),
+                                   dtype=torch.float64, generator=torch.Generator().manual_seed(seed))  # fmt: skip
         scores = detector.score_series(values, times).numpy()
         for row, i in enumerate(members):
             out[i] = scores[row, : len(streams[i].times)].copy()
