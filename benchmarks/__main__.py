@@ -37,6 +37,7 @@ BENCHMARKS: dict[str, str] = {
     "daemon_link": "the bridge daemon at 9600 baud: frames handled per frame carried, processing per frame vs wire time",
     "table1_sweep": "the whole Table 1 sweep (3 networks x 2 forgetting settings x 20 seeds) as batches, wall time",
     "hc11_headroom": "the emulated 68HC11 running the firmware: times faster than the real chip, idle to full duplex",
+    "detection": "the stream detector's detection quality on synthetic labelled streams beside River's, cost per reading",
 }
 
 
