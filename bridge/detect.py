@@ -46,7 +46,6 @@ import csv
 import json
 import math
 import sys
-import tomllib
 from dataclasses import dataclass, fields, replace
 from datetime import UTC, datetime
 from pathlib import Path
@@ -58,6 +57,7 @@ import torch
 
 from neotorch.alarm import Alarm
 from neotorch.novelty_detector import DETECTOR_NETWORKS, DetectorConfig, NoveltyDetector
+from sims.settings import SettingsError
 
 __all__ = ["AlarmSettings", "SettingsError", "Table", "configure", "detector_config", "read_table", "run"]
 
@@ -65,10 +65,6 @@ FloatArray = npt.NDArray[np.float64]
 
 #: the time column taken when ``--time-column`` is not given, if the file has it
 DEFAULT_TIME_COLUMN = "timestamp"
-
-
-class SettingsError(ValueError):
-    """A ``--set`` that cannot be used; the message names the key."""
 
 
 @dataclass(frozen=True)
@@ -211,38 +207,37 @@ def read_table(path: str | Path, columns: list[str] | None = None, time_column: 
 def detector_config(assignments: list[str], network: str | None = None) -> tuple[DetectorConfig, AlarmSettings]:
     """The detector's and the alarm's settings after ``--network`` and each ``--set TABLE.KEY=VALUE``.
 
-    Values are read as TOML values (``48``, ``0.5``, ``true``, ``"gas"``; a bare word is a string) and checked by
-    the settings' own types and rules; the error names the key.
+    Values are read as TOML values (``48``, ``0.5``, ``true``; a bare word is a string) and checked by the
+    project's one validator (:mod:`sims.settings`) against the settings' types, then by the settings' own rules;
+    the error names the key and the door.
 
     >>> detector_config(["detector.units=48", "alarm.threshold=0.8"])[0].units
     48
     >>> detector_config(["detector.units=many"])
     Traceback (most recent call last):
     ...
-    bridge.detect.SettingsError: detector.units: expected an integer, got 'many' (str)
+    sims.settings.SettingsError: --set: detector.units: expected an integer, got 'many' (str)
     """
-    from bridge.config import ConfigError, _section
+    from sims.settings import assignment, check_table
 
     tables: dict[str, Any] = {"detector": DetectorConfig(), "alarm": AlarmSettings()}
-    changes: dict[str, dict[str, Any]] = {name: {} for name in tables}
-    if network is not None:
-        changes["detector"]["network"] = network
-    for assignment in assignments:
-        key, sep, text = assignment.partition("=")
-        table, dot, name = key.strip().partition(".")
-        if not sep or not dot or table not in tables or not name:
-            raise SettingsError(f"--set {assignment!r}: expected TABLE.KEY=VALUE with TABLE one of {', '.join(tables)}")
+    given = [assignment(f"detector.network={network}", "--network")] if network is not None else []
+    given += [assignment(text) for text in assignments]
+    values: dict[str, dict[str, Any]] = {name: {} for name in tables}
+    for one in given:
+        if one.table not in tables:
+            raise SettingsError(one.key, f"unknown table {one.table!r}; valid tables: {', '.join(tables)}", one.where)
+        key = one.key.partition(".")[2]
         try:
-            value = tomllib.loads(f"value = {text.strip()}")["value"]
-        except tomllib.TOMLDecodeError:
-            value = text.strip()  # a bare word: a string
-        changes[table][name] = value
+            values[one.table].update(check_table(one.table, {key: one.value}, type(tables[one.table])))
+        except SettingsError as error:
+            raise error.came_in_by(one.where) from None
     out = []
-    for table, base in tables.items():
+    for name, base in tables.items():
         try:
-            out.append(_section(table, changes[table], base))
-        except ConfigError as error:
-            raise SettingsError(str(error)) from error
+            out.append(replace(base, **values[name]))
+        except ValueError as error:
+            raise SettingsError(name, str(error)) from error
     detector, alarm = out
     return detector, alarm
 

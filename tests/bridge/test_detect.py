@@ -62,9 +62,9 @@ def test_detect_json_names_columns_settings_and_alarms(tmp_path: Path, capsys: p
         ([["t", "x"], ["noon", 1.0]], ["--time-column", "t"], "column 't': expected a number or a date"),
         ([["t", "x"], [0, 1.0, 3]], ["--time-column", "t"], ":2: expected 2 cells, got 3"),
         ([["t", "x"]], [], "expected a header row and at least one row of readings"),
-        ([["t", "x"], [0, 1.0]], ["--set", "detector.units=many"], "detector.units: expected an integer, got 'many'"),
+        ([["t", "x"], [0, 1.0]], ["--set", "detector.units=many"], "--set: detector.units: expected an integer, got 'many'"),
         ([["t", "x"], [0, 1.0]], ["--set", "detector.unit=3"], "detector.unit: unknown key; valid keys: network,"),
-        ([["t", "x"], [0, 1.0]], ["--set", "units=3"], "expected TABLE.KEY=VALUE with TABLE one of detector, alarm"),
+        ([["t", "x"], [0, 1.0]], ["--set", "units=3"], "--set: units: unknown table 'units'; valid tables: detector, alarm"),
         ([["t", "x"], [0, 1.0]], ["--set", "alarm.release=0.9"], "release: expected a finite number <= threshold"),
     ],
 )
