@@ -41,7 +41,7 @@ from bridge.protocol.host_link import HostLink, Sample
 from bridge.protocol.messages import Hello, Sensors, Wheels
 from bridge.serial_robot import wheel_command
 from bridge.telemetry import TelemetryLog, read_records
-from neotorch.robot import SensorFrame
+from neotorch.neotaxis.robot import SensorFrame
 from sims.sensors import FULL_SCALE
 from sims.settings import Settings, with_values
 

@@ -7,7 +7,9 @@ import math
 import torch
 from torch import Tensor, nn
 
+from neotorch._fixed import Fixed
 from neotorch._grad_mode import without_grad
+from neotorch._rows import check_active, update_rows
 from neotorch._validation import check_count, check_input, check_non_negative, check_positive
 
 #: the integrators :class:`Habituation` accepts
@@ -99,6 +101,16 @@ class Habituation(nn.Module):
     """
 
     efficacy: Tensor
+    #: settings, fixed at construction (derived state depends on them)
+    units = Fixed[int]()
+    filters = Fixed[int]()
+    tau = Fixed[float]()
+    alpha = Fixed[float]()
+    y0 = Fixed[float]()
+    dt = Fixed[float]()
+    forgetting = Fixed[bool]()
+    recovery_tau = Fixed[float | None]()
+    integrator = Fixed[str]()
 
     def __init__(
         self,
@@ -192,12 +204,20 @@ class Habituation(nn.Module):
         return decay, offset
 
     @without_grad
-    def forward(self, stimulus: Tensor, *, dt: float | Tensor | None = None, validate: bool = True) -> Tensor:
+    def forward(
+        self,
+        stimulus: Tensor,
+        *,
+        dt: float | Tensor | None = None,
+        active: Tensor | None = None,
+        validate: bool = True,
+    ) -> Tensor:
         """Advance one step with ``stimulus`` ``(filters, units)`` and return the new efficacy.
 
         ``dt``: the step's length, ``None`` for the module's ``dt``, a number or one per filter ``(filters,)``
-        (see :meth:`check_step`). ``validate=False`` skips the input checks (shape, dtype, device, finite,
-        ``>= 0``).
+        (see :meth:`check_step`). ``active`` ``(filters,)`` bool: the filters that take the step (``None``: all);
+        the others keep their efficacy exactly. ``validate=False`` skips the input checks (shape, dtype, device,
+        finite, ``>= 0``).
         """
         if validate:
             check_input(
@@ -210,12 +230,14 @@ class Habituation(nn.Module):
             )
             if dt is not None:
                 dt = self.check_step(dt)
+            if active is not None:
+                check_active("Habituation active", active, self.filters, self.efficacy)
         if not self.training:
             return self.efficacy.clone()
         if isinstance(dt, Tensor):
             dt = dt.unsqueeze(1)
         decay, offset = self.coefficients(stimulus, dt)
-        return self.advance(decay, offset, clamp=True).clone()
+        return self.advance(decay, offset, clamp=True, active=active).clone()
 
     def check_step(self, dt: float | Tensor) -> float | Tensor:
         """``dt`` if it is a valid step length: a number, or a ``(filters,)`` tensor of the module's dtype and
@@ -248,17 +270,21 @@ class Habituation(nn.Module):
                     "use integrator='exact', which is exact for any step length"
                 )
 
-    def advance(self, decay: Tensor, offset: Tensor, *, clamp: bool) -> Tensor:
-        """Apply an affine step in place, ``y <- y * decay + offset`` (clamped to ``[0, y0]`` if ``clamp``).
+    def advance(self, decay: Tensor, offset: Tensor, *, clamp: bool, active: Tensor | None = None) -> Tensor:
+        """Apply an affine step in place, ``y <- y * decay + offset`` (clamped to ``[0, y0]`` if ``clamp``), in the
+        filters that are ``active`` (all for ``None``; the others keep their efficacy exactly).
 
         The bare step, without checks, no-grad context or the eval-mode freeze: for callers that have tabulated
         :meth:`coefficients` (``clamp=False`` is safe when :meth:`stays_in_range` holds). Returns ``efficacy``
         itself.
         """
         efficacy = self.efficacy
-        torch.addcmul(offset, efficacy, decay, out=efficacy)
+        stepped = efficacy if active is None else torch.empty_like(efficacy)
+        torch.addcmul(offset, efficacy, decay, out=stepped)
         if clamp:
-            efficacy.clamp_(0.0, self.y0)
+            stepped.clamp_(0.0, self.y0)
+        if active is not None:
+            update_rows(efficacy, stepped, active)
         return efficacy
 
     def advance_sequence(self, decay: Tensor, offset: Tensor, *, clamp: bool) -> Tensor:

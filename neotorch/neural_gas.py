@@ -9,8 +9,10 @@ from typing import Self
 import torch
 from torch import Tensor
 
-from neotorch._validation import check_positive
-from neotorch.clusterer import Clusterer, check_rate, squared_distances
+from neotorch._fixed import Fixed
+from neotorch._rows import rows
+from neotorch._validation import check_fraction, check_positive
+from neotorch.clusterer import Clusterer, squared_distances
 
 
 def rank_rates(units: int, lr: float, decay: float) -> list[float]:
@@ -62,6 +64,9 @@ class NeuralGas(Clusterer):
     """
 
     _rank_rates: Tensor
+    #: settings, fixed at construction (derived state depends on them)
+    lr = Fixed[float]()
+    decay = Fixed[float]()
 
     def __init__(
         self,
@@ -76,7 +81,7 @@ class NeuralGas(Clusterer):
         dtype: torch.dtype | None = None,
     ) -> None:
         super().__init__(units, dim, filters=filters, generator=generator, device=device, dtype=dtype)
-        self.lr = check_rate("lr", lr)
+        self.lr = check_fraction("lr", lr)
         self.decay = check_positive("decay", decay)
         self.register_buffer("_rank_rates", self._rate_table(), persistent=False)
 
@@ -91,12 +96,14 @@ class NeuralGas(Clusterer):
         self._rank_rates = self._rate_table()
         return self
 
-    def _learn(self, x: Tensor) -> tuple[Tensor, Tensor]:
+    def _learn(self, x: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor]:
         diff, d2 = squared_distances(x, self.weight)
         if not self.training:
             return self._best(d2, largest=False), self._no_units
         order = torch.argsort(d2, dim=1, stable=True)
         rates = torch.empty_like(d2).scatter_(1, order, self._rank_rates)
+        if active is not None:  # a rate of 0 changes no finite weight
+            rates.mul_(rows(active, rates))
         self.weight.addcmul_(rates.unsqueeze(2), diff)
         return order[:, 0], self._no_units
 

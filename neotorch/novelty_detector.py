@@ -82,6 +82,7 @@ import numpy.typing as npt
 import torch
 from torch import Tensor, nn
 
+from neotorch._fixed import Fixed
 from neotorch._grad_mode import without_grad
 from neotorch._validation import check_count, check_non_negative, check_positive
 from neotorch.clusterer import Clusterer, squared_distances
@@ -102,7 +103,7 @@ DETECTOR_NETWORKS: dict[str, Callable[..., Clusterer]] = {
     "gas": lambda units, dim, lr, **common: NeuralGas(units, dim, **({} if lr is None else {"lr": lr}), **common),
     "som": lambda units, dim, lr, **common: RingSOM(units, dim, **({} if lr is None else {"lr": lr}), **common),
     "gwr": lambda units, dim, lr, **common: GrowWhenRequired(
-        dim, max_units=units, activity_threshold=gwr_activity_threshold(dim),
+        units, dim, activity_threshold=gwr_activity_threshold(dim),
         **({} if lr is None else {"lr_winner": lr}), **common
     ),
 }
@@ -264,6 +265,12 @@ class NoveltyDetector(nn.Module):
     reference: Tensor
     _taps: Tensor
     _newest: Tensor
+    #: settings, fixed at construction (the modules' shapes and constants are derived from them)
+    channels = Fixed[int]()
+    series = Fixed[int]()
+    filters = Fixed[int]()
+    dim = Fixed[int]()
+    config = Fixed[DetectorConfig]()
 
     def __init__(
         self,
@@ -283,7 +290,8 @@ class NoveltyDetector(nn.Module):
         unknown = sorted(set(settings) - known)
         if unknown:
             raise ValueError(f"unknown setting {unknown[0]!r}; valid settings: {', '.join(sorted(known))}")
-        self.config = config = replace(config or DetectorConfig(), **settings)
+        config = replace(config or DetectorConfig(), **settings)
+        self.config = config
         readings = series * channels
         self.filters = series if config.joint else readings
         self.dim = config.lag * (channels if config.joint else 1)

@@ -9,6 +9,7 @@ from typing import Any
 import torch
 from torch import Tensor, nn
 
+from neotorch._fixed import Fixed
 from neotorch._grad_mode import without_grad
 from neotorch._validation import SMALL_INPUT, check_count, check_input, check_non_negative
 
@@ -75,6 +76,14 @@ class StreamScaler(nn.Module):
     high: Tensor
     count: Tensor
     out_of_range: Tensor
+    #: settings, fixed at construction
+    filters = Fixed[int]()
+    method = Fixed[str]()
+    warmup = Fixed[int]()
+    value_range = Fixed[tuple[float, float] | None]()
+    quantile = Fixed[float]()
+    horizon = Fixed[float]()
+    margin = Fixed[float]()
 
     def __init__(
         self,
@@ -107,12 +116,12 @@ class StreamScaler(nn.Module):
         else:
             low, high = math.inf, -math.inf
         self.value_range = value_range
-        self.quantile = float(quantile)
-        if not 0 < self.quantile < 0.5:
+        if not 0 < float(quantile) < 0.5:
             raise ValueError(f"quantile: expected a number in (0, 0.5), got {quantile!r}")
-        self.horizon = float(horizon)
-        if not (math.isfinite(self.horizon) and self.horizon > 0):
+        self.quantile = float(quantile)
+        if not (math.isfinite(float(horizon)) and float(horizon) > 0):
             raise ValueError(f"horizon: expected a finite number > 0, got {horizon!r}")
+        self.horizon = float(horizon)
         self.margin = check_non_negative("margin", margin)
         self.register_buffer("low", torch.full((filters,), low, device=device, dtype=dtype))
         self.register_buffer("high", torch.full((filters,), high, device=device, dtype=dtype))

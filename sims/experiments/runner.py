@@ -2,11 +2,11 @@
 
 One call of :func:`simulate` runs ``B`` worlds (every run of a sweep: variants x seeds) as one batch:
 one :class:`~sims.world.LightWorld`, one :class:`~neotorch.neotaxis.Neotaxis` holding ``B x sensors``
-filters, one :class:`~neotorch.agent.Agent`. Robot ``b``'s filters are drawn from its own seed, and the
+filters, one :class:`~neotorch.neotaxis.Agent`. Robot ``b``'s filters are drawn from its own seed, and the
 world's random streams are keyed by it, so a run does not depend on the batch it is in.
 
 Profiles (``--profile``, :func:`profile`): ``default`` is the project's documented configuration
-(:class:`~neotorch.neotaxis.NeotaxisConfig` and :class:`~neotorch.agent.AgentConfig` defaults);
+(:class:`~neotorch.neotaxis.NeotaxisConfig` and :class:`~neotorch.neotaxis.agent.AgentConfig` defaults);
 ``paper`` is the paper's constants and comparator as written (their ``paper()`` constructors). The
 settings of ``--config`` and ``--set`` (:mod:`sims.settings`) start from the profile's. The network and
 the forgetting setting are the only things a sweep varies (:func:`for_batch`).
@@ -22,8 +22,7 @@ from dataclasses import dataclass, fields, replace
 import torch
 from torch import Tensor
 
-from neotorch.agent import Agent, AgentConfig
-from neotorch.neotaxis import Neotaxis, NeotaxisConfig
+from neotorch.neotaxis import Agent, AgentConfig, Neotaxis, NeotaxisConfig
 from sims.lights import LightSpec
 from sims.scenario import Scenario
 from sims.settings import Settings
