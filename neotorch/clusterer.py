@@ -217,20 +217,28 @@ class Clusterer(nn.Module):
         fired = self.fired
         new = fired.take(slot).logical_not_()
         if self.training:
-            if self.grows:
+            if reinitialised is not self._no_units:  # a growing network (re)initialised slots: never fired
                 fired.logical_and_(reinitialised.logical_not())
             # a filter not active keeps its winner's flag as it was (not new: it had fired)
             fired.put_(slot, self._all_true if active is None else new.logical_not().logical_or_(active))
         return winner, slot, new, reinitialised
 
-    def _learn_sequence(self, xs: Tensor) -> tuple[Tensor, Tensor]:
-        """Training steps over ``xs`` ``(T, filters, dim)`` of a clusterer of fixed size: ``(winner, new)``, ``(T, filters)``.
+    def _learn_sequence(self, xs: Tensor) -> tuple[Tensor, Tensor, Tensor | None]:
+        """Training steps over ``xs`` ``(T, filters, dim)``: ``(winner, new, reinitialised)``, ``(T, filters)`` and
+        ``(T, filters, units)`` (``None`` where no step (re)initialised a slot). Requires ``self.training``.
 
-        The same results and final state as ``T`` calls of :meth:`_advance`, with fewer ops: the weights learn
-        step by step (:meth:`_learn`), while the ``fired`` bookkeeping, which depends only on the winners, is
-        done once for the stream. A winner is new at step ``t`` when it had not fired before the stream and
-        ``t`` is its first win in the stream. Requires ``self.training`` and ``not self.grows``.
+        The same results and final state as ``T`` calls of :meth:`_advance`. A growing network steps through
+        them; a network of fixed size with fewer ops: the weights learn step by step (:meth:`_learn`), while the
+        ``fired`` bookkeeping, which depends only on the winners, is done once for the stream. A winner is new at
+        step ``t`` when it had not fired before the stream and ``t`` is its first win in the stream.
         """
+        if self.grows:
+            steps = [self._advance(x) for x in xs]
+            winner, new = (torch.stack(column) for column in list(zip(*steps, strict=True))[::2])
+            fresh = [step[3] for step in steps]
+            if all(slots is self._no_units for slots in fresh):
+                return winner, new, None
+            return winner, new, torch.stack(fresh)
         winner = torch.stack([self._learn(x, None)[0] for x in xs])
         steps = len(xs)
         by_filter = winner.t()
@@ -238,7 +246,7 @@ class Clusterer(nn.Module):
         first = torch.full_like(self.fired, steps, dtype=torch.long).scatter_reduce_(1, by_filter, when, "amin")
         new = first.gather(1, by_filter).eq_(when).logical_and_(self.fired.gather(1, by_filter).logical_not_())
         self.fired.logical_or_(first < steps)
-        return winner, new.t().contiguous()
+        return winner, new.t().contiguous(), None
 
     @without_grad
     def winner(self, x: Tensor, *, validate: bool = True) -> Tensor:

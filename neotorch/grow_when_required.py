@@ -36,12 +36,14 @@ class _Plan(NamedTuple):
     diff: Tensor  # (filters, units, dim): x - w
     distance2: Tensor  # (filters, units): ||x - w||^2, +inf on inactive slots
     best: Tensor  # (filters,): s, the nearest active node (meaningless where young)
+    slot: Tensor  # (filters,): s as a flat index into a (filters, units) table
     firing: Tensor  # (filters,): h_s
     free: Tensor  # (filters,): the lowest free slot (0 where none is free)
     nodes: Tensor  # (filters,): active nodes
     young: Tensor  # (filters,) bool: fewer than two nodes, the input becomes a node
     insert: Tensor  # (filters,) bool: a node is inserted between s and the input
     refused: Tensor  # (filters,) bool: an insertion was due but every slot is in use
+    new_node: Tensor  # (filters,) bool: young or inserting, the winner is the free slot
     winner: Tensor  # (filters,): the free slot where young or inserting, else s
 
 
@@ -155,6 +157,7 @@ class GrowWhenRequired(Clusterer):
     firing: Tensor
     edge_age: Tensor
     refused_insertions: Tensor
+    _column_slots: Tensor
     #: settings, fixed at construction (derived state depends on them)
     activity_threshold = Fixed[float]()
     firing_threshold = Fixed[float]()
@@ -207,6 +210,9 @@ class GrowWhenRequired(Clusterer):
             "edge_age", torch.full((filters, units, units), -1, dtype=torch.int16, device=device)
         )
         self.register_buffer("refused_insertions", torch.zeros(filters, dtype=torch.long, device=device))
+        # entry (f, j, 0) of the edge table as a flat index: plus s, the column of s
+        columns = torch.arange(filters * units, device=device).mul_(units).view(filters, units)
+        self.register_buffer("_column_slots", columns, persistent=False)
         self.reset_parameters()
 
     # ----------------------------------------------------------------------------------------- public API
@@ -241,21 +247,22 @@ class GrowWhenRequired(Clusterer):
     def _plan(self, x: Tensor) -> _Plan:
         active = self.active
         diff, distance2 = squared_distances(x, self.weight)
-        distance2.masked_fill_(active.logical_not(), math.inf)
+        distance2 = torch.where(active, distance2, math.inf)
         best = distance2.argmin(1)
-        index = best.unsqueeze(1)
+        slot = best + self._first_slot
         nodes = active.sum(1)
         young = nodes < 2
         free = active.to(torch.uint8).argmin(1)
-        firing = self.firing.gather(1, index).squeeze(1)
+        firing = self.firing.take(slot)
         # a < a_T, as ||x - w_s||^2 > (ln a_T)^2
-        far = distance2.gather(1, index).squeeze(1) > self._match_distance2
-        due = far & (firing < self.firing_threshold) & young.logical_not()
-        room = nodes < self.units
-        insert = due & room
-        refused = due & room.logical_not()
-        winner = torch.where(insert | young, free, best)
-        return _Plan(diff, distance2, best, firing, free, nodes, young, insert, refused, winner)
+        due = (distance2.take(slot) > self._match_distance2).logical_and_(firing < self.firing_threshold)
+        due.logical_and_(young.logical_not())
+        full = nodes == self.units
+        insert = due > full  # due and not full
+        refused = due.logical_and_(full)
+        new_node = insert | young
+        winner = torch.where(new_node, free, best)
+        return _Plan(diff, distance2, best, slot, firing, free, nodes, young, insert, refused, new_node, winner)
 
     def _winner(self, x: Tensor) -> Tensor:
         return self._plan(x).winner
@@ -264,69 +271,77 @@ class GrowWhenRequired(Clusterer):
         # where the step puts a new node (a free slot as the winner), that node's position
         plan = self._plan(x)
         nearest, position = self._placement(plan, x)
-        return plan.winner, torch.where((plan.insert | plan.young).unsqueeze(1), position, nearest)
+        return plan.winner, torch.where(plan.new_node.unsqueeze(1), position, nearest)
 
     def _placement(self, plan: _Plan, x: Tensor) -> tuple[Tensor, Tensor]:
         """``(w_s, position)`` ``(filters, dim)``: the nearest node, and where a new node goes (the input for one
         of the first two, halfway between ``w_s`` and the input for an insertion)."""
-        nearest = self.weight.gather(1, plan.best.view(-1, 1, 1).expand(-1, 1, self.dim)).squeeze(1)
+        nearest = self.weight.view(-1, self.dim).index_select(0, plan.slot)
         return nearest, torch.where(plan.insert.unsqueeze(1), (nearest + x) / 2, x)
 
     def _learn(self, x: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor]:
+        # one pass over the row of s in the edge table, written back with its column (the table is symmetric);
+        # flat indices (take, index_select, put_) cost fewer ops than gathers along a dimension
         plan = self._plan(x)
         if not self.training:
             return plan.winner, self._no_units
-        s, r = plan.best, plan.free
-        young, insert, refused, mature = plan.young, plan.insert, plan.refused, plan.young.logical_not()
+        s, r, slot = plan.best, plan.free, plan.slot
+        young, insert, refused, new_node = plan.young, plan.insert, plan.refused, plan.new_node
+        mature = young.logical_not()
         joins_s = insert | (plan.nodes == 1)
         if active is not None:  # a filter not active makes no node and no edge, moves and counts nothing
-            young, insert, refused, mature, joins_s = (t & active for t in (young, insert, refused, mature, joins_s))
-        at_s = s.unsqueeze(1)
-        adapt = mature & insert.logical_not()
-        new_node = insert | young
-        second = plan.distance2.scatter(1, at_s, math.inf).argmin(1)
+            young, insert, refused, mature, joins_s, new_node = (
+                t & active for t in (young, insert, refused, mature, joins_s, new_node)
+            )
+        adapt = mature > insert  # mature and not inserting
+        units = self.units
+        second = plan.distance2.view(-1).index_fill(0, slot, math.inf).view(self.filters, units).argmin(1)
 
-        # an insertion cuts s-t and makes r-t; then, in the row of s, s-t is made (without an insertion) and
-        # s-r (with one, or for the second input). Pairs and entries not to change point at the diagonal.
-        t_cut = second.where(insert, s)
-        self._set_edges(torch.stack((s, r), 1), torch.stack((t_cut, second.where(insert, r)), 1),
-                        torch.stack((torch.zeros_like(insert), insert), 1))
-        edges = self._edge_row(s)
-        at = torch.stack((second.where(adapt, s), r.where(joins_s, s)), 1)
+        # the row of s: s-t is made (adapting) or cut (inserting), s-r made (inserting, or for the second input);
+        # entries not to change point at the diagonal, which always holds -1
+        edges = self.edge_age.view(-1, units).index_select(0, slot)
+        at = torch.stack((second.where(mature, s), r.where(joins_s, s)), 1)
         edges.scatter_(1, at, torch.stack((adapt, joins_s), 1).to(torch.int16).sub_(1))
 
-        # the new node: the first two inputs, or r halfway between s and x
-        reinitialised = torch.zeros_like(self.active).scatter_(1, r.unsqueeze(1), new_node.unsqueeze(1))
-        rows = r.view(-1, 1, 1).expand(-1, 1, self.dim)
-        _, position = self._placement(plan, x)
-        kept = self.weight.gather(1, rows).squeeze(1)
-        self.weight.scatter_(1, rows, torch.where(new_node.unsqueeze(1), position, kept).unsqueeze(1))
-        self.active.logical_or_(reinitialised)
-        self.firing.masked_fill_(reinitialised, 1.0)
+        # the new node: the first two inputs, or r halfway between s and x (joined to t)
+        reinitialised = self._no_units
+        if bool(new_node.any()):
+            reinitialised = torch.zeros_like(self.active).scatter_(1, r.unsqueeze(1), new_node.unsqueeze(1))
+            r_slot = r + self._first_slot
+            _, position = self._placement(plan, x)
+            flat = self.weight.view(-1, self.dim)
+            flat.index_copy_(0, r_slot, torch.where(new_node.unsqueeze(1), position, flat.index_select(0, r_slot)))
+            self.active.logical_or_(reinitialised)
+            self.firing.masked_fill_(reinitialised, 1.0)
+            first_edge = self._first_slot * units
+            r_t = torch.stack((r * units + second.where(insert, r), second.where(insert, r) * units + r), 1)
+            self.edge_age.view(-1).put_(r_t.add_(first_edge.unsqueeze(1)),
+                                        insert.to(torch.int16).sub_(1).unsqueeze(1).expand(-1, 2).contiguous())
 
         # adaptation of s and its neighbours, each by its own counter
         linked = edges.ge(0)
         rate = self.firing.mul(linked).mul_(self.lr_neighbour)
-        rate.scatter_(1, at_s, plan.firing.mul(self.lr_winner).unsqueeze(1))
+        rate.view(-1).index_copy_(0, slot, plan.firing.mul(self.lr_winner))
         rate.mul_(adapt.unsqueeze(1))
         self.weight.addcmul_(rate.unsqueeze(2), plan.diff)
 
         # the edges of s age; old ones go, and so do the nodes they leave isolated
-        aged = edges.add_(linked & mature.unsqueeze(1))
+        aged = edges.add_(linked.logical_and_(mature.unsqueeze(1)))
         cut = aged > self.max_age
         aged.masked_fill_(cut, -1)
-        self._set_edge_row(s, aged, linked)
+        self.edge_age.view(-1, units).index_copy_(0, slot, aged)
+        self.edge_age.view(-1).put_(self._column_slots + s.unsqueeze(1), aged)
         if bool(cut.any()):
             self._deactivate_isolated(cut)
 
         # the firing counters habituate: s as the winner, its remaining neighbours as neighbours
-        neighbour = aged.ge(0).logical_and_(mature.unsqueeze(1))
-        wins = torch.zeros_like(neighbour).scatter_(1, at_s, mature.unsqueeze(1))
-        winner_decay, winner_offset = self._winner_step
-        neighbour_decay, neighbour_offset = self._neighbour_step
         h = self.firing
-        as_neighbour = torch.where(neighbour, h * neighbour_decay + neighbour_offset, h)
-        h.copy_(torch.where(wins, h * winner_decay + winner_offset, as_neighbour))
+        neighbour_decay, neighbour_offset = self._neighbour_step
+        stepped = torch.where(aged.ge(0).logical_and_(mature.unsqueeze(1)), h * neighbour_decay + neighbour_offset, h)
+        winner_decay, winner_offset = self._winner_step
+        h_s = stepped.take(slot)
+        stepped.view(-1).index_copy_(0, slot, torch.where(mature, h_s * winner_decay + winner_offset, h_s))
+        h.copy_(stepped)
         if self._clamp:
             h.clamp_(0.0, 1.0)
 
@@ -337,28 +352,7 @@ class GrowWhenRequired(Clusterer):
 
     def _edge_row(self, node: Tensor) -> Tensor:
         """``(filters, units)``: a copy of row ``node[f]`` of each filter's edge table."""
-        index = node.view(-1, 1, 1).expand(-1, 1, self.units)
-        return self.edge_age.gather(1, index).squeeze(1)
-
-    def _set_edge_row(self, node: Tensor, ages: Tensor, touched: Tensor) -> None:
-        """Write ``ages`` ``(filters, units)`` into row ``node[f]``, and where ``touched`` into its column.
-
-        A column is strided in memory, so only the entries that may have changed are written there.
-        """
-        self.edge_age.scatter_(1, node.view(-1, 1, 1).expand(-1, 1, self.units), ages.unsqueeze(1))
-        filt, other = touched.nonzero(as_tuple=True)
-        self.edge_age.index_put_((filt, other, node[filt]), ages[filt, other])
-
-    def _set_edges(self, a: Tensor, b: Tensor, make: Tensor) -> None:
-        """Set the edges ``a[f, k]``-``b[f, k]`` (``(filters, K)``) to age 0 where ``make``, else remove them.
-
-        The diagonal always holds -1, so a pair ``(a, a)`` with ``make`` False changes nothing: callers
-        point the pairs they skip there. The other pairs of one filter must name distinct edges.
-        """
-        units = self.units
-        index = torch.cat((a * units + b, b * units + a), 1)
-        ages = make.to(torch.int16).sub_(1).repeat(1, 2)
-        self.edge_age.view(self.filters, units * units).scatter_(1, index, ages)
+        return self.edge_age.view(-1, self.units).index_select(0, node + self._first_slot)
 
     def _deactivate_isolated(self, candidates: Tensor) -> None:
         """Free the slots among ``candidates`` ``(filters, units)`` bool whose node has no edge left."""

@@ -161,6 +161,9 @@ class NoveltyFilter(nn.Module):
         self.clusterer = clusterer
         self.habituation = habituation
         self._clamp = not habituation.stays_in_range(max(1.0, self.neighbour_stimulus))
+        # the per-winner tables hold every step's coefficients: a fixed topology's, and a growing network's that
+        # stimulates its winner only (its graph changes, but no neighbour is stimulated)
+        self._tabulated = not clusterer.grows or self.neighbour_stimulus == 0
         decay, offset = self._tabulate()
         self.register_buffer("_decay_table", decay, persistent=False)
         self.register_buffer("_offset_table", offset, persistent=False)
@@ -203,9 +206,9 @@ class NoveltyFilter(nn.Module):
         """:meth:`forward` over a recorded stream ``xs`` ``(T, filters, dim)``; results stacked to ``(T, filters)``.
 
         Exactly the same results and final state as ``T`` calls of :meth:`forward`; the input is checked once.
-        In training, with a clusterer of fixed size and no novelty rule, the clusterer runs over a chunk of the
-        stream and then the synapses do (neither reads the other's state): the same arithmetic in about half the ops
-        per step.
+        In training, with no novelty rule and every step's coefficients tabulated (a fixed topology, or a growing
+        network with ``neighbour_stimulus=0``), the clusterer runs over a chunk of the stream and then the synapses
+        do (neither reads the other's state): the same arithmetic in fewer ops per step.
         """
         clusterer = self.clusterer
         if validate:
@@ -223,10 +226,10 @@ class NoveltyFilter(nn.Module):
                 torch.empty(0, filters, dtype=torch.long, device=efficacy.device),
                 torch.empty(0, filters, dtype=torch.bool, device=efficacy.device),
             )
-        if not self.training or clusterer.grows or self._rules:
+        if not self.training or self._rules or not self._tabulated:
             results = [self._step(x) for x in xs]
             return NoveltyResult(*(torch.stack(column) for column in zip(*results, strict=True)))
-        # fixed topology, training: the clusterer and the synapses do not read each other's state, so each runs
+        # tabulated coefficients, training: the clusterer and the synapses do not read each other's state, so each runs
         # over a chunk of the stream in turn (the same arithmetic as step by step, in fewer ops per step); the
         # chunk bounds the (chunk, filters, units) coefficient tables to about SEQUENCE_CHUNK elements each
         chunk = max(1, SEQUENCE_CHUNK // (clusterer.filters * clusterer.units))
@@ -234,14 +237,23 @@ class NoveltyFilter(nn.Module):
         return NoveltyResult(*(torch.cat(column) for column in zip(*parts, strict=True)))
 
     def _learn_sequence(self, xs: Tensor) -> NoveltyResult:
-        """Training steps of a filter of fixed topology over ``xs`` ``(T, filters, dim)``, results ``(T, filters)``."""
-        winner, new = self.clusterer._learn_sequence(xs)
+        """Training steps over ``xs`` ``(T, filters, dim)`` with tabulated coefficients, results ``(T, filters)``."""
+        winner, new, reinitialised = self.clusterer._learn_sequence(xs)
         steps, filters = winner.shape
         flat = winner.view(-1)
         decay = self._decay_table.index_select(0, flat).view(steps, filters, -1)
         offset = self._offset_table.index_select(0, flat).view(steps, filters, -1)
+        if reinitialised is not None:
+            # a (re)initialised unit starts afresh at y0 before its step: that step is y0 * M + Q whatever it held
+            y0 = self.habituation.y0
+            offset = torch.where(reinitialised, torch.addcmul(offset, torch.full_like(decay, y0), decay), offset)
+            decay = decay.masked_fill(reinitialised, 0.0)
         before = self.habituation.advance_sequence(decay, offset, clamp=self._clamp)
-        return NoveltyResult(before.gather(2, winner.unsqueeze(2)).squeeze(2), winner, new)
+        at = winner.unsqueeze(2)
+        novelty = before.gather(2, at).squeeze(2)
+        if reinitialised is not None:  # such a unit is always its step's winner
+            novelty.masked_fill_(reinitialised.gather(2, at).squeeze(2), self.habituation.y0)
+        return NoveltyResult(novelty, winner, new)
 
     def reset_state(self) -> None:
         """Restore every synapse to ``y0`` and the clusterer's running state (``fired`` and the like)."""
@@ -266,8 +278,10 @@ class NoveltyFilter(nn.Module):
         # (modules and buffers read once into locals: each attribute read of one costs about a microsecond)
         clusterer, habituation = self.clusterer, self.habituation
         efficacy = habituation.efficacy
-        if not clusterer.grows:  # the neighbours are in the tables: no per-step look-up
-            winner, slot, new, _ = clusterer._advance(x, active)
+        if self._tabulated:  # the neighbours are in the tables: no per-step look-up
+            winner, slot, new, reinitialised = clusterer._advance(x, active)
+            if clusterer.grows:  # a (re)initialised unit starts afresh, before it is read and habituates
+                efficacy.masked_fill_(reinitialised, habituation.y0)
             novelty = efficacy.take(slot)
             habituation.advance(
                 self._decay_table.index_select(0, winner),

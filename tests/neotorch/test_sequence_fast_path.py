@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from neotorch import Clusterer, Habituation, NoveltyFilter, OnlineKMeans, RingSOM, TemporalKohonenMap
+from neotorch import Clusterer, GrowWhenRequired, Habituation, NoveltyFilter, OnlineKMeans, RingSOM, TemporalKohonenMap
 from neotorch import novelty_filter as module
 
 
@@ -16,13 +16,16 @@ def build(kind: str, dtype: torch.dtype, *, alpha: float) -> NoveltyFilter:
         clusterer = RingSOM(8, 3, filters=5, generator=generator, dtype=dtype)
     elif kind == "kmeans":
         clusterer = OnlineKMeans(8, 3, filters=5, generator=generator, dtype=dtype)
+    elif kind == "gwr":  # grows, fills up, refuses, prunes old edges and reuses the freed slots
+        clusterer = GrowWhenRequired(8, 3, filters=5, activity_threshold=0.7, firing_threshold=0.6, max_age=4,
+                                     dtype=dtype)
     else:
         clusterer = TemporalKohonenMap(8, 3, filters=5, generator=generator, dtype=dtype)
     habituation = Habituation(8, tau=2.0, alpha=alpha, recovery_tau=30.0, filters=5, dtype=dtype)
-    return NoveltyFilter(clusterer, habituation, neighbour_stimulus=0.0 if kind == "kmeans" else 0.4)
+    return NoveltyFilter(clusterer, habituation, neighbour_stimulus=0.0 if kind in ("kmeans", "gwr") else 0.4)
 
 
-@pytest.mark.parametrize("kind", ["som", "kmeans", "tkm"])
+@pytest.mark.parametrize("kind", ["som", "kmeans", "tkm", "gwr"])
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 @pytest.mark.parametrize("alpha", [1.05, 0.5])  # 0.5: the resting level is negative, the clamp acts
 def test_chunked_sequence_equals_steps(
@@ -34,11 +37,14 @@ def test_chunked_sequence_equals_steps(
     for x in warm:  # some units have fired before the stream
         stepped(x), chunked(x)
     xs = torch.rand(61, 5, 3, generator=torch.Generator().manual_seed(2), dtype=dtype)
+    nodes_before = int(stepped.clusterer.active.sum())
     one_by_one = [stepped(x) for x in xs]
     sequence = chunked.forward_sequence(xs)
     for field in range(3):
         assert torch.equal(sequence[field], torch.stack([r[field] for r in one_by_one]))
     assert bool(sequence.new.any()) and not bool(sequence.new.all())
+    if kind == "gwr":  # nodes went in during the stream: their synapses started afresh in the chunked path too
+        assert int(stepped.clusterer.active.sum()) > nodes_before
     for (name, a), (_, b) in zip(stepped.named_buffers(), chunked.named_buffers(), strict=True):
         assert torch.equal(a, b), name
 
