@@ -281,12 +281,14 @@ class GrowWhenRequired(Clusterer):
 
     def _learn(self, x: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor]:
         # one pass over the row of s in the edge table, written back with its column (the table is symmetric);
-        # flat indices (take, index_select, put_) cost fewer ops than gathers along a dimension
+        # flat indices (take, index_select, put_) cost fewer ops than gathers along a dimension. A quiet step
+        # (every filter learns, none is young or inserts: every filter adapts) skips the masks that select nothing.
         plan = self._plan(x)
         if not self.training:
             return plan.winner, self._no_units
         s, r, slot = plan.best, plan.free, plan.slot
         young, insert, refused, new_node = plan.young, plan.insert, plan.refused, plan.new_node
+        quiet = active is None and not bool(new_node.any())
         mature = young.logical_not()
         joins_s = insert | (plan.nodes == 1)
         if active is not None:  # a filter not active makes no node and no edge, moves and counts nothing
@@ -300,12 +302,15 @@ class GrowWhenRequired(Clusterer):
         # the row of s: s-t is made (adapting) or cut (inserting), s-r made (inserting, or for the second input);
         # entries not to change point at the diagonal, which always holds -1
         edges = self.edge_age.view(-1, units).index_select(0, slot)
-        at = torch.stack((second.where(mature, s), r.where(joins_s, s)), 1)
-        edges.scatter_(1, at, torch.stack((adapt, joins_s), 1).to(torch.int16).sub_(1))
+        if quiet:
+            edges.scatter_(1, second.unsqueeze(1), 0)
+        else:
+            at = torch.stack((second.where(mature, s), r.where(joins_s, s)), 1)
+            edges.scatter_(1, at, torch.stack((adapt, joins_s), 1).to(torch.int16).sub_(1))
 
         # the new node: the first two inputs, or r halfway between s and x (joined to t)
         reinitialised = self._no_units
-        if bool(new_node.any()):
+        if not quiet and bool(new_node.any()):
             reinitialised = torch.zeros_like(self.active).scatter_(1, r.unsqueeze(1), new_node.unsqueeze(1))
             r_slot = r + self._first_slot
             _, position = self._placement(plan, x)
@@ -319,14 +324,16 @@ class GrowWhenRequired(Clusterer):
                                         insert.to(torch.int16).sub_(1).unsqueeze(1).expand(-1, 2).contiguous())
 
         # adaptation of s and its neighbours, each by its own counter
+        h = self.firing
         linked = edges.ge(0)
-        rate = self.firing.mul(linked).mul_(self.lr_neighbour)
+        rate = h.mul(linked).mul_(self.lr_neighbour)
         rate.view(-1).index_copy_(0, slot, plan.firing.mul(self.lr_winner))
-        rate.mul_(adapt.unsqueeze(1))
+        if not quiet:
+            rate.mul_(adapt.unsqueeze(1))
         self.weight.addcmul_(rate.unsqueeze(2), plan.diff)
 
         # the edges of s age; old ones go, and so do the nodes they leave isolated
-        aged = edges.add_(linked.logical_and_(mature.unsqueeze(1)))
+        aged = edges.add_(linked if quiet else linked.logical_and_(mature.unsqueeze(1)))
         cut = aged > self.max_age
         aged.masked_fill_(cut, -1)
         self.edge_age.view(-1, units).index_copy_(0, slot, aged)
@@ -334,14 +341,18 @@ class GrowWhenRequired(Clusterer):
         if bool(cut.any()):
             self._deactivate_isolated(cut)
 
-        # the firing counters habituate: s as the winner, its remaining neighbours as neighbours
-        h = self.firing
-        neighbour_decay, neighbour_offset = self._neighbour_step
-        stepped = torch.where(aged.ge(0).logical_and_(mature.unsqueeze(1)), h * neighbour_decay + neighbour_offset, h)
+        # the firing counters habituate: s as the winner (not its own neighbour), its remaining neighbours as
+        # neighbours
+        neighbour = aged.ge(0)
+        h_s = plan.firing if quiet else h.take(slot)  # (a quiet step reset no counter)
         winner_decay, winner_offset = self._winner_step
-        h_s = stepped.take(slot)
-        stepped.view(-1).index_copy_(0, slot, torch.where(mature, h_s * winner_decay + winner_offset, h_s))
-        h.copy_(stepped)
+        stepped = h_s * winner_decay + winner_offset
+        if not quiet:
+            neighbour.logical_and_(mature.unsqueeze(1))
+            stepped = torch.where(mature, stepped, h_s)
+        neighbour_decay, neighbour_offset = self._neighbour_step
+        torch.where(neighbour, h * neighbour_decay + neighbour_offset, h, out=h)
+        h.view(-1).index_copy_(0, slot, stepped)
         if self._clamp:
             h.clamp_(0.0, 1.0)
 
