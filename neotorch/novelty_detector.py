@@ -456,22 +456,27 @@ class NoveltyDetector(nn.Module):
         clusterer = self.filter.clusterer
         diff, d2 = squared_distances(x, clusterer.weight)
         if clusterer.grows:
-            d2 = d2.masked_fill(clusterer.active.logical_not(), math.inf)
+            d2 = torch.where(clusterer.active, d2, math.inf)
         nearest = d2.argmin(1, keepdim=True)
         if self.config.joint:
             newest = diff.index_select(2, self._newest)
             e = newest.gather(1, nearest.unsqueeze(2).expand(-1, 1, len(self._newest))).squeeze(1).square_().mean(1)
         else:  # one channel per filter: its newest reading is the first component
             e = diff.select(2, 0).gather(1, nearest).squeeze(1).square_()
-        if clusterer.grows:
+        if self._empty_possible():
             e = torch.where(torch.isinf(d2.amin(1)), math.inf, e)
         return e
+
+    def _empty_possible(self) -> bool:
+        """Whether a filter may have no active prototype: a growing network before its first reading (it keeps
+        two nodes or more once it has them)."""
+        return self.steps == 0 and self.filter.clusterer.grows
 
     def _mismatch(self, e: Tensor) -> Tensor:
         """``m = e / (e + c^2 ebar)`` for distances ``e`` ``(filters,)``; 1 where no prototype is active yet."""
         usual = self.reference.clamp_min(MIN_REFERENCE).mul_(self.config.contrast**2)
         m = e / usual.add_(e)
-        if self.filter.clusterer.grows:
+        if self._empty_possible():
             m = torch.where(torch.isinf(e), 1.0, m)
         return m
 
@@ -484,7 +489,7 @@ class NoveltyDetector(nn.Module):
 
     def _learn_reference(self, e: Tensor) -> None:
         """``ebar``: the mean of ``e`` over the readings so far, then a running mean over ``recovery_tau``."""
-        if self.filter.clusterer.grows:
+        if self._empty_possible():
             e = torch.where(torch.isinf(e), self.reference, e)
         self.reference.lerp_(e, 1.0 / min(self.steps + 1, self.config.recovery_tau))
 
