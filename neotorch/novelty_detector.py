@@ -45,9 +45,9 @@ Time
 
 Without timestamps every reading is one step. With timestamps ``t`` (any unit, non-decreasing), a reading that
 comes ``dt`` after the one before is a step of ``dt / time_unit`` steps: the synapses first recover, with no
-stimulus, for the ``dt / time_unit - 1`` steps in which nothing was read (so a gap lets every synapse recover by
-exactly as much as that time allows, and a reading after a long gap is more novel), then the reading stimulates its
-winner for one step. ``time_unit`` is the sampling interval (``None``: each series' first interval between two
+stimulus, for the ``dt / time_unit - 1`` steps in which nothing was read (the novelty filter's ``idle`` time, see
+:meth:`~neotorch.NoveltyFilter.forward`: a gap lets every synapse recover by exactly as much as that time allows,
+and a reading after a long gap is more novel), then the reading stimulates its winner for one step. ``time_unit`` is the sampling interval (``None``: each series' first interval between two
 readings). ``tau`` and ``recovery_tau`` stay counted in steps of ``time_unit``.
 
 Choosing ``tau`` and ``recovery_tau`` for a series' time scale
@@ -410,13 +410,11 @@ class NoveltyDetector(nn.Module):
         """One training step from the delay line's taps ``(readings, lag)``: the scores ``(filters,)``."""
         x = taps.reshape(self.filters, self.dim)
         nf = self.filter
-        synapses = nf.habituation
-        if gap is not None:  # the time in which nothing was read: every synapse recovers, with no stimulus
-            synapses.advance(*synapses.coefficients(torch.zeros_like(synapses.efficacy), gap.unsqueeze(1)), clamp=True)
         if self.steps == 0 and self._placements:  # init="data": every prototype starts on the first input
             nf.clusterer.weight.copy_(x.unsqueeze(1).expand_as(nf.clusterer.weight))
         e = self._distance(x)
-        result = nf(x, validate=False)
+        # the time in which nothing was read is idle time: every synapse recovers, with no stimulus, first
+        result = nf(x, idle=gap, validate=False)
         score = self._combine(result.novelty, self._mismatch(e))
         if self.steps < self.config.warmup:
             score.zero_()  # still learning what is usual: the warm-up's readings score 0
@@ -428,17 +426,7 @@ class NoveltyDetector(nn.Module):
     def _grade(self, taps: Tensor, gap: Tensor | None) -> Tensor:
         """What :meth:`_learn` would score for ``taps`` after ``gap``, with no side effects."""
         x = taps.reshape(self.filters, self.dim)
-        nf = self.filter
-        result = nf.score(x, validate=False)
-        novelty = result.novelty
-        if gap is not None:  # the recovery a step would apply first, applied to a copy
-            synapses = nf.habituation
-            decay, offset = synapses.coefficients(torch.zeros_like(synapses.efficacy), gap.unsqueeze(1))
-            recovered = torch.addcmul(offset, synapses.efficacy, decay).clamp_(0.0, synapses.y0)
-            novelty = recovered.gather(1, result.winner.unsqueeze(1)).squeeze(1)
-            if nf.clusterer.grows:  # a free slot as the winner: a fresh unit
-                fresh = nf.clusterer.active.gather(1, result.winner.unsqueeze(1)).squeeze(1).logical_not_()
-                novelty.masked_fill_(fresh, synapses.y0)
+        novelty = self.filter.score(x, idle=gap, validate=False).novelty
         score = self._combine(novelty, self._mismatch(self._distance(x)))
         return score.zero_() if self.steps < self.config.warmup else score
 

@@ -182,24 +182,47 @@ class NoveltyFilter(nn.Module):
         return self
 
     @without_grad
-    def forward(self, x: Tensor, *, active: Tensor | None = None, validate: bool = True) -> NoveltyResult:
+    def forward(
+        self,
+        x: Tensor,
+        *,
+        active: Tensor | None = None,
+        idle: float | Tensor | None = None,
+        validate: bool = True,
+    ) -> NoveltyResult:
         """One step: the novelty of ``x`` ``(filters, dim)``, then learning and habituation (training only).
 
         ``active`` ``(filters,)`` bool: the filters that learn (``None``: all). The others report what they would
         have (as :meth:`score`) and keep their clusterer and synapses exactly as they were.
+
+        ``idle``: time in which no input came before ``x`` (a number, or one per filter ``(filters,)``; ``>= 0``,
+        in the synapses' time unit, that of ``tau`` and ``dt``). Every synapse first recovers for that long with
+        no stimulus (:class:`~neotorch.Habituation` with ``S = 0``, by exactly as much as that time allows; nothing
+        without forgetting), then ``x`` takes its step. For irregularly timed inputs: a gap in the stream is idle
+        time, and the input after it is read against the recovered synapses.
         """
         if validate:
             self.clusterer.check_input(x)
             if active is not None:
                 check_active("NoveltyFilter active", active, self.clusterer.filters, self.habituation.efficacy)
-        return self._step(x, active)
+            if idle is not None:
+                idle = self.habituation.check_step(idle)
+        return self._step(x, active, idle)
 
     @without_grad
-    def score(self, x: Tensor, *, validate: bool = True) -> NoveltyResult:
-        """What :meth:`forward` would report for ``x`` now, with no side effects."""
+    def score(self, x: Tensor, *, idle: float | Tensor | None = None, validate: bool = True) -> NoveltyResult:
+        """What :meth:`forward` would report for ``x`` (after ``idle`` time) now, with no side effects."""
         if validate:
             self.clusterer.check_input(x)
-        return self._score(x)
+            if idle is not None:
+                idle = self.habituation.check_step(idle)
+        return self._score(x, idle)
+
+    def _recovery(self, idle: float | Tensor) -> tuple[Tensor, Tensor]:
+        """The affine step ``(M, Q)`` of every synapse over ``idle`` time without stimulus."""
+        synapses = self.habituation
+        length = idle.unsqueeze(1) if isinstance(idle, Tensor) else idle
+        return synapses.coefficients(torch.zeros_like(synapses.efficacy), length)
 
     @without_grad
     def forward_sequence(self, xs: Tensor, *, validate: bool = True) -> NoveltyResult:
@@ -260,16 +283,20 @@ class NoveltyFilter(nn.Module):
         self.clusterer.reset_state()
         self.habituation.reset_state()
 
-    def _step(self, x: Tensor, active: Tensor | None = None) -> NoveltyResult:
+    def _step(self, x: Tensor, active: Tensor | None = None, idle: float | Tensor | None = None) -> NoveltyResult:
         if not self.training:
-            return self._score(x)
+            return self._score(x, idle)
         if self._rules or active is not None:
             # the rules read the state before the step, and the filters not active report what they would: score,
             # then learn (where any filter learns)
-            result = self._score(x)
+            result = self._score(x, idle)
+            if idle is not None:
+                self.habituation.advance(*self._recovery(idle), clamp=True, active=active)
             if active is None or bool(active.any()):
                 self._learn(x, active)
             return result
+        if idle is not None:  # the idle time first: every synapse recovers, then x takes its step
+            self.habituation.advance(*self._recovery(idle), clamp=True)
         return self._learn(x, None)
 
     def _learn(self, x: Tensor, active: Tensor | None) -> NoveltyResult:
@@ -299,21 +326,26 @@ class NoveltyFilter(nn.Module):
         habituation.advance(*habituation.coefficients(stimulus), clamp=self._clamp, active=active)
         return NoveltyResult(novelty, step.winner, step.new)
 
-    def _score(self, x: Tensor) -> NoveltyResult:
-        clusterer = self.clusterer
+    def _score(self, x: Tensor, idle: float | Tensor | None = None) -> NoveltyResult:
+        """The step's report without side effects; after ``idle`` time, read from the synapses' recovered copy."""
+        clusterer, synapses = self.clusterer, self.habituation
+        efficacy = synapses.efficacy
+        if idle is not None:
+            decay, offset = self._recovery(idle)
+            efficacy = torch.addcmul(offset, efficacy, decay).clamp_(0.0, synapses.y0)
         if not self._rules:
             winner = clusterer._winner(x)
-            novelty, new = self._read(winner)
+            novelty, new = self._read(winner, efficacy)
         else:
             winner, prototype = clusterer._winner_prototype(x)
-            novelty, new = self._apply_rules(x, winner, prototype)
+            novelty, new = self._apply_rules(x, winner, prototype, efficacy)
         return NoveltyResult(novelty, winner, new)
 
-    def _read(self, winner: Tensor) -> tuple[Tensor, Tensor]:
-        """``(novelty, new)`` of the ``winner``: its synapse's efficacy, and whether it has never fired."""
+    def _read(self, winner: Tensor, efficacy: Tensor) -> tuple[Tensor, Tensor]:
+        """``(novelty, new)`` of the ``winner``: its synapse's ``efficacy``, and whether it has never fired."""
         clusterer, habituation = self.clusterer, self.habituation
         index = winner.unsqueeze(1)
-        novelty = habituation.efficacy.gather(1, index).squeeze(1)
+        novelty = efficacy.gather(1, index).squeeze(1)
         new = clusterer.fired.gather(1, index).squeeze(1).logical_not_()
         if clusterer.grows:  # a free slot as the winner: the unit a step would initialise there
             fresh = clusterer.active.gather(1, index).squeeze(1).logical_not_()
@@ -321,21 +353,23 @@ class NoveltyFilter(nn.Module):
             new.logical_or_(fresh)
         return novelty, new
 
-    def _apply_rules(self, x: Tensor, winner: Tensor, prototype: Tensor) -> tuple[Tensor, Tensor]:
+    def _apply_rules(
+        self, x: Tensor, winner: Tensor, prototype: Tensor, efficacy: Tensor
+    ) -> tuple[Tensor, Tensor]:
         """``(novelty, new)`` of the ``winner`` under the twins and vigilance rules (see the class docstring)."""
         clusterer, habituation = self.clusterer, self.habituation
         if self.resolution > 0:
             twins = (clusterer.weight - prototype.unsqueeze(1)).abs_().amax(-1).le(self.resolution)
             if clusterer.grows:  # twins among the slots in use; a free slot as the winner counts as the new unit
                 twins.logical_and_(clusterer.active)
-                novelty, new = self._read(winner)
-                novelty = torch.minimum(novelty, habituation.efficacy.where(twins, math.inf).amin(-1))
+                novelty, new = self._read(winner, efficacy)
+                novelty = torch.minimum(novelty, efficacy.where(twins, math.inf).amin(-1))
                 new.logical_and_((twins & clusterer.fired).any(-1).logical_not_())
             else:  # the winner is its own twin (at distance 0)
-                novelty = habituation.efficacy.where(twins, math.inf).amin(-1)
+                novelty = efficacy.where(twins, math.inf).amin(-1)
                 new = twins.logical_and_(clusterer.fired).any(-1).logical_not_()
         else:
-            novelty, new = self._read(winner)
+            novelty, new = self._read(winner, efficacy)
         if self.vigilance > 0:
             mismatch = (x - prototype).abs_().amax(-1).gt(self.vigilance)
             novelty.masked_fill_(mismatch, habituation.y0)

@@ -364,3 +364,49 @@ def test_rules_refuse_bad_distances() -> None:
     for name, value in (("resolution", -0.1), ("vigilance", math.nan)):
         with pytest.raises(ValueError, match=f"^{name}: expected a finite number >= 0"):
             kmeans_filter([0.5], [False], [1.0], **{name: value})
+
+
+def two_prototype_filters(filters: int, **rules: float) -> NoveltyFilter:
+    """K-means filters with prototypes at 0.2 and 0.9 and synapses of tau 2, recovery_tau 10 (float64)."""
+    km = OnlineKMeans(units=2, dim=1, filters=filters, lr=1e-9, dtype=F64)
+    with torch.no_grad():
+        km.weight.copy_(torch.tensor([[0.2], [0.9]], dtype=F64).expand(filters, 2, 1))
+    return NoveltyFilter(km, Habituation(2, tau=2.0, alpha=1.05, recovery_tau=10.0, filters=filters, dtype=F64), **rules)
+
+
+@pytest.mark.parametrize("rules", [{}, {"vigilance": 0.5}])
+def test_idle_time_recovers_every_synapse_by_exactly_that_time(rules: dict[str, float]) -> None:
+    """After three wins of unit 0, idle time g before the next input: y0 - y shrinks by exp(-alpha g / recovery_tau)
+    on every synapse (per filter: g = 0 and 7.5), and the input is read against the recovered synapse."""
+    nf = two_prototype_filters(2, **rules)
+    x = torch.full((2, 1), 0.2, dtype=F64)
+    for _ in range(3):
+        nf(x)
+    y = nf.habituation.efficacy.clone()
+    idle = torch.tensor([0.0, 7.5], dtype=F64)
+    recovered = 1 - (1 - y) * torch.exp(-1.05 * idle / 10.0).unsqueeze(1)
+    peeked = nf.score(x, idle=idle)
+    assert torch.equal(nf.habituation.efficacy, y)  # score: no side effects
+    result = nf(x, idle=idle)
+    assert torch.allclose(result.novelty, recovered[:, 0], rtol=0, atol=1e-15)
+    assert torch.equal(peeked.novelty, result.novelty)
+    assert float(result.novelty[1]) == pytest.approx(1 - (1 - float(y[1, 0])) * math.exp(-1.05 * 7.5 / 10.0), abs=1e-15)
+    # then the step: unit 0 stimulated from the recovered value, unit 1 recovering for one more step
+    low = 1 - 1 / 1.05
+    decay, recovery = math.exp(-1.05 / 2.0), math.exp(-1.05 / 10.0)
+    for f in range(2):
+        winner_before, other_before = float(recovered[f, 0]), float(recovered[f, 1])
+        assert float(nf.habituation.efficacy[f, 0]) == pytest.approx(low + (winner_before - low) * decay, abs=1e-15)
+        assert float(nf.habituation.efficacy[f, 1]) == pytest.approx(1 - (1 - other_before) * recovery, abs=1e-15)
+
+
+def test_idle_time_of_zero_is_a_plain_step_and_bad_idle_times_are_refused() -> None:
+    plain, idled = two_prototype_filters(1), two_prototype_filters(1)
+    for value in (0.2, 0.2, 0.9, 0.2):
+        x = torch.tensor([[value]], dtype=F64)
+        assert torch.equal(plain(x).novelty, idled(x, idle=0.0).novelty)
+    assert torch.equal(plain.habituation.efficacy, idled.habituation.efficacy)
+    for bad, message in ((-1.0, "dt: expected a finite number >= 0"),
+                         (torch.ones(2, dtype=F64), r"Habituation dt: expected shape \(1,\)")):
+        with pytest.raises(ValueError, match=message):
+            idled(torch.tensor([[0.2]], dtype=F64), idle=bad)

@@ -5,7 +5,15 @@ from __future__ import annotations
 import pytest
 import torch
 
-from neotorch import Clusterer, GrowWhenRequired, Habituation, NoveltyFilter, OnlineKMeans, RingSOM, TemporalKohonenMap
+from neotorch import (
+    Clusterer,
+    GrowWhenRequired,
+    Habituation,
+    NoveltyFilter,
+    OnlineKMeans,
+    RingSOM,
+    TemporalKohonenMap,
+)
 from neotorch import novelty_filter as module
 
 
