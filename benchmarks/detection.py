@@ -16,8 +16,9 @@ path (``forward_sequence``, 48 units, 6-dim inputs), Grow When Required's agains
 times).
 
 Run: ``python -m benchmarks detection`` or ``python -m benchmarks.detection [--seeds 0 1 2] [--per-kind 4]
-[--detector NAME ...] [--json] [--write DIR]`` (``--write`` also writes each seed's corpus in the public
-benchmarks' layout, to score with ``neotaxis detect-benchmark DIR/seed-N``).
+[--detector NAME ...] [--json] [--write DIR] [--docs FILE]`` (``--write`` also writes each seed's corpus in the
+public benchmarks' layout, to score with ``neotaxis detect-benchmark DIR/seed-N``; ``--docs docs/streams.md``
+writes the tables into that file's benchmark block).
 """
 
 from __future__ import annotations
@@ -123,6 +124,8 @@ def cost(seed: int = 0, readings: int = 2000) -> dict[str, float]:
         NoveltyDetector(network=name, dtype=torch.float32).score_series, stream_values) for name in ("gwr", "kmeans")}
     whole |= {f"NoveltyFilter({name}).forward_sequence, per step": functools.partial(f.forward_sequence, steps)
               for name, f in filters.items()}  # fmt: skip
+    stepped = NoveltyDetector(network="kmeans", dtype=torch.float32).filter
+    whole["NoveltyFilter(kmeans) forward step by step, per step"] = lambda: [stepped(x) for x in steps]
     for name, seconds in median_seconds(whole, calls=1, rounds=3, warmup=1).items():
         timed[name] = seconds / len(values)
     return timed
@@ -136,6 +139,8 @@ def main(argv: Sequence[str] = ()) -> None:
     parser.add_argument("--no-cost", action="store_true", help="skip the cost per reading")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--write", type=Path, metavar="DIR", help="also write each seed's corpus under DIR")
+    parser.add_argument("--docs", type=Path, metavar="FILE",
+                        help="also write the tables into FILE's benchmark block (docs/streams.md)")
     args = parser.parse_args(list(argv))
     torch.set_num_threads(1)
     detectors = args.detector or list(DETECTORS)
@@ -148,17 +153,46 @@ def main(argv: Sequence[str] = ()) -> None:
         json.dump(document, sys.stdout, indent=1)
         print()
         return
-    print(f"detection: {len(KINDS)} kinds x {args.per_kind} streams, seeds {', '.join(map(str, args.seeds))}; "
-          "normalised score (standard profile, each detector at its best threshold per seed), mean over seeds\n")
-    print(table(args.seeds, found["results"], found["default_alarm"]))
+    text = report(args.seeds, args.per_kind, found, timed)
+    print(text)
+    if args.docs is not None:
+        write_docs(args.docs, text)
+
+
+#: the lines around the benchmark's block in a Markdown file (``--docs``), which the command rewrites
+DOCS_BEGIN = "<!-- detection benchmark: written by `python -m benchmarks.detection --docs FILE` -->"
+DOCS_END = "<!-- end of the detection benchmark -->"
+
+
+def report(seeds: Sequence[int], per_kind: int, found: dict[str, Any], timed: dict[str, float]) -> str:
+    """The benchmark's Markdown: the quality table, then (if measured) the cost per reading and GWR's ratio."""
+    lines = [(f"Seeds {', '.join(map(str, seeds))}, {len(KINDS)} kinds x {per_kind} streams per seed, torch "
+             f"{torch.__version__}; normalised score (standard profile, each detector at its best threshold per seed), "
+             "mean over the seeds; windows detected, false alarms and earliness over all seeds."), "",
+             table(seeds, found["results"], found["default_alarm"])]  # fmt: skip
     if timed:
-        print("\n| case | us / reading |\n| --- | --- |")
+        lines += ["", "Time per reading (one stream, median of round-robin batches in one process, float32, one thread):",
+                  "", "| case | us / reading |", "| --- | --- |"]  # fmt: skip
         for name, seconds in timed.items():
-            print(f"| {name} | {seconds * 1e6:.1f} |" if math.isfinite(seconds) else f"| {name} | - |")
+            lines.append(f"| {name} | {seconds * 1e6:.1f} |" if math.isfinite(seconds) else f"| {name} | - |")
         ratio = timed["NoveltyFilter(gwr).forward_sequence, per step"] / timed[
             "NoveltyFilter(kmeans).forward_sequence, per step"]
-        print(f"\n- {'met' if ratio <= 5 else 'MISSED'}: GWR's sequence path per step / K-means' {ratio:.3g} "
-              "(target <= 5), 48 units, 6-dim inputs")
+        by_step = timed["NoveltyFilter(gwr).forward_sequence, per step"] / timed[
+            "NoveltyFilter(kmeans) forward step by step, per step"]
+        lines += ["", (f"GWR's sequence path per step / K-means' sequence path: {ratio:.3g} (target <= 5: "
+                      f"{'met' if ratio <= 5 else 'missed'}); / K-means step by step: {by_step:.3g}; 48 units, "
+                      "6-dim inputs.")]  # fmt: skip
+    return "\n".join(lines)
+
+
+def write_docs(path: Path, text: str) -> None:
+    """Replace the block between :data:`DOCS_BEGIN` and :data:`DOCS_END` in ``path`` with ``text``."""
+    document = path.read_text(encoding="utf-8")
+    start, end = document.find(DOCS_BEGIN), document.find(DOCS_END)
+    if start < 0 or end < start:
+        raise SystemExit(f"{path}: expected a block between the lines {DOCS_BEGIN!r} and {DOCS_END!r}")
+    path.write_text(document[: start + len(DOCS_BEGIN)] + "\n\n" + text + "\n\n" + document[end:], encoding="utf-8")
+    print(f"wrote the benchmark's block in {path}", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -233,9 +233,10 @@ class Clusterer(nn.Module):
         step ``t`` when it had not fired before the stream and ``t`` is its first win in the stream.
         """
         if self.grows:
-            steps = [self._advance(x) for x in xs]
-            winner, new = (torch.stack(column) for column in list(zip(*steps, strict=True))[::2])
-            fresh = [step[3] for step in steps]
+            advanced = [self._advance(x) for x in xs]
+            winner = torch.stack([step[0] for step in advanced])
+            new = torch.stack([step[2] for step in advanced])
+            fresh = [step[3] for step in advanced]
             if all(slots is self._no_units for slots in fresh):
                 return winner, new, None
             return winner, new, torch.stack(fresh)
