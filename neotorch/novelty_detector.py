@@ -173,6 +173,9 @@ class DetectorConfig:
             uniform draws in ``[0, 1)`` from the generator. (A growing network starts from its first readings
             either way.)
         time_unit: the sampling interval, in the timestamps' unit; ``None``: each series' first interval.
+        resolution, vigilance: the novelty filter's twins and vigilance rules (>= 0, in scaled units per
+            component, 0: off; see :class:`~neotorch.NoveltyFilter`). Off by default: the graded score already
+            separates an input a never-fired winner covers well (``lambda``) from one nothing covers (near 1).
     """
 
     network: str = "gwr"
@@ -194,6 +197,8 @@ class DetectorConfig:
     margin: float = 0.5
     init: str = "data"
     time_unit: float | None = None
+    resolution: float = 0.0
+    vigilance: float = 0.0
 
     def __post_init__(self) -> None:
         if self.network not in DETECTOR_NETWORKS:
@@ -202,7 +207,8 @@ class DetectorConfig:
             check_count(name, getattr(self, name))
         for name in ("tau", "recovery_tau", "alpha", "contrast"):
             check_positive(name, getattr(self, name))
-        check_non_negative("margin", self.margin)
+        for name in ("margin", "resolution", "vigilance"):
+            check_non_negative(name, getattr(self, name))
         if not 0.0 <= self.habituation_weight <= 1.0:
             raise ValueError(f"habituation_weight: expected a number in [0, 1], got {self.habituation_weight!r}")
         if self.lr is not None and not 0 < self.lr <= 1:
@@ -305,7 +311,7 @@ class NoveltyDetector(nn.Module):
         )
         synapses = Habituation(config.units, tau=config.tau, alpha=config.alpha, recovery_tau=config.recovery_tau,
                                forgetting=config.forgetting, filters=self.filters, device=device, dtype=dtype)  # fmt: skip
-        self.filter = NoveltyFilter(clusterer, synapses)
+        self.filter = NoveltyFilter(clusterer, synapses, resolution=config.resolution, vigilance=config.vigilance)
         self.register_buffer("reference", torch.zeros(self.filters, device=device, dtype=dtype))
         taps = torch.arange(0, span, config.delay, device=device)
         self.register_buffer("_taps", taps, persistent=False)

@@ -70,6 +70,7 @@ CONFIGS = [
     {"network": "som", "units": 8, "delay": 3},
     {"scaler": "quantile", "warmup": 40, "units": 10},
     {"network": "kmeans", "init": "random", "forgetting": False},
+    {"resolution": 0.05, "vigilance": 0.3},
 ]
 
 
