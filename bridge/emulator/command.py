@@ -1,8 +1,8 @@
 """``neotaxis emulate``: the emulated serial robot, as a process of its own.
 
     neotaxis emulate [--pty [--link PATH] | --tcp 127.0.0.1:PORT] [--scenario FILE] [--set KEY=VALUE ...]
-                     [--experiment N] [--layout start|chain] [--baud 9600] [--speed N] [--faults SPEC]
-                     [--record FILE.jsonl] [--report FILE.json] [--seed N] [--hc11]
+                     [--experiment N] [--layout start|chain] [--baud 9600] [--speed N] [--throttle N]
+                     [--faults SPEC] [--record FILE.jsonl] [--report FILE.json] [--seed N] [--hc11]
 
 Plays the robot's side of protocol v1 over a real pseudo-terminal (the default) or a loopback TCP
 port, backed by the simulated light world of Experiment ``--experiment`` (1) of ``--scenario``
@@ -14,11 +14,15 @@ the light switched on before it, as a lab lays Table 1 out for a robot that turn
 
 The first line of stdout, flushed as soon as the port is ready, is what the host opens: the ``--link``
 path, the pty's path, or ``socket://127.0.0.1:PORT``. Runs until SIGINT or SIGTERM, then exits 0 and
-prints the injected fault counts on stderr (and, with ``--hc11``, the line ``firmware sha256=<hex>
-instructions=<n> cycles=<n> headroom=<x>``). ``--report FILE.json`` also writes them as data, when it
-stops: ``{"faults": {"to_robot": {...}, "to_host": {...}, "disconnects": n}, "firmware": null}``, with
-``--hc11`` ``"firmware": {"sha256", "instructions", "cycles", "headroom"}`` (:meth:`Hc11Backend.report
+prints the injected fault counts on stderr, how far the robot fell behind the wall clock (a robot that
+falls behind also says so when it first does, see :mod:`bridge.emulator.emulator`), and, with ``--hc11``,
+the line ``firmware sha256=<hex> instructions=<n> cycles=<n> headroom=<x>``. ``--report FILE.json`` also
+writes them as data, when it stops: ``{"faults": {"to_robot": {...}, "to_host": {...}, "disconnects": n,
+"resets": n}, "robot": {"robot_s", "behind_s", "slips"}, "firmware": null}``, with ``--hc11``
+``"firmware": {"sha256", "instructions", "cycles", "headroom"}`` (:meth:`Hc11Backend.report
 <bridge.emulator.hc11.Hc11Backend.report>`; ``headroom`` is ``null`` before the board ran).
+``--throttle N`` slows the robot on purpose to at most N robot seconds per wall second of its work, as on
+a busy machine.
 """
 
 from __future__ import annotations
@@ -72,7 +76,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--baud", type=int, default=9600, help="baud rate the robot's bytes are paced at (9600)"
     )
-    parser.add_argument("--speed", type=float, default=1.0, help="robot seconds per wall-clock second, at most 1000 (1)")
+    parser.add_argument("--speed", type=float, default=1.0, help="robot seconds per wall-clock second, at most 32 (1)")
+    parser.add_argument(
+        "--throttle",
+        type=float,
+        default=None,
+        metavar="N",
+        help="slow the robot on purpose: at most N robot seconds per wall second of its work (a busy machine)",
+    )
     parser.add_argument(
         "--faults", default="", metavar="SPEC", help="e.g. drop=0.02,flip=0.01,garbage=0.01,disconnect=30"
     )
@@ -92,7 +103,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the emulated robot until SIGINT or SIGTERM."""
-    from bridge.emulator.emulator import Emulator, check_speed
+    from bridge.emulator.emulator import Emulator, check_speed, check_throttle
     from bridge.emulator.faults import FaultSpec
     from bridge.emulator.recorder import Recorder
     from bridge.emulator.transport import parse_tcp_address
@@ -108,9 +119,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.link is not None and args.tcp is not None:
             raise ValueError("--link goes with --pty, not with --tcp")
-        if args.baud <= 0:
-            raise ValueError(f"--baud: expected a positive integer, got {args.baud}")
         check_speed(args.speed)
+        check_throttle(args.throttle)
         if args.hc11 and args.baud != 9600:
             raise ValueError(f"--hc11: the firmware's SCI runs at 9600 baud (BAUD = $30), got --baud {args.baud}")
         faults = FaultSpec.parse(args.faults)
@@ -119,9 +129,10 @@ def run(args: argparse.Namespace) -> int:
 
         from bridge.daemon import check_in_a_folder
         from bridge.emulator.simulated import SimulatedRobot, experiment_world
-        from sims.settings import assignment, check_seed
+        from sims.settings import assignment, check_baudrate, check_seed
 
         check_in_a_folder("--report", args.report)  # found now, not when it stops
+        check_baudrate(args.baud)
 
         world = experiment_world(
             args.scenario,
@@ -138,13 +149,15 @@ def run(args: argparse.Namespace) -> int:
     try:
         hc11 = _hc11_backend(world) if args.hc11 else None
         emulator = Emulator(
-            hc11 if hc11 is not None else SimulatedRobot(world),
+            hc11 if hc11 is not None else SimulatedRobot(world, keep_truths=record is not None),
             end,
             baudrate=args.baud,
             speed=args.speed,
             faults=faults,
             seed=args.seed,
             recorder=Recorder(record, args.baud) if record is not None else None,
+            throttle=args.throttle,
+            warn=lambda line: print(f"neotaxis emulate: {line}", file=sys.stderr, flush=True),
         )
         print(end.url, flush=True)
         emulator.run(lambda: stopping)
@@ -156,13 +169,20 @@ def run(args: argparse.Namespace) -> int:
         "to_robot": emulator.to_robot.counts,
         "to_host": emulator.to_host.counts,
         "disconnects": emulator.disconnects,
+        "resets": emulator.resets,
     }
     print(f"neotaxis emulate: faults injected {json.dumps(faults_injected)}", file=sys.stderr)
+    robot = {"robot_s": round(emulator.t, 3), "behind_s": round(emulator.behind_s, 3), "slips": emulator.slips}
+    print(
+        f"neotaxis emulate: robot time {robot['robot_s']:.3f} s, behind the wall clock {robot['behind_s']:.3f} s "
+        f"in {robot['slips']} slips",
+        file=sys.stderr,
+    )
     firmware = hc11.report() if hc11 is not None else None
     if hc11 is not None:
         print(f"neotaxis emulate: {hc11.firmware_line()} headroom={hc11.headroom():.2f}", file=sys.stderr)
     if args.report is not None:
-        return _write_report(args.report, {"faults": faults_injected, "firmware": firmware})
+        return _write_report(args.report, {"faults": faults_injected, "robot": robot, "firmware": firmware})
     return 0
 
 

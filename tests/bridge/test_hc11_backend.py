@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from bridge.emulator.backend import RobotBackend
-from bridge.emulator.hc11 import MAX_ADVANCE_S, Hc11Backend
+from bridge.emulator.hc11 import Hc11Backend
 from bridge.emulator.simulated import SimulatedRobot, experiment_world
 from bridge.protocol import Direction, FrameDecoder, Sensors, Wheels, encode_frame
 
@@ -19,15 +19,15 @@ def frames_of(data: bytes) -> list[Sensors]:
     ]
 
 
-def test_is_a_robot_backend_never_ahead_of_the_front() -> None:
+def test_is_a_robot_backend_run_to_the_fronts_robot_time() -> None:
     backend = Hc11Backend(experiment_world(seed=0))
     assert isinstance(backend, RobotBackend)
     backend.advance(0.013)
     assert backend.robot.seconds == pytest.approx(0.013, abs=1e-5)
-    backend.advance(1.0)  # far ahead: one slice at a time
-    assert backend.robot.seconds == pytest.approx(0.013 + MAX_ADVANCE_S, abs=1e-5)
+    backend.advance(0.033)  # the front's next slice
+    assert backend.robot.seconds == pytest.approx(0.033, abs=1e-5)
     backend.advance(0.001)  # the past: nothing to do
-    assert backend.robot.seconds == pytest.approx(0.013 + MAX_ADVANCE_S, abs=1e-5)
+    assert backend.robot.seconds == pytest.approx(0.033, abs=1e-5)
 
 
 def test_samples_are_the_worlds_counts_at_the_firmwares_instants() -> None:
