@@ -69,3 +69,11 @@ def test_the_neotorch_example_finds_the_flashing_sensor_most_novel() -> None:
     namespace: dict[str, Any] = {}
     exec(compile(_python_block("## neotorch"), str(README), "exec"), namespace)  # noqa: S102
     assert int(namespace["result"].novelty.argmax()) == 2
+
+
+def test_the_detector_example_scores_the_wild_reading_high_and_alarms_on_it() -> None:
+    namespace: dict[str, Any] = {}
+    exec(compile(_python_block("## Novelty detection on your own data"), str(README), "exec"), namespace)  # noqa: S102
+    scores = namespace["scores"]
+    assert float(scores[500]) > 0.8 > float(scores[400:500].max())
+    assert namespace["alarms"].onset.nonzero()[0].tolist() == [500]
