@@ -1,8 +1,9 @@
 """The emulated board: the ``m68hc11`` CPU core, our peripherals on its memory hooks, our interrupts.
 
-A 68HC711E9 in single-chip mode: RAM at ``$0000``, registers at ``$1000-$103F`` (:mod:`.registers`),
-EPROM at ``$D000-$FFFF`` with the vectors at the top. The package is a CPU core only; everything else is
-this layer, through the core's public interface (registers, ``mem``, ``step()``, ``cycles``, hooks):
+A 68HC711E9 in single-chip mode: 512 bytes of RAM at ``$0000-$01FF``, registers at ``$1000-$103F``
+(:mod:`.registers`), 512 bytes of EEPROM at ``$B600-$B7FF``, EPROM at ``$D000-$FFFF`` with the vectors at
+the top; nothing else answers. The package is a CPU core only; everything else is this layer, through the
+core's public interface (registers, ``mem``, ``step()``, ``cycles``, hooks):
 
 * Peripherals (:mod:`.timer`, :mod:`.sci`, :mod:`.adc`, :mod:`.motors`, :mod:`.cop`, :mod:`.option`)
   compute their state lazily from the cycle counter: at every access to one of their registers, and
@@ -20,7 +21,9 @@ Workarounds for the defects of ``m68hc11`` 0.2.0, each tested in ``tests/bridge/
   stacks the context a second time after WAI, is never enabled, and ``run()`` (which clears
   ``waiting``) and ``call()`` (no timer, no cycles for interrupts) are never used.
 * Reset fetches PC from the vector at ``$FFFE`` (``$FFFA`` after a COP timeout) and sets CCR to ``$D0``.
-* Writes to the EPROM are ignored (counted in :attr:`Board.rom_writes`), as on the chip.
+* Writes to the EPROM and the EEPROM are ignored (counted in :attr:`Board.rom_writes`), as on the chip (the
+  EEPROM is programmed from outside, :meth:`Board.program_eeprom`, as by a programmer); writes where the chip
+  has no memory are dropped and counted (:attr:`Board.unmapped_writes`): the test of a firmware's RAM budget.
 * An illegal opcode traps through ``$FFF8`` with the context stacked, instead of raising.
 * Our hooks are installed first, so they win over any later one.
 
@@ -35,6 +38,7 @@ Workarounds for the defects of ``m68hc11`` 0.2.0, each tested in ``tests/bridge/
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Callable
 
 from m68hc11 import HC11, IllegalOpcode
 
@@ -57,6 +61,8 @@ from bridge.hc11.sci import Sci
 from bridge.hc11.srecord import Image
 from bridge.hc11.timer import Timer
 
+RAM_END = 0x01FF
+EEPROM_START, EEPROM_END = 0xB600, 0xB7FF
 EPROM_START = 0xD000
 #: E cycles to stack the context and fetch the vector
 INTERRUPT_CYCLES = 12
@@ -71,6 +77,7 @@ class Board:
         image: the firmware (data bytes and addresses); loaded into memory as is.
         cop_enabled: the COP watchdog runs (CONFIG's NOCOP programmed to 0), as the firmware expects.
         ram_fill: the byte every RAM location holds at power-on (real RAM holds garbage; tests paint it).
+        eeprom: bytes programmed into the EEPROM from ``$B600`` before power-on (:meth:`program_eeprom`).
 
     Attributes:
         cpu: the ``m68hc11.HC11`` core.
@@ -79,13 +86,18 @@ class Board:
         idle_cycles: cycles skipped while the CPU waited in WAI.
         interrupts: interrupts taken since the last reset, by vector; resets: resets by vector
             (power-on included).
-        rom_writes: ignored writes to the EPROM; illegal_opcodes: traps through ``$FFF8``.
+        rom_writes: ignored writes to the EPROM or the EEPROM; unmapped_writes: writes where the chip has no
+            memory (above the RAM, outside the registers and the ROMs); illegal_opcodes: traps through ``$FFF8``.
     """
 
-    def __init__(self, image: Image, *, cop_enabled: bool = True, ram_fill: int = 0x00) -> None:
+    def __init__(
+        self, image: Image, *, cop_enabled: bool = True, ram_fill: int = 0x00, eeprom: bytes | None = None
+    ) -> None:
         self.cpu = HC11(ram_fill=ram_fill)
         for address, data in image.segments():
             self.cpu.load(data, address)
+        if eeprom is not None:
+            self.program_eeprom(eeprom)
         self.option = OptionRegister()
         self.cop = Cop(self.option, enabled=cop_enabled)
         self.timer = Timer()
@@ -112,12 +124,13 @@ class Board:
                 self._registers[offset] = (peripheral, read, write, peripheral in eventful)
         self.cpu.on_read(REGISTER_BASE, REGISTER_END, self._read_register)
         self.cpu.on_write(REGISTER_BASE, REGISTER_END, self._write_register)
-        self.cpu.on_write(EPROM_START, 0xFFFF, self._write_eprom)
+        self.cpu.on_write(RAM_END + 1, 0xFFFF, self._write_outside_ram)
         self.instructions = 0
         self.idle_cycles = 0
         self.interrupts: Counter[int] = Counter()
         self.resets: Counter[int] = Counter()
         self.rom_writes = 0
+        self.unmapped_writes = 0
         self.illegal_opcodes = 0
         self._vector: int | None = None
         self._next_event = 0
@@ -242,5 +255,35 @@ class Board:
         if eventful:
             self._next_event = 0
 
-    def _write_eprom(self, address: int, value: int) -> None:
-        self.rom_writes += 1
+    def _write_outside_ram(self, address: int, value: int) -> None:
+        if address >= EPROM_START or EEPROM_START <= address <= EEPROM_END:
+            self.rom_writes += 1
+        else:
+            self.unmapped_writes += 1
+
+    def watch(self, address: int, callback: Callable[[int, int], None]) -> None:
+        """Call ``callback(cycle, value)`` after every write of the firmware to the RAM byte at ``address``
+        (an instrument for tests and measurements: the write itself is unchanged)."""
+        if not 0 <= address <= RAM_END:
+            raise ValueError(f"watch: expected a RAM address in $0000-${RAM_END:04X}, got ${address:04X}")
+        cpu = self.cpu
+
+        def write(where: int, value: int) -> None:
+            cpu.mem[where] = value
+            callback(cpu.cycles, value)
+
+        cpu.on_write(address, address, write)
+
+    def program_eeprom(self, data: bytes, offset: int = 0) -> None:
+        """Program ``data`` into the EEPROM from ``$B600 + offset``, as a programmer does (not the firmware).
+
+        Raises:
+            ValueError: the data would not fit in the 512 bytes.
+        """
+        start = EEPROM_START + offset
+        if offset < 0 or start + len(data) - 1 > EEPROM_END:
+            raise ValueError(
+                f"EEPROM: expected data within {EEPROM_END - EEPROM_START + 1} bytes from $B600, got "
+                f"{len(data)} bytes at offset {offset}"
+            )
+        self.cpu.mem[start : start + len(data)] = data

@@ -34,11 +34,20 @@ class Hc11Robot:
         image: the firmware image; default the committed ``bridge/firmware/neotaxis.s19``.
         cop_enabled: the COP watchdog runs (a firmware that stops servicing it is reset).
         ram_fill: RAM contents at power-on (tests paint RAM to measure the stack's high-water mark).
+        eeprom: bytes programmed into the EEPROM from ``$B600`` before power-on (the onboard image's
+            parameter block, ``neotorch.onboard.OnboardParams.to_eeprom``); ``None`` keeps the image's.
     """
 
-    def __init__(self, image: Image | None = None, *, cop_enabled: bool = True, ram_fill: int = 0x00) -> None:
+    def __init__(
+        self,
+        image: Image | None = None,
+        *,
+        cop_enabled: bool = True,
+        ram_fill: int = 0x00,
+        eeprom: bytes | None = None,
+    ) -> None:
         self.image = image if image is not None else load_srecords(IMAGE)
-        self.board = Board(self.image, cop_enabled=cop_enabled, ram_fill=ram_fill)
+        self.board = Board(self.image, cop_enabled=cop_enabled, ram_fill=ram_fill, eeprom=eeprom)
 
     def __repr__(self) -> str:
         return (
