@@ -1,10 +1,12 @@
-"""The 68HC11 reference firmware: assembly sources, linker script, and the committed S-record image.
+"""The 68HC11 reference firmware: assembly sources, linker scripts, and the committed S-record images.
 
-:data:`IMAGE` is the built image (``neotaxis.s19``), usable without the toolchain; :mod:`.build` rebuilds
-it from source with GNU binutils for the 68HC11 (``README.md`` in this folder has the memory map and pins).
+:data:`IMAGE` is the host image (``neotaxis.s19``: the robot's I/O, the host decides), :data:`ONBOARD_IMAGE`
+the onboard image (``neotaxis-onboard.s19``: the whole neotaxis system on the chip, ``docs/onboard.md``),
+both usable without the toolchain; :mod:`.build` rebuilds them from the same sources with GNU binutils for
+the 68HC11 (``README.md`` in this folder has the memory maps and pins).
 
->>> IMAGE.name
-'neotaxis.s19'
+>>> IMAGE.name, ONBOARD_IMAGE.name
+('neotaxis.s19', 'neotaxis-onboard.s19')
 """
 
 from pathlib import Path
@@ -13,10 +15,28 @@ from pathlib import Path
 FIRMWARE_DIR = Path(__file__).resolve().parent
 #: the committed S-record image of the firmware
 IMAGE = FIRMWARE_DIR / "neotaxis.s19"
+#: the committed S-record image of the onboard firmware
+ONBOARD_IMAGE = FIRMWARE_DIR / "neotaxis-onboard.s19"
 #: RAM addresses of the ``.stack`` section (``neotaxis.ld``; checked against the link map by the tests)
 STACK = range(0x00D0, 0x0100)
+#: the onboard image's (``onboard.ld``): the top of the E9's 512 bytes
+ONBOARD_STACK = range(0x01E8, 0x0200)
 #: RAM addresses of the variables the tests read and set on the emulated board (``ram.s``; checked against
 #: the link map by the tests)
 RAM_SYMBOLS = {"wdog_ms": 0x0002, "ms": 0x0004, "last_cmd_ms": 0x000E, "flags": 0x0010}
+#: the onboard image's: the link's as above, and the onboard system's state (the bit-exact tests read it)
+ONBOARD_RAM_SYMBOLS = RAM_SYMBOLS | {
+    "omode": 0x0054,
+    "decision": 0x0055,
+    "until": 0x0056,
+    "rng": 0x0058,
+    "phase": 0x005A,
+    "lag": 0x006B,
+    "nov": 0x0083,
+    "win": 0x0087,
+    "recent": 0x008B,
+    "age": 0x0093,
+    "recs": 0x0097,
+}
 
-__all__ = ["FIRMWARE_DIR", "IMAGE", "RAM_SYMBOLS", "STACK"]
+__all__ = ["FIRMWARE_DIR", "IMAGE", "ONBOARD_IMAGE", "ONBOARD_RAM_SYMBOLS", "ONBOARD_STACK", "RAM_SYMBOLS", "STACK"]

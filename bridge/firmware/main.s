@@ -7,6 +7,11 @@ _start:
         lds #__stack_end-1      ; SP points at the next free byte
         ldaa #OPTION_INIT
         staa OPTION             ; within 64 cycles of reset: A/D power and the COP rate
+        ldaa #BAUD_9600         ; SCI 9600 8N1, receive interrupt on: a byte that arrives during the set-up
+        staa BAUD               ; waits in the receiver (the set-up takes under one byte time)
+        clr SCCR1
+        ldaa #(TE|RE|RIE)
+        staa SCCR2
         ldx #__data_start       ; .data from its EPROM image
         ldy #__data_load
 1:      cpx #__data_end
@@ -16,18 +21,24 @@ _start:
         inx
         iny
         bra 1b
-2:      ldx #__bss_start        ; .bss cleared
-3:      cpx #__bss_end
-        beq 4f
+2:      ldx #__bss_start        ; .bss cleared, 8 bytes a pass, then the rest
+        ldd #0
+3:      cpx #__bss_end-8
+        bhi 5f
+        std 0,x
+        std 2,x
+        std 4,x
+        std 6,x
+        ldab #8
+        abx
+        clrb
+        bra 3b
+5:      cpx #__bss_end
+        bhs 4f
         clr 0,x
         inx
-        bra 3b
-4:      ldaa #BAUD_9600         ; SCI 9600 8N1, receive interrupt on
-        staa BAUD
-        clr SCCR1
-        ldaa #(TE|RE|RIE)
-        staa SCCR2
-        ldaa #0x30              ; A/D: continuous scan of AN0-AN3 into ADR1-ADR4
+        bra 5b
+4:      ldaa #0x30              ; A/D: continuous scan of AN0-AN3 into ADR1-ADR4
         staa ADCTL
         clr PORTB               ; motors: forwards, enable pins low
         ldd #0
@@ -51,23 +62,29 @@ _start:
         staa flags
         ldaa #P_HELLO_RESET     ; the unasked HELLO after every reset
         staa pending
+        .if ONBOARD
+        ldaa #M_HOST            ; the host's until the filters are ready
+        staa *omode
+        .endif
         cli
+        .if ONBOARD
+        jsr onboard_reset       ; the filters' initial state and the starting mode (interrupts served)
+        .endif
 
 ; The main loop runs once per interrupt: WAI stacks the context and sleeps until the next one. An idle
-; pass (the 1 ms tick with nothing to do) is 13 instructions. Work that an interrupt queues just before
-; the WAI waits at most one tick (1 ms).
+; pass (the 1 ms tick with nothing to do) is 9 instructions. Work that an interrupt queues just before
+; the WAI waits at most one tick (1 ms). Received frames are handled in the SCI interrupt.
 main_loop:
         ldaa #0x55              ; COP service
         staa COPRST
         ldaa #0xAA
         staa COPRST
-        ldab rx_tail            ; received bytes waiting
-        cmpb rx_head
-        beq 1f
-        jsr rx_poll
-1:      ldaa rx_len             ; a frame half way in: it may have timed out
-        beq 2f
-        jsr rx_timeout
+        .if ONBOARD
+        brclr *pending #P_CYCLE 2f
+        bclr *pending #P_CYCLE  ; a sample: the onboard system's cycle, then its frame
+        jsr onboard_cycle
+        bset *pending #P_SENSORS
+        .endif
 2:      ldaa pending            ; a reply waiting for the transmitter
         beq 3f
         jsr tx_kick

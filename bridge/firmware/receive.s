@@ -1,22 +1,8 @@
-; The receive path: bytes from the ring into frames, frames checked and dispatched (docs/protocol.md).
+; The receive path: bytes into frames, frames checked and dispatched (docs/protocol.md). rx_byte runs in
+; the SCI interrupt, rx_timeout in the tick interrupt: interrupts never nest, so they share the frame.
         .include "regs.inc"
         .section .text
-        .globl rx_poll, rx_timeout
-
-; rx_poll: every byte waiting in the ring goes through rx_byte.
-rx_poll:
-        ldab rx_tail
-        cmpb rx_head
-        beq 1f
-        ldx #rx_ring
-        abx
-        ldaa 0,x
-        incb
-        andb #RX_RING_MASK
-        stab rx_tail
-        bsr rx_byte
-        bra rx_poll
-1:      rts
+        .globl rx_byte, rx_timeout
 
 ; rx_byte: A = one byte from the line.
 rx_byte:
@@ -35,9 +21,9 @@ rx_byte:
 2:      tst rx_drop
         bne 4f
         ldab rx_len
-        cmpb #MAX_ENCODED
+        cmpb #RX_MAX
         blo 3f
-        inc rx_drop             ; more than 33 bytes between delimiters
+        inc rx_drop             ; more than RX_MAX bytes between delimiters
         ldx #counters+C_OVERSIZE
         jmp count_rx_error
 3:      ldx #rxbuf
@@ -63,7 +49,7 @@ rx_timeout:
         jmp count_rx_error
 1:      rts
 
-; frame_in: B = encoded length of the frame collected in rxbuf.
+; frame_in: B = encoded length of the frame collected in rxbuf (in the SCI interrupt).
 frame_in:
         jsr cobs_decode
         bcs framing
@@ -139,14 +125,17 @@ on_wheels:
 on_stop:
         clra
         clrb
-1:      sei
+1:
+        .if ONBOARD
+        tst omode               ; onboard: the chip drives the motors, the host's commands are only echoed
+        bpl 2f
+        .endif
         jsr motors_set
-        ldx ms
+2:      ldx ms
         stx last_cmd_ms         ; feed the link watchdog
         ldaa rxbuf+2
         staa cmd_seq
         bclr *flags #F_WATCHDOG
-        cli
         rts
 
 ; on_config: key 1 sample_period_ms 10..1000, key 2 watchdog_ms 0 or 50..10000 (ConfigAck pending)
@@ -167,15 +156,13 @@ on_config:
         blo 8f
         cpd #1000
         bhi 8f
-        sei                     ; the next instant: one new period after the last one, not in the past
-        subd period
+        subd period             ; the next instant: one new period after the last one, not in the past
         addd sample_left
         bgt 2f
         ldd #1
 2:      std sample_left
         ldd rxbuf+4
         std period
-        cli
         bra 7f
 3:      ldd rxbuf+4
         beq 4f

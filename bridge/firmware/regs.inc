@@ -86,3 +86,59 @@
         .equ C_OVERRUN, 8
         .equ C_TRIPS, 10
         .equ RX_RING_MASK, 0x0F
+
+; the onboard image (ONBOARD = 1, assembled with --defsym; the host image has ONBOARD = 0): the receive
+; buffer holds host-to-robot frames only (at most 15 bytes encoded), so that the filters fit the RAM
+        .if ONBOARD
+        .equ RX_MAX, 16
+        .else
+        .equ RX_MAX, MAX_ENCODED
+        .endif
+; pending: a sample waits for the cycle (tick to main loop)
+        .equ P_CYCLE, 0x20
+
+; the onboard system (docs/onboard.md): EEPROM parameter block at $B600 (neotorch/onboard.py writes it)
+        .equ EEPROM, 0xB600
+        .equ EE_MAGIC, EEPROM+0         ; "N", then the layout version
+        .equ EE_MODE, EEPROM+2          ; 1: onboard from reset, 0: host
+        .equ EE_NET, EEPROM+3           ; 0 SOM, 1 K-means, 2 TKM
+        .equ EE_SEED, EEPROM+4
+        .equ EE_LR, EEPROM+6            ; learning rate x 256
+        .equ EE_RADIUS, EEPROM+7
+        .equ EE_VIG, EEPROM+8           ; vigilance, counts (0: off)
+        .equ EE_RES, EEPROM+9           ; twins' resolution, counts (0: off)
+        .equ EE_THR, EEPROM+10          ; boredom threshold, counts
+        .equ EE_CONFIRM, EEPROM+11
+        .equ EE_SPAN, EEPROM+12
+        .equ EE_OPTS, EEPROM+13         ; bit 0 forgetting, bit 1 bypass
+        .equ EE_HAB, EEPROM+14          ; winner: target, rate (Q0.16); recovery: the same at EE_HAB+3
+        .equ EE_GAMMA, EEPROM+20        ; TKM leak x 256
+        .equ EE_WARMUP, EEPROM+21
+        .equ EE_SETTLE, EEPROM+23
+        .equ EE_TURN, EEPROM+25         ; i16 per sensor, ms (+ counter-clockwise)
+        .equ EE_SPEED, EEPROM+33
+        .equ EE_KERNEL, EEPROM+64       ; TKM kernel, 256 bytes
+        .equ PARAM_BYTES, 35
+        .equ MAGIC, 0x4E
+        .equ LAYOUT, 0x01
+        .equ OPT_FORGET, 0x01
+        .equ OPT_BYPASS, 0x02
+        .equ NET_TKM, 2
+; modes (omode)
+        .equ M_READY, 0
+        .equ M_TURN, 1
+        .equ M_HOLD, 2
+        .equ M_START, 3
+        .equ M_HOST, 0x80
+; filters: 12 units a sensor, each a record {efficacy, weights...} of REC bytes; TKM: {e, w, a.16, tr.16}
+        .equ UNITS, 12
+        .equ DIM, 6
+        .equ REC, 7
+        .equ R_E, 0
+        .equ R_W, 1
+        .equ R_A, 2
+        .equ R_T, 4
+        .equ SENSOR_RECS, UNITS*REC
+        .equ NEVER_FIRED, 255
+        .equ FIRED_MAX, 254
+        .equ WEYL, 159

@@ -1,4 +1,6 @@
-; SCI interrupt: received bytes into a 16-byte ring, transmit bytes from txbuf. Never blocks.
+; SCI interrupt: each received byte goes straight into the frame being collected (rx_byte, which checks
+; and dispatches a whole frame at its closing delimiter, a few hundred cycles), transmit bytes come from
+; txbuf. Never blocks: a frame is handled well within one byte time (2080 cycles at 9600 baud).
         .include "regs.inc"
         .section .text
         .globl sci_isr
@@ -11,17 +13,7 @@ sci_isr:
         beq 1f
         jsr count_overrun       ; the SCI lost a byte
 1:      ldaa SCDR               ; SCSR then SCDR: clears RDRF and OR
-        ldab rx_head
-        ldx #rx_ring
-        abx
-        staa 0,x
-        incb
-        andb #RX_RING_MASK
-        cmpb rx_tail
-        bne 2f
-        jsr count_overrun       ; ring full: this byte is lost
-        bra 3f
-2:      stab rx_head
+        jsr rx_byte
 3:      ldaa SCCR2
         bita #TIE
         beq 4f

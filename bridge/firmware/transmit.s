@@ -26,9 +26,11 @@ tx_kick:
         bclr *pending #P_ACK
         bra ack
 3:      bita #P_STATUS
-        beq sensors
+        beq 4f
         bclr *pending #P_STATUS
         bra status
+4:      bita #P_SENSORS
+        bne sensors
 9:      rts
 
 ; HELLO: version, firmware_id, sensors, sample_period_ms, watchdog_ms, reason (in B)
@@ -95,26 +97,27 @@ sensors:
         std 6,x
         ldd sample_adc+2
         std 8,x
-        cli
         ldab #10
 
 ; send: B = body length at txbuf+2 (type in place); adds seq and CRC, encodes, starts the interrupt.
+; Runs with interrupts masked: the CRC scratch is shared with the receive path (SCI interrupt).
 send:
+        sei
         ldaa tx_seq
         staa txbuf+3
         inc tx_seq
-        stab tx_n
+        stab body_len
         ldx #txbuf+2
         jsr crc_frame
         std crc_calc
-        ldab tx_n
+        ldab body_len
         ldx #txbuf+2
         abx
         ldaa crc_calc+1
         staa 0,x                ; CRC low byte first
         ldaa crc_calc
         staa 1,x
-        ldab tx_n
+        ldab body_len
         addb #2
         jsr cobs_encode
         ldx #txbuf
@@ -122,4 +125,5 @@ send:
         stab tx_left
         ldx #0x1000
         bset 0x2D,x #TIE        ; SCCR2: the transmit interrupt sends the frame
+        cli
         rts
