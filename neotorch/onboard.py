@@ -35,7 +35,8 @@ unit, component order), as the float filters draw theirs uniformly on ``[0, 1)``
    reading filling all six; the TKM sees the newest reading);
 2. SOM and K-means: the winner ``k`` has the smallest squared distance ``sum_c (x_c - w_kc)^2`` (exact, 24
    bits), ties to the lower unit. TKM: every unit's activity ``a = floor(a G / 256) + K[|x - w|]`` (``G`` the
-   leak, ``K`` a 256-entry kernel table), the winner has the largest, ties to the lower unit;
+   leak, ``K`` the kernel table in 1/16384, 0 from 224 counts on), the winner has the largest, ties to the
+   lower unit;
 3. novelty ``n``: the lowest efficacy among the winner's *twins* (units within ``resolution`` counts of the
    winner's prototype in every component, the winner included; ``resolution = 0``: the winner alone);
    an input farther than ``vigilance`` counts from the winner's prototype in some component has novelty
@@ -122,7 +123,11 @@ NETWORK_CODES = {"som": 0, "kmeans": 1, "tkm": 2}
 #: the parameter block's first two bytes: "N" and the layout version
 MAGIC, LAYOUT = 0x4E, 0x01
 #: bytes of the block that the checksum covers, the kernel table's offset in it, and the whole block
-PARAM_BYTES, KERNEL_OFFSET, EEPROM_SIZE = 35, 64, 320
+PARAM_BYTES, KERNEL_OFFSET, EEPROM_SIZE = 35, 64, 512
+#: distances (counts) the TKM's kernel table covers; farther ones weigh 0
+KERNEL_SPAN = 224
+#: the kernel's peak: activities are kept in units of 1/16384 of it
+KERNEL_ONE = 16383
 
 _MASK16 = 0xFFFF
 
@@ -148,14 +153,16 @@ def seed16(seed: int) -> int:
 
 
 def kernel_table(width: float) -> tuple[int, ...]:
-    """The TKM's kernel ``K[d] = round(255 exp(-0.5 (d / 255)^2 / width^2))`` for ``d = 0..255`` counts.
+    """The TKM's kernel ``K[d] = round(16383 exp(-0.5 (d / 255)^2 / width^2))`` for ``d = 0..223`` counts
+    (farther inputs weigh 0; for widths up to 0.2 that drops at most one step of 1/16384).
 
-    >>> kernel_table(0.2)[:3], kernel_table(0.2)[51], kernel_table(0.2)[255]
-    ((255, 255, 255), 155, 0)
+    >>> table = kernel_table(0.2)
+    >>> len(table), table[:3], table[51], table[223]
+    (224, (16383, 16380, 16370), 9937, 1)
     """
-    if not width > 0:
-        raise ValueError(f"width: expected a kernel width > 0 (reading units), got {width!r}")
-    return tuple(round(255 * math.exp(-0.5 * (d / 255) ** 2 / width**2)) for d in range(256))
+    if not 0 < width <= 0.25:
+        raise ValueError(f"width: expected a kernel width in (0, 0.25] (reading units), got {width!r}")
+    return tuple(round(KERNEL_ONE * math.exp(-0.5 * (d / 255) ** 2 / width**2)) for d in range(KERNEL_SPAN))
 
 
 def _complement_q16(alpha: float, tau: float) -> int:
@@ -186,11 +193,11 @@ class OnboardParams:
         habituation_target, habituation_rate: the winner's target (counts) and step share (Q0.16).
         recovery_target, recovery_rate: the same for recovery (target at most 254), the rate of four
             cycles' recovery (each sensor recovers every fourth cycle).
-        gamma: the TKM's leak times 256 (0.4: 102).
+        gamma: the TKM's leak times 256 (0.4: 102); at most 191 (0.746), so that activities fit 16 bits.
         warmup_ms, settle_ms: milliseconds held still from the first sample, and after every turn.
         turn_ms: per sensor, milliseconds of turning to face it (positive counter-clockwise; 0: no turn).
         turn_speed: the wheel command while turning, ``1..127``.
-        kernel: the TKM's kernel table (:func:`kernel_table`).
+        kernel: the TKM's kernel table (:func:`kernel_table`, 224 entries of 0..16383).
     """
 
     network: str = "som"
@@ -233,7 +240,7 @@ class OnboardParams:
             ("habituation_rate", 1, _MASK16),
             ("recovery_target", 0, FIRED_MAX),
             ("recovery_rate", 1, _MASK16),
-            ("gamma", 0, 255),
+            ("gamma", 0, 191),  # the activities stay below 2^16
             ("warmup_ms", 0, 30000),
             ("settle_ms", 0, 30000),
             ("turn_speed", 1, 127),
@@ -244,8 +251,8 @@ class OnboardParams:
                 raise ValueError(f"{name}: expected an integer in {low}..{high}, got {value!r}")
         if len(self.turn_ms) != 4 or not all(-30000 <= int(t) <= 30000 for t in self.turn_ms):
             raise ValueError(f"turn_ms: expected 4 integers in -30000..30000 (one per sensor), got {self.turn_ms!r}")
-        if len(self.kernel) != 256 or not all(0 <= int(v) <= 255 for v in self.kernel):
-            raise ValueError("kernel: expected 256 integers in 0..255 (kernel_table(width))")
+        if len(self.kernel) != KERNEL_SPAN or not all(0 <= int(v) <= KERNEL_ONE for v in self.kernel):
+            raise ValueError(f"kernel: expected {KERNEL_SPAN} integers in 0..{KERNEL_ONE} (kernel_table(width))")
 
     @classmethod
     def for_network(
@@ -288,11 +295,12 @@ class OnboardParams:
         return replace(base, **changes)
 
     def to_eeprom(self) -> bytes:
-        """The 320-byte EEPROM block: the settings (35 bytes, checksummed), then the kernel at offset 64.
+        """The 512-byte EEPROM block: the settings (35 bytes, checksummed), then the kernel at offset 64
+        (224 big-endian 16-bit entries).
 
         >>> block = OnboardParams().to_eeprom()
         >>> block[:4].hex(), len(block), sum(block[:35]) % 256
-        ('4e010100', 320, 0)
+        ('4e010100', 512, 0)
         >>> OnboardParams.from_eeprom(block) == OnboardParams()
         True
         """
@@ -308,14 +316,15 @@ class OnboardParams:
         head += bytes([self.turn_speed])
         head += bytes([(-sum(head)) % 256])
         assert len(head) == PARAM_BYTES
-        return bytes(head) + bytes(KERNEL_OFFSET - PARAM_BYTES) + bytes(self.kernel)
+        kernel = b"".join(int(v).to_bytes(2, "big") for v in self.kernel)
+        return bytes(head) + bytes(KERNEL_OFFSET - PARAM_BYTES) + kernel
 
     @classmethod
     def from_eeprom(cls, block: bytes) -> OnboardParams:
         """The settings in an EEPROM block written by :meth:`to_eeprom`.
 
         Raises:
-            ValueError: the block is shorter than 320 bytes, its magic, layout or checksum is wrong, or a
+            ValueError: the block is shorter than 512 bytes, its magic, layout or checksum is wrong, or a
                 value is out of range.
         """
         if len(block) < EEPROM_SIZE:
@@ -355,7 +364,7 @@ class OnboardParams:
             settle_ms=word(23),
             turn_ms=tuple(word(25 + 2 * s, signed=True) for s in range(4)),
             turn_speed=block[33],
-            kernel=tuple(block[KERNEL_OFFSET : KERNEL_OFFSET + 256]),
+            kernel=tuple(word(KERNEL_OFFSET + 2 * d) for d in range(KERNEL_SPAN)),
         )
 
     @property
@@ -585,7 +594,9 @@ class Onboard(nn.Module):
         diff = v.unsqueeze(2) - weight  # (B, S, U, D)
         activity, trace = self.activity, self.trace
         if p.network == "tkm":
-            kernel = self._kernel.index_select(0, diff.abs().view(-1)).view_as(diff).squeeze(-1)
+            far = diff.abs().clamp(max=KERNEL_SPAN - 1).view(-1)
+            kernel = self._kernel.index_select(0, far).view_as(diff).squeeze(-1)
+            kernel = kernel.masked_fill(diff.abs().squeeze(-1) >= KERNEL_SPAN, 0)
             activity = ((activity * p.gamma) >> 8) + kernel
             winner = activity.argmax(-1)
             trace = 64 * diff.squeeze(-1) + trace.sign() * ((trace.abs() * p.gamma) >> 8)

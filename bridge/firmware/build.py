@@ -149,13 +149,13 @@ EEPROM_SOURCE = "eeprom.s"
 
 
 def eeprom_source(block: bytes) -> str:
-    """The text of ``eeprom.s``: the onboard image's default EEPROM parameter block ``block`` (320 bytes).
+    """The text of ``eeprom.s``: the onboard image's default EEPROM parameter block ``block`` (512 bytes).
 
-    >>> eeprom_source(bytes(320)).splitlines()[7]
+    >>> eeprom_source(bytes(512)).splitlines()[7]
     '        .byte 0x00, 0x00    ; magic, layout'
     """
     lines = [
-        "; The default parameter block in the EEPROM ($B600-$B73F): the ring SOM with the project's settings.",
+        "; The default parameter block in the EEPROM ($B600-$B7FF): the ring SOM with the project's settings.",
         '; Written by `python -m bridge.firmware.build --eeprom` from OnboardParams.for_network("som")',
         "; (neotorch/onboard.py); docs/onboard.md lists the fields. Program another block to change what the",
         "; chip runs.",
@@ -166,9 +166,10 @@ def eeprom_source(block: bytes) -> str:
     for start, stop, name in EEPROM_FIELDS:
         values = ", ".join(f"0x{value:02X}" for value in block[start:stop])
         lines.append(f"        .byte {values}    ; {name}")
-    lines.append("; the TKM's kernel, K[d] = round(255 exp(-0.5 (d/255)^2 / width^2)), d = 0..255")
-    for start in range(64, len(block), 16):
-        lines.append("        .byte " + ", ".join(str(value) for value in block[start : start + 16]))
+    lines.append("; the TKM's kernel, K[d] = round(16383 exp(-0.5 (d/255)^2 / width^2)), d = 0..223")
+    words = [int.from_bytes(block[at : at + 2], "big") for at in range(64, len(block), 2)]
+    for start in range(0, len(words), 8):
+        lines.append("        .word " + ", ".join(str(value) for value in words[start : start + 8]))
     return "\n".join(lines) + "\n"
 
 

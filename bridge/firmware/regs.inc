@@ -117,7 +117,8 @@
         .equ EE_SETTLE, EEPROM+23
         .equ EE_TURN, EEPROM+25         ; i16 per sensor, ms (+ counter-clockwise)
         .equ EE_SPEED, EEPROM+33
-        .equ EE_KERNEL, EEPROM+64       ; TKM kernel, 256 bytes
+        .equ EE_KERNEL, EEPROM+64       ; TKM kernel, 16 bits for each distance below KERNEL_SPAN counts
+        .equ KERNEL_SPAN, 224
         .equ PARAM_BYTES, 35
         .equ MAGIC, 0x4E
         .equ LAYOUT, 0x01

@@ -1,5 +1,6 @@
 ; The novelty filter of one sensor (cs) for the Temporal Kohonen Map: the newest reading, leaky activities
-; and traces. Records: {efficacy, w, activity (16 bits), trace (16 bits, 1/64 counts), unused}.
+; and traces. Records: {efficacy, w, activity (16 bits, 1/16384 of the kernel's peak), trace (16 bits, 1/64
+; counts), unused}.
         .include "regs.inc"
         .section .text
         .globl filter_tkm
@@ -12,29 +13,29 @@ filter_tkm:
         staa *dith              ; the reading (until the learning dither is drawn)
         jsr records
         clr cu
-1:      ldaa *dith              ; the kernel of |x - w|
+1:      ldaa *dith              ; the kernel of |x - w| (16 bits; 0 from KERNEL_SPAN counts on)
         suba R_W,x
         bcc 2f
         nega
-2:      ldy #EE_KERNEL
+2:      ldy #0
+        cmpa #KERNEL_SPAN
+        bhs 11f
+        ldy #EE_KERNEL
         tab
         aby
-        ldab 0,y
-        stab *acc+2
+        aby
+        ldy 0,y
+11:     sty *acc+1
         ldaa R_A+1,x            ; a = floor(a gamma / 256) + K
         ldab EE_GAMMA
         mul
-        tab
-        clra
-        tst R_A,x
-        beq 12f
-        std *acc
+        staa *acc
         ldaa R_A,x
         ldab EE_GAMMA
         mul
-        addd *acc
-12:     addb *acc+2
+        addb *acc
         adca #0
+        addd *acc+1
         std R_A,x
         tst cu                  ; the winner: the largest activity, ties to the lower unit
         beq 3f

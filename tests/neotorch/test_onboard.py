@@ -151,6 +151,18 @@ def test_step_is_the_agents_interface_with_the_last_frame_of_a_turn_scaled() -> 
 def test_turn_times_and_kernel() -> None:
     assert turn_times([0.0, math.pi / 2, math.pi, -math.pi / 2], 90.0) == (0, 1000, 2000, -1000)
     kernel = kernel_table(0.2)
-    assert kernel[0] == 255 and kernel[51] == round(255 * math.exp(-0.5)) and min(kernel) == 0
-    with pytest.raises(ValueError, match="width"):
-        kernel_table(0.0)
+    assert kernel[0] == 16383 and kernel[51] == round(16383 * math.exp(-0.5)) and kernel[-1] == 1
+    for width in (0.0, 0.3):
+        with pytest.raises(ValueError, match="width"):
+            kernel_table(width)
+
+
+def test_the_tkm_kernel_weighs_nothing_from_224_counts_and_its_activity_stays_in_16_bits() -> None:
+    params = OnboardParams.for_network("tkm", gamma=191, warmup_ms=0)
+    chip = Onboard(1, params)
+    chip.weight.zero_()
+    chip.cycle(torch.tensor([[0, 0, 223, 224]]), torch.tensor([0]))
+    assert chip.activity[0, :, 0].tolist() == [16383, 16383, 1, 0]
+    for k in range(1, 200):  # an input on the prototypes with the slowest leak: the largest activity there is
+        chip.cycle(torch.tensor([[0, 0, 223, 224]]), torch.tensor([50 * k]))
+    assert int(chip.activity[0, 0].max()) == 64520  # under 16383 * 256 / (256 - 191) = 64524 < 2^16
