@@ -24,9 +24,9 @@ resting level by 0.07 a step). Both are *dithered*: the exact change is formed w
 
 so every step is unbiased and nothing stalls. The dither bytes come from a 16-bit xorshift generator
 (Marsaglia's (7, 9, 8) triple, period 65535, seeded per robot): two draws per sensor per cycle (one for
-learning, one for habituation), the high byte of each new state, spread over the elements of a step by a
-Weyl offset (element ``i`` adds ``159 i`` mod 256), so that each element's dither is uniform and two
-elements of one step round differently. The initial weights are the generator's first draws (sensor,
+learning, one for habituation), the high byte of each new state, spread over the units of a step by a
+Weyl offset (unit ``i`` adds ``159 i`` mod 256), so that each one's dither is uniform and two units of one
+step round differently. The initial weights are the generator's first draws (sensor,
 unit, component order), as the float filters draw theirs uniformly on ``[0, 1)``.
 
 **The filter, per sensor and cycle** (the float system's rules, :mod:`neotorch.neotaxis`):
@@ -42,7 +42,8 @@ unit, component order), as the float filters draw theirs uniformly on ``[0, 1)``
    an input farther than ``vigilance`` counts from the winner's prototype in some component has novelty
    255 (new). The winner is new exactly when ``n == 255``;
 4. learning: the winner and its ring neighbours within ``radius`` (in the order ``k - radius .. k +
-   radius``) move by ``sign(d) floor((|d| L + r) / 256)`` per component, ``d = x - w`` and ``L = lr * 256``;
+   radius``, unit ``j`` of them with the dither ``r + 159 j`` for all its components) move by ``sign(d)
+   floor((|d| L + r) / 256)`` per component, ``d = x - w`` and ``L = lr * 256``;
    the TKM keeps a trace ``tr = 64 (x - w) + sign(tr) floor(|tr| G / 256)`` (1/64 counts) per unit and moves
    by ``sign(tr) floor((floor(|tr| L / 256) + r / 4) / 64)``, clamped to ``0..255``;
 5. habituation, each synapse towards its target with the exact step's complement ``k = 1 - exp(-alpha / tau)``
@@ -630,7 +631,7 @@ class Onboard(nn.Module):
             new_w = (weight.gather(2, moved) + tr.sign() * step).clamp(0, 255)
         else:
             d = v.unsqueeze(2) - weight.gather(2, moved)  # (B, S, M, D)
-            dither = _dither(learn_r, units.shape[-1] * p.dim).view_as(d)
+            dither = _dither(learn_r, units.shape[-1]).unsqueeze(-1)  # one per moved unit
             new_w = weight.gather(2, moved) + d.sign() * ((d.abs() * p.lr + dither) >> 8)
         learned = weight.scatter(2, moved, new_w)
 

@@ -34,7 +34,7 @@
         bhi \out
         .endm
 
-; step c: w_c += sign(d) floor((|d| lr + dither) / 256), d = v_c - w_c; the dither moves on (Weyl)
+; step c: w_c += sign(d) floor((|d| lr + dither) / 256), d = v_c - w_c (the unit's dither for every component)
         .macro step c
         ldaa \c,y
         suba R_W+\c,x
@@ -55,9 +55,7 @@
         ldaa R_W+\c,x
         suba *nmin
 76:     staa R_W+\c,x
-77:     ldaa *dith
-        adda #WEYL
-        staa *dith
+77:
         .endm
 
 ; beyond out: branch to out when the partial distance acc exceeds best
@@ -73,8 +71,12 @@
         .endm
 
 ; unit_try u: unit u (X -> its record, advanced to the next) becomes the winner if its distance is below
-; best, or equal to it with a lower index (kwin). Y -> the lag vector.
+; best, or equal to it with a lower index (kwin). Y -> the lag vector. The unit is abandoned as soon as its
+; partial sum (after one and after three components) exceeds the best.
         .macro unit_try u
+        ldaa #\u                ; (the last winner's distance is the best already)
+        cmpa *cu
+        beq 89f
         sq 0
         std *acc+1
         clr acc
@@ -184,15 +186,25 @@ filter_lagged:
         jsr rng_next            ; learning: the winner and its ring neighbours move towards the input
         staa *dith
         jsr first_moved
-10:     jsr unit_record
-        step 0
+        jsr unit_record
+10:     step 0
         step 1
         step 2
         step 3
         step 4
         step 5
+        ldaa *dith              ; the next unit's dither (Weyl)
+        adda #WEYL
+        staa *dith
         jsr next_moved
+        beq 14f
+        ldab #REC               ; the next record round the ring
+        abx
+        tst cu
         bne 10b
+        ldx *recp
+        bra 10b
+14:
         jmp habituate
 
 ; distance: acc = the squared distance of the record at X from the lag vector at Y (24 bits)

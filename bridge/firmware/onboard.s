@@ -157,36 +157,32 @@ comparator:
         staa *acc
         staa *best
         clr cs
-1:      ldx #nov
-        ldab *cs
+1:      ldab *cs
+        ldx #nov
         abx
         ldaa 0,x
         staa *nmin
-        clr q                   ; novel: above the boredom threshold
-        cmpa EE_THR
-        bls 2f
-        inc q
-2:      ldx #age                ; age: samples since novel and new (novelty 255), held at 255
+        ldx #age                ; age: samples since novel and new (novelty 255), held at 255
         abx
         cmpa #NEVER_FIRED
-        bne 3f
+        bne 2f
         clr 0,x
-        bra 4f
-3:      ldaa 0,x
-        inca
-        beq 4f
-        staa 0,x
-4:      ldx #recent             ; the novel bits, newest in bit 0
+        bra 3f
+2:      inc 0,x
+        bne 3f
+        dec 0,x
+3:      ldx #recent             ; the novel bits, newest in bit 0
         abx
         abx
-        lsr q                   ; C = novel
+        ldab EE_THR             ; C: novel (above the boredom threshold)
+        subb *nmin
         rol 1,x
         rol 0,x
         ldaa 1,x
         bita #1
-        bne 5f
+        bne 4f
         jmp 9f                  ; not novel now: no candidate
-5:      ldy #span_masks         ; evidence: the novel bits among the last span
+4:      ldy #span_masks         ; evidence: the novel bits among the last span
         ldab EE_SPAN
         aby
         aby

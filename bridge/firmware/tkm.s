@@ -91,8 +91,8 @@ filter_tkm:
 9:      jsr rng_next            ; learning: w += sign(tr) floor((floor(|tr| lr / 256) + dither / 4) / 64)
         staa *dith
         jsr first_moved
-10:     jsr unit_record
-        ldd R_T,x
+        jsr unit_record
+10:     ldd R_T,x
         bpl 11f
         coma
         comb
@@ -115,8 +115,14 @@ filter_tkm:
         adda #WEYL
         staa *dith
         jsr next_moved
+        beq 14f
+        ldab #REC               ; the next record round the ring
+        abx
+        tst cu
         bne 10b
-        jmp habituate
+        ldx *recp
+        bra 10b
+14:     jmp habituate
 
 ; leak: D = |tr|: D = floor(|tr| gamma / 256). Uses acc+2.
 leak:
