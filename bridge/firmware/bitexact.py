@@ -29,6 +29,7 @@ import sys
 import time
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import torch
 
@@ -140,16 +141,17 @@ def _reference_state(chip: Onboard, decision: int, seen: bool, last: dict[str, o
     return state
 
 
-def compare(params: OnboardParams, stream: Iterable[Sequence[int]]) -> Comparison:
+def compare(params: OnboardParams, stream: Iterable[Sequence[int]], image: Path = ONBOARD_IMAGE) -> Comparison:
     """Run ``stream`` (one sequence of four A/D counts per sample) through the chip and the reference.
 
-    A fresh board runs the committed onboard image with ``params`` in its EEPROM (``params.start_mode`` must
+    A fresh board runs ``image`` (default the committed onboard image; its RAM layout must be
+    :data:`~bridge.firmware.ONBOARD_RAM_SYMBOLS`) with ``params`` in its EEPROM (``params.start_mode`` must
     be 1: the chip decides); it samples every 50 ms from 50 ms after reset, and the reference gets each
     sample's counts at the same times.
     """
     if params.start_mode != 1:
         raise ValueError("compare: expected parameters that start the chip in onboard mode (start_mode=1)")
-    board = Hc11Robot(load_srecords(ONBOARD_IMAGE), eeprom=params.to_eeprom()).board
+    board = Hc11Robot(load_srecords(image), eeprom=params.to_eeprom()).board
     memory: bytearray = board.cpu.mem
     reference = Onboard(1, params)
     result = Comparison()
@@ -277,6 +279,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--network", default="all", choices=["som", "kmeans", "tkm", "all"])
     parser.add_argument("--table1", action="store_true", help="also every Table 1 stream (both forgetting settings)")
     parser.add_argument("--seeds", type=int, default=2, help="Table 1 seeds per run (default 2)")
+    parser.add_argument("--image", type=Path, default=ONBOARD_IMAGE, help="the image (default the committed one)")
     args = parser.parse_args(argv)
     networks = ["som", "kmeans", "tkm"] if args.network == "all" else [args.network]
     total = Comparison()
@@ -295,7 +298,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     params = table1_params(network, forgetting, robot, seed=b % args.seeds)
                     jobs.append((f"table1 run {b}, forgetting {'on' if forgetting else 'off'}", params, counts))
         for label, params, stream in jobs:
-            result = compare(params, stream)
+            result = compare(params, stream, args.image)
             total.merge(result)
             costs = sorted(result.costs) or [0]
             print(
