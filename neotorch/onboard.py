@@ -515,6 +515,29 @@ class Onboard(nn.Module):
         self.register_buffer("_offsets", moved, persistent=False)
         self.reset_state()
 
+    @classmethod
+    def for_robots(
+        cls,
+        network: str,
+        seeds: Sequence[int],
+        *,
+        sensor_bearings: Tensor,
+        turn_rate_dps: float,
+        forgetting: bool = True,
+        device: torch.device | str | None = None,
+    ) -> Onboard:
+        """The chip's system for ``len(seeds)`` robots with these sensors and turning rate (the simulator's):
+        :meth:`OnboardParams.for_network` with the turn times of :func:`turn_times`.
+
+        >>> bearings = torch.tensor([0.0, 90.0, 180.0, 270.0], dtype=torch.float64).deg2rad()
+        >>> chip = Onboard.for_robots("som", [0, 1], sensor_bearings=bearings, turn_rate_dps=190.99)
+        >>> chip.params.turn_ms, chip.batch_size
+        ((0, 471, 942, -471), 2)
+        """
+        turns = turn_times(sensor_bearings.tolist(), turn_rate_dps)
+        params = OnboardParams.for_network(network, forgetting=forgetting, turn_ms=turns)
+        return cls(len(seeds), params, seeds=seeds, sensor_bearings=sensor_bearings, device=device)
+
     @torch.no_grad()
     def reset_state(self) -> None:
         """The state after a reset: weights drawn from each robot's seed, synapses never fired, no sample."""
