@@ -21,9 +21,10 @@ Workarounds for the defects of ``m68hc11`` 0.2.0, each tested in ``tests/bridge/
   stacks the context a second time after WAI, is never enabled, and ``run()`` (which clears
   ``waiting``) and ``call()`` (no timer, no cycles for interrupts) are never used.
 * Reset fetches PC from the vector at ``$FFFE`` (``$FFFA`` after a COP timeout) and sets CCR to ``$D0``.
-* Writes to the EPROM and the EEPROM are ignored (counted in :attr:`Board.rom_writes`), as on the chip (the
-  EEPROM is programmed from outside, :meth:`Board.program_eeprom`, as by a programmer); writes where the chip
-  has no memory are dropped and counted (:attr:`Board.unmapped_writes`): the test of a firmware's RAM budget.
+* Writes to the EPROM are ignored (counted in :attr:`Board.rom_writes`), as on the chip; the EEPROM takes
+  them only through its programming register (:mod:`.eeprom`), and :meth:`Board.program_eeprom` fills it
+  from outside, as a programmer does; writes where the chip has no memory are dropped and counted
+  (:attr:`Board.unmapped_writes`): the test of a firmware's RAM budget.
 * An illegal opcode traps through ``$FFF8`` with the context stacked, instead of raising.
 * Our hooks are installed first, so they win over any later one.
 
@@ -44,6 +45,7 @@ from m68hc11 import HC11, IllegalOpcode
 
 from bridge.hc11.adc import Adc
 from bridge.hc11.cop import Cop
+from bridge.hc11.eeprom import EEPROM_END, EEPROM_START, Eeprom
 from bridge.hc11.motors import MotorOutputs
 from bridge.hc11.option import OptionRegister
 from bridge.hc11.registers import (
@@ -62,7 +64,6 @@ from bridge.hc11.srecord import Image
 from bridge.hc11.timer import Timer
 
 RAM_END = 0x01FF
-EEPROM_START, EEPROM_END = 0xB600, 0xB7FF
 EPROM_START = 0xD000
 #: E cycles to stack the context and fetch the vector
 INTERRUPT_CYCLES = 12
@@ -81,12 +82,12 @@ class Board:
 
     Attributes:
         cpu: the ``m68hc11.HC11`` core.
-        timer, sci, adc, motors, cop, option: the peripherals.
+        timer, sci, adc, motors, cop, option, eeprom: the peripherals.
         instructions: instructions executed; ``cpu.cycles`` counts E cycles.
         idle_cycles: cycles skipped while the CPU waited in WAI.
         interrupts: interrupts taken since the last reset, by vector; resets: resets by vector
             (power-on included).
-        rom_writes: ignored writes to the EPROM or the EEPROM; unmapped_writes: writes where the chip has no
+        rom_writes: ignored writes to the EPROM or (not latched) the EEPROM; unmapped_writes: writes where the chip has no
             memory (above the RAM, outside the registers and the ROMs); illegal_opcodes: traps through ``$FFF8``.
     """
 
@@ -104,6 +105,7 @@ class Board:
         self.sci = Sci()
         self.adc = Adc(self.option)
         self.motors = MotorOutputs(self.timer)
+        self.eeprom = Eeprom(self.cpu.mem)
         # interrupt priority order: the timer's sources, then the SCI
         self._peripherals: list[Peripheral] = [
             self.timer,
@@ -112,6 +114,7 @@ class Board:
             self.motors,
             self.option,
             self.cop,
+            self.eeprom,
         ]
         # the ones with events or interrupts; the others are synced when their registers are touched
         self._active: list[Peripheral] = [self.timer, self.sci, self.cop]
@@ -256,7 +259,9 @@ class Board:
             self._next_event = 0
 
     def _write_outside_ram(self, address: int, value: int) -> None:
-        if address >= EPROM_START or EEPROM_START <= address <= EEPROM_END:
+        if EEPROM_START <= address <= EEPROM_END and self.eeprom.latched:
+            self.eeprom.latch(address, value)
+        elif address >= EPROM_START or EEPROM_START <= address <= EEPROM_END:
             self.rom_writes += 1
         else:
             self.unmapped_writes += 1
