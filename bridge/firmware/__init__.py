@@ -26,17 +26,20 @@ ONBOARD_STACK = range(0x01E8, 0x0200)
 RAM_SYMBOLS = {"wdog_ms": 0x0002, "ms": 0x0004, "last_cmd_ms": 0x000E, "flags": 0x0010}
 #: the onboard image's: the link's as above, and the onboard system's state (the bit-exact tests read it)
 ONBOARD_RAM_SYMBOLS = RAM_SYMBOLS | {
+    "pending": 0x0011,
     "omode": 0x0054,
-    "decision": 0x0055,
+    "link_ver": 0x0055,
     "until": 0x0056,
-    "rng": 0x0058,
-    "phase": 0x005A,
-    "lag": 0x006B,
-    "nov": 0x0083,
-    "win": 0x0087,
-    "recent": 0x008B,
-    "age": 0x0093,
-    "recs": 0x0097,
+    "state": 0x0068,
+    "decision": 0x0068,
+    "rng": 0x0069,
+    "phase": 0x006B,
+    "lag": 0x006C,
+    "nov": 0x0084,
+    "win": 0x0088,
+    "recent": 0x008C,
+    "age": 0x0094,
+    "recs": 0x0098,
 }
 
 __all__ = ["FIRMWARE_DIR", "IMAGE", "ONBOARD_IMAGE", "ONBOARD_RAM_SYMBOLS", "ONBOARD_STACK", "RAM_SYMBOLS", "STACK"]

@@ -50,7 +50,7 @@ SENSORS = 4
 #: the chip's sampling period (its default, protocol v1), ms: it samples at 50, 100, ... ms after reset
 PERIOD_MS = 50
 #: the firmware's ``pending`` byte (``ram.s``)
-PENDING = 0x0011
+PENDING = ONBOARD_RAM_SYMBOLS["pending"]
 
 
 @dataclass

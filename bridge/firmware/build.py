@@ -39,7 +39,7 @@ SOURCES = (
     "transmit.s",
 )
 #: the onboard system's sources, after SOURCES in the onboard image
-ONBOARD_SOURCES = ("rng.s", "onboard.s", "filter.s", "tkm.s", "eeprom.s")
+ONBOARD_SOURCES = ("rng.s", "onboard.s", "filter.s", "tkm.s", "jobs.s", "eeprom.s")
 LINKER_SCRIPT = "neotaxis.ld"
 IMAGE_NAME = "neotaxis.s19"
 MAP_NAME = "neotaxis.map"

@@ -25,17 +25,15 @@ cobs_encode:
         rts
 
 ; cobs_decode: the B (1..33) encoded bytes at rxbuf are decoded in place; the body is rxbuf+1 .. rxbuf+B-1.
-; Out: carry set when the encoding is invalid (a code runs past the end). Uses B, X, dec_end.
+; Out: carry set when the encoding is invalid (a code runs past the end). Uses A, B, X.
 cobs_decode:
-        ldx #rxbuf
-        abx
-        stx dec_end
+        tba                     ; A = bytes from X to the end
         ldx #rxbuf
         ldab 0,x
-1:      abx                     ; X -> the next code byte, or the end
-        cpx dec_end
+1:      sba                     ; skip the code's run: it must end on a code byte or on the end
+        bcs 2f
         beq 3f
-        bhi 2f
+        abx                     ; X -> the next code byte
         ldab 0,x
         clr 0,x                 ; a code byte inside the frame stood for a zero
         bra 1b

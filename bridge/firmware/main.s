@@ -65,6 +65,8 @@ _start:
         .if ONBOARD
         ldaa #M_HOST            ; the host's until the filters are ready
         staa *omode
+        ldaa #1                 ; protocol v1 until a v2 host says HELLO_REQ
+        staa *link_ver
         .endif
         cli
         .if ONBOARD
@@ -80,7 +82,9 @@ main_loop:
         ldaa #0xAA
         staa COPRST
         .if ONBOARD
-        brclr *pending #P_CYCLE 2f
+        brclr *pending #P_JOB 1f
+        jsr config_job          ; a CONFIG the interrupt left for the main loop
+1:      brclr *pending #P_CYCLE 2f
         bclr *pending #P_CYCLE  ; a sample: the onboard system's cycle, then its frame
         jsr onboard_cycle
         bset *pending #P_SENSORS

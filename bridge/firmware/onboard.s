@@ -2,34 +2,23 @@
 ; the modes and the turn, each sensor's novelty filter (filter.s, tkm.s), the evidence and the comparator.
         .include "regs.inc"
         .section .text
-        .globl onboard_reset, onboard_cycle
+        .globl onboard_reset, onboard_cycle, block_valid, relearn
 
 ; onboard_reset: the filters' power-on state from the EEPROM's seed, and the mode it starts in (host
 ; mode when the parameter block is not valid). Called once after reset, interrupts masked.
 onboard_reset:
         ldaa #M_HOST
         staa *omode
-        ldx #EEPROM             ; a valid block: magic, layout, checksum
-        ldaa 0,x
-        cmpa #MAGIC
-        bne 9f
-        ldaa 1,x
-        cmpa #LAYOUT
-        bne 9f
-        clra
-        ldab #PARAM_BYTES
-1:      adda 0,x
-        inx
-        decb
-        bne 1b
-        tsta
-        bne 9f
+        bsr block_valid
+        bne relearn
         ldaa #M_START
         ldab EE_MODE
         bne 2f
         ldaa #M_HOST
 2:      staa *omode
-9:      ldd EE_SEED             ; initial weights: the generator's first draws (sensor, unit, component)
+; relearn: the filters' initial state (the learned state forgotten): weights drawn from the EEPROM's seed
+relearn:
+        ldd EE_SEED             ; initial weights: the generator's first draws (sensor, unit, component)
         std *rng
         ldx #recs
         ldy #SENSOR_COUNT*UNITS
@@ -58,16 +47,38 @@ onboard_reset:
         abx
 6:      dey
         bne 3b
-        ldx #age                ; no sensor has been new
-        ldaa #255
-        ldab #SENSOR_COUNT
+        ldx #recent             ; no sensor has been novel (8 bytes), nor new (the 4 ages: 255)
+        ldd #0x0008
 7:      staa 0,x
         inx
         decb
         bne 7b
-        ldaa #0xFF
+        ldd #0xFF04
+8:      staa 0,x                ; (X -> age)
+        inx
+        decb
+        bne 8b
         staa *decision
+        clr phase
         rts
+
+; block_valid: Z set when the EEPROM holds a parameter block: magic, layout, checksum. Uses A, B, X.
+block_valid:
+        ldx #EEPROM
+        ldaa 0,x
+        cmpa #MAGIC
+        bne 9f
+        ldaa 1,x
+        cmpa #LAYOUT
+        bne 9f
+        clra
+        ldab #PARAM_BYTES
+1:      adda 0,x
+        inx
+        decb
+        bne 1b
+        tsta
+9:      rts
 
 ; onboard_cycle: one sample (sample_time, sample_adc): modes, filters, comparator, turn.
 onboard_cycle:

@@ -6,8 +6,7 @@
 
 ; rx_byte: A = one byte from the line.
 rx_byte:
-        ldx ms
-        stx rx_last_ms
+        clr rx_idle
         tsta
         bne 2f
         ldab rx_len             ; a delimiter: a frame ends here (empty frames are ignored)
@@ -32,16 +31,16 @@ rx_byte:
         inc rx_len
 4:      rts
 
-; rx_timeout: a frame that stopped arriving half way is dropped (framing) after FRAME_TIMEOUT_MS without
-; a byte; the rest of it is skipped up to its delimiter.
+; rx_timeout: on the tick while a frame is half way in. After FRAME_TIMEOUT_MS ticks without a byte it is
+; dropped (framing); the rest of it is skipped up to its delimiter.
 rx_timeout:
         tst rx_drop
         bne 1f
-        ldaa rx_len
-        beq 1f
-        ldd ms
-        subd rx_last_ms
-        cpd #FRAME_TIMEOUT_MS
+        inc rx_idle             ; ms without a byte, held at 255
+        bne 2f
+        dec rx_idle
+2:      ldaa rx_idle
+        cmpa #FRAME_TIMEOUT_MS
         blo 1f
         clr rx_len
         inc rx_drop
@@ -60,17 +59,28 @@ frame_in:
         stab body_len
         subb #2
         ldx #rxbuf+1
-        jsr crc_frame
+        .if ONBOARD
+        jsr crc_raw             ; a v2 frame, or a v1 one: the version is folded in last
         std crc_calc
-        ldab body_len
-        ldx #rxbuf-1
-        abx                     ; X -> crc_lo
-        ldaa 0,x
-        cmpa crc_calc+1
+        ldx #version_2
+        jsr crc_fold
+        bsr crc_is
+        beq 5f
+        ldd crc_calc
+        ldx #version_1
+        jsr crc_fold
+        bsr crc_is
         bne 1f
-        ldaa 1,x
-        cmpa crc_calc
+        ldaa #1
+        bra 6f
+5:      ldaa #PROTOCOL_V2
+6:      staa crc_calc+1         ; the frame's version, for its handler
+        bra 2f
+        .else
+        jsr crc_frame
+        bsr crc_is
         beq 2f
+        .endif
 1:      ldx #counters+C_CRC
         jmp count_rx_error
 2:      ldaa rxbuf+1            ; type
@@ -95,6 +105,18 @@ framing:
         ldx #counters+C_FRAMING
         jmp count_rx_error
 
+; crc_is: Z set when D is the CRC the frame carries after its body (low byte first). Uses X.
+crc_is:
+        ldx #rxbuf-1
+        pshb
+        ldab body_len
+        abx
+        pulb
+        cmpb 0,x
+        bne 1f
+        cmpa 1,x
+1:      rts
+
 ; handlers: type, payload length, routine; payload at rxbuf+3, seq at rxbuf+2
 handlers:
         .byte T_HELLO_REQ, 0
@@ -107,9 +129,19 @@ handlers:
         .word on_config
         .byte T_STATUS_REQ, 0
         .word on_status_req
+        .if ONBOARD
+        .byte T_STATE_REQ, 2
+        .word on_state_req
+        .byte T_STATE_WRITE, 2+WRITE_CHUNK
+        .word on_state_write
+        .endif
         .byte 0
 
 on_hello_req:
+        .if ONBOARD
+        ldaa crc_calc+1         ; the host speaks this version from now on
+        staa link_ver
+        .endif
         bclr *flags #F_RESET
         bset *pending #P_HELLO
         rts
@@ -138,14 +170,24 @@ on_stop:
         bclr *flags #F_WATCHDOG
         rts
 
-; on_config: key 1 sample_period_ms 10..1000, key 2 watchdog_ms 0 or 50..10000 (ConfigAck pending)
+; on_config: key 1 sample_period_ms 10..1000, key 2 watchdog_ms 0 or 50..10000 (ConfigAck pending); the
+; onboard image: v2 keys (config_v2). A CONFIG or a state request that comes while the main loop is still
+; carrying out a CONFIG (P_JOB, at most about 40 ms) is dropped: the host, which waits for each answer,
+; sends it again.
 on_config:
+        .if ONBOARD
+        brset *pending #P_JOB 11f
+        .endif
         ldaa rxbuf+3
         staa ack_key
         cmpa #1
         beq 1f
         cmpa #2
         beq 3f
+        .if ONBOARD
+        jmp config_v2           ; a key of protocol v2, or unknown
+config_unknown:
+        .endif
         ldd #0                  ; unknown key: value 0, result 1
         std ack_val
         ldaa #1
@@ -185,4 +227,107 @@ on_config:
 7:      std ack_val
         clr ack_res
 9:      bset *pending #P_ACK
+11:     rts
+
+        .if ONBOARD
+; config_v2: A = a CONFIG key that protocol v1 does not know, on a v2 link: the mode (3: 0 the host's, 1
+; onboard with a valid parameter block), relearning (4: value $5A), a byte of the EEPROM parameter block
+; (K_PARAM + n, n = 0..33). The main loop carries it out and answers (P_JOB); other keys are unknown.
+config_v2:
+        ldab link_ver
+        cmpb #PROTOCOL_V2
+        bne 9f
+        ldx rxbuf+4             ; X = the value
+        cmpa #K_MODE
+        beq 1f
+        cmpa #K_RELEARN
+        beq 2f
+        cmpa #K_PARAM
+        blo 9f
+        cmpa #K_PARAM+34
+        bhs 9f
+        cpx #0x00FF             ; a byte
+        bra 3f
+1:      cpx #1                  ; 0 or 1
+        bra 3f
+2:      cpx #RELEARN_VALUE
+        bne 8f
+3:      bhi 8f
+        stx ack_val
+        bset *pending #P_JOB
         rts
+8:      ldab #2                 ; out of range: nothing changes; the value in force
+        stab ack_res
+        clrb
+        cmpa #K_MODE
+        bne 7f
+        tst omode               ; the mode: 0 the host's, 1 onboard
+        bmi 10f
+        incb
+        bra 10f
+7:      cmpa #K_PARAM           ; a parameter: its byte in the EEPROM
+        blo 10f
+        suba #K_PARAM
+        ldx #EEPROM
+        tab
+        abx
+        ldab 0,x
+10:     clra
+        std ack_val
+        bset *pending #P_ACK
+        rts
+9:      jmp config_unknown
+
+; on_state_req: offset: STATE with STATE_CHUNK bytes of the learned state from it (STATE_ACK 1: out of range)
+on_state_req:
+        ldaa link_ver
+        cmpa #PROTOCOL_V2
+        bne unknown_v1
+        brset *pending #P_JOB 9f
+        ldd rxbuf+3
+        std ack_val
+        cpd #STATE_BYTES-STATE_CHUNK
+        bhi 1f
+        ldab #STATE_FRAME
+        bra 2f
+1:      ldab #1
+2:      stab ack_res
+        bset *pending #P_STATE
+9:      rts
+
+; on_state_write: offset, WRITE_CHUNK bytes into the learned state; only in host mode (STATE_ACK 0 done,
+; 1 out of range, 3 the filters are running)
+on_state_write:
+        ldaa link_ver
+        cmpa #PROTOCOL_V2
+        bne unknown_v1
+        brset *pending #P_JOB 9f
+        ldd rxbuf+3
+        std ack_val
+        ldab #3
+        tst omode
+        bpl 2f
+        ldd ack_val
+        cpd #STATE_BYTES-WRITE_CHUNK
+        bls 3f
+        ldab #1
+        bra 2f
+3:      addd #state
+        xgdy
+        ldx #rxbuf+5
+        ldab #WRITE_CHUNK
+1:      ldaa 0,x
+        staa 0,y
+        inx
+        iny
+        decb
+        bne 1b
+2:      stab ack_res
+        bset *pending #P_STATE
+9:      rts
+
+; a v2 message on a v1 link is as unknown as in protocol v1
+unknown_v1:
+        ldx #counters+C_UNKNOWN
+        jmp count_rx_error
+        .endif

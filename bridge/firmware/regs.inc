@@ -143,3 +143,26 @@
         .equ NEVER_FIRED, 255
         .equ FIRED_MAX, 254
         .equ WEYL, 159
+
+; protocol v2 (docs/protocol.md), onboard image: a v2 host is answered in v2, a v1 host in v1
+        .equ PROTOCOL_V2, 0x02
+        .equ FIRMWARE_ONBOARD, 0x6812
+        .equ T_STATE_REQ, 0x07
+        .equ T_STATE_WRITE, 0x08
+        .equ T_STATE, 0x85
+        .equ T_STATE_ACK, 0x86
+        .equ T_TELEMETRY, 0x87
+        .equ P_STATE, 0x40              ; a STATE or STATE_ACK reply waits (ack_res $80: STATE)
+        .equ P_JOB, 0x80                ; a CONFIG the main loop carries out (EEPROM, relearning)
+        .equ K_MODE, 3                  ; CONFIG keys of v2
+        .equ K_RELEARN, 4
+        .equ RELEARN_VALUE, 0x5A
+        .equ K_PARAM, 0x40              ; 0x40 + n: byte n (0..33) of the EEPROM parameter block
+        .equ STATE_BYTES, 384           ; the learned state (ram.s: decision .. recs)
+        .equ STATE_CHUNK, 12            ; bytes of state per STATE frame
+        .equ WRITE_CHUNK, 8             ; bytes of state per STATE_WRITE frame
+        .equ STATE_FRAME, 0x80
+        .equ PPROG, 0x103B
+        .equ PP_BYTE_ERASE, 0x16        ; BYTE | ERASE | EELAT
+        .equ PP_LATCH, 0x02             ; EELAT
+        .equ PP_PULSE, 0x01             ; EEPGM

@@ -25,7 +25,15 @@ tx_kick:
         beq 3f
         bclr *pending #P_ACK
         bra ack
-3:      bita #P_STATUS
+3:
+        .if ONBOARD
+        bita #P_STATE
+        beq 5f
+        bclr *pending #P_STATE
+        jmp state_reply
+5:
+        .endif
+        bita #P_STATUS
         beq 4f
         bclr *pending #P_STATUS
         bra status
@@ -38,9 +46,15 @@ hello:
         stab 10,x
         ldaa #T_HELLO
         staa 0,x
+        .if ONBOARD
+        ldaa link_ver           ; the version the host speaks (1 after reset)
+        staa 2,x
+        ldd #FIRMWARE_ONBOARD
+        .else
         ldaa #PROTOCOL_VERSION
         staa 2,x
         ldd #FIRMWARE_ID
+        .endif
         std 3,x
         ldaa #SENSOR_COUNT
         staa 5,x
@@ -80,10 +94,19 @@ status:
         ldab #14
         bra send
 
-; SENSORS: time_ms, cmd_seq, flags, readings; RX_ERROR and OVERRUN are reported once
+; SENSORS: time_ms, cmd_seq, flags, readings; RX_ERROR and OVERRUN are reported once (onboard, to a v2
+; host: TELEMETRY instead)
 sensors:
         sei
         bclr *pending #P_SENSORS
+        .if ONBOARD
+        ldaa link_ver
+        cmpa #PROTOCOL_V2
+        bne 1f
+        tst omode
+        bpl telemetry
+1:
+        .endif
         ldaa #T_SENSORS
         staa 0,x
         ldd sample_time
@@ -127,3 +150,77 @@ send:
         bset 0x2D,x #TIE        ; SCCR2: the transmit interrupt sends the frame
         cli
         rts
+
+        .if ONBOARD
+; TELEMETRY: time_ms, flags, readings, novelty and winner (bit 7: new) per sensor, and the decision + 1
+; (bits 0-2, 0: none) with the mode (bits 4-5). Interrupts masked (from sensors).
+telemetry:
+        ldaa #T_TELEMETRY
+        staa 0,x
+        ldd *sample_time
+        std 2,x
+        ldaa *flags
+        staa 4,x
+        bclr *flags #(F_RX_ERROR|F_OVERRUN)
+        ldd *sample_adc
+        std 5,x
+        ldd *sample_adc+2
+        std 7,x
+        ldd nov
+        std 9,x
+        ldd nov+2
+        std 11,x
+        ldy #nov
+        ldab #SENSOR_COUNT
+1:      ldaa SENSOR_COUNT,y     ; (win follows nov)
+        pshb
+        ldab 0,y
+        incb                    ; novelty 255: new
+        bne 2f
+        oraa #0x80
+2:      pulb
+        staa 13,x
+        inx
+        iny
+        decb
+        bne 1b
+        ldab *omode
+        lslb
+        lslb
+        lslb
+        lslb
+        ldaa *decision
+        inca
+        aba
+        staa 13,x
+        ldab #18
+        jmp send
+
+; state_reply: STATE (ack_res $80): offset and STATE_CHUNK bytes of the learned state; otherwise
+; STATE_ACK: offset, result
+state_reply:
+        ldd ack_val
+        std 2,x
+        ldaa ack_res
+        cmpa #STATE_FRAME
+        beq 1f
+        staa 4,x
+        ldaa #T_STATE_ACK
+        staa 0,x
+        ldab #5
+        jmp send
+1:      ldaa #T_STATE
+        staa 0,x
+        ldd ack_val
+        addd #state
+        xgdy
+        ldab #STATE_CHUNK
+2:      ldaa 0,y
+        staa 4,x
+        inx
+        iny
+        decb
+        bne 2b
+        ldab #4+STATE_CHUNK
+        jmp send
+        .endif
