@@ -85,7 +85,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, NamedTuple
 
 import torch
@@ -711,10 +711,6 @@ class Onboard(nn.Module):
     def extra_repr(self) -> str:
         p = self.params
         return f"batch_size={self.batch_size}, network={p.network!r}, forgetting={p.forgetting}, lr={p.lr}/256"
-
-    def settings(self) -> dict[str, Any]:
-        """The parameters as plain data (for records)."""
-        return asdict(self.params) | {"kernel": None}
 
 
 def _habituate(e: Tensor, target: int, rate: int, dither: Tensor) -> Tensor:

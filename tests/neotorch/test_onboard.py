@@ -59,7 +59,7 @@ def test_out_of_range_settings_are_refused_naming_them(change: dict[str, object]
 
 def test_xorshift16_is_a_bijection_of_the_nonzero_states_with_one_cycle() -> None:
     states = torch.arange(1, 65536)
-    assert xorshift16(states).unique().numel() == 65535 and int(xorshift16(states).min()) == 1
+    assert len(set(xorshift16(states).tolist())) == 65535 and int(xorshift16(states).min()) == 1
     x, length = 1, 0
     while True:
         x ^= (x << 7) & 0xFFFF
@@ -166,3 +166,15 @@ def test_the_tkm_kernel_weighs_nothing_from_224_counts_and_its_activity_stays_in
     for k in range(1, 200):  # an input on the prototypes with the slowest leak: the largest activity there is
         chip.cycle(torch.tensor([[0, 0, 223, 224]]), torch.tensor([50 * k]))
     assert int(chip.activity[0, 0].max()) == 64520  # under 16383 * 256 / (256 - 191) = 64524 < 2^16
+
+
+def test_pickles_moves_and_says_what_it_runs() -> None:
+    import pickle
+
+    chip = Onboard(2, OnboardParams.for_network("som"), seeds=[1, 2])
+    chip.cycle(torch.tensor([[10, 20, 30, 40], [50, 60, 70, 80]]), torch.tensor([0, 0]))
+    copy = pickle.loads(pickle.dumps(chip))
+    assert all(torch.equal(a, b) for a, b in zip(chip.state_dict().values(), copy.state_dict().values(), strict=True))
+    assert all(t.dtype == torch.long for t in chip.state_dict().values())
+    assert repr(chip) == "Onboard(batch_size=2, network='som', forgetting=True, lr=64/256)"
+    assert chip.to("cpu").weight.device.type == "cpu"
