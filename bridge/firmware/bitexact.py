@@ -232,18 +232,21 @@ def random_stream(seed: int, cycles: int) -> Iterator[list[int]]:
         yield [max(0, min(255, level + rnd.randint(-2, 2))) for level in levels]
 
 
-def table1_streams(network: str, forgetting: bool, seeds: Sequence[int]) -> list[list[list[int]]]:
-    """What the simulated robot's four sensors read in every Table 1 run, driven by the chip's reference:
-    one stream of counts per run (experiment and placement variants x ``seeds``), from the project's
-    ``table1`` scenario."""
+def table1_streams(
+    network: str, forgetting: bool, seeds: Sequence[int], variants: Sequence[int] | None = None
+) -> list[list[list[int]]]:
+    """What the simulated robot's four sensors read in the Table 1 runs, driven by the chip's reference:
+    one stream of counts per run (the scenario's variants, or those of index ``variants``, x ``seeds``),
+    from the project's ``table1`` scenario."""
     scenario = load_scenario(None, [], name="table1")
-    variants = scenario.variants()
-    runs = [(variant, seed) for variant in variants for seed in seeds]
+    every = scenario.variants()
+    picked = [every[i] for i in (range(len(every)) if variants is None else variants)]
+    runs = [(variant, seed) for variant in picked for seed in seeds]
     world = scenario.make_world([v.lights for v, _ in runs], [s for _, s in runs])
     robot = SimRobot(world)
     params = table1_params(network, forgetting, robot)
     chip = Onboard(len(runs), params, seeds=[s for _, s in runs], sensor_bearings=robot.sensor_bearings)
-    frames = int(max(v.end for v in variants) / world.sample_period + 0.5)
+    frames = int(max(v.end for v in picked) / world.sample_period + 0.5)
     pending = sorted({(t, light) for v, _ in runs for t, light, _ in v.placements})
     distance = float(scenario.world["distance"])
     streams: list[list[list[int]]] = [[] for _ in runs]

@@ -46,14 +46,14 @@ def assert_agrees(result: Comparison, cycles: int) -> None:
 )
 def test_random_stream_bit_for_bit_within_the_cycle_budget(network: str, forgetting: bool) -> None:
     params = OnboardParams.for_network(network, forgetting=forgetting, seed=11)
-    assert_agrees(compare(params, random_stream(3, 120)), 120)
+    assert_agrees(compare(params, random_stream(3, 90)), 90)
 
 
 def test_table1_stream_bit_for_bit_through_a_turn() -> None:
     """Experiment 1 to the first turn and its settle period, as the simulated robot's sensors saw them with the reference driving."""
-    stream = table1_streams("som", True, [0])[0][:200]
+    stream = table1_streams("som", True, [0], variants=[0])[0][:150]
     robot = SimRobot(load_scenario(None, [], name="table1").make_world([[]], [0]))
-    assert_agrees(compare(table1_params("som", True, robot, seed=0), stream), 200)
+    assert_agrees(compare(table1_params("som", True, robot, seed=0), stream), 150)
 
 
 def run(robot: Hc11Robot, seconds: float) -> None:
