@@ -8,6 +8,7 @@ The long check (10^4 random cycles per network and every Table 1 stream) is a co
 from __future__ import annotations
 
 import pytest
+from vectors import ACCEPTED, DROPPED  # read from docs/protocol.md
 
 from bridge.firmware import ONBOARD_IMAGE, ONBOARD_RAM_SYMBOLS, ONBOARD_STACK
 from bridge.firmware.bitexact import Comparison, compare, random_stream, table1_params, table1_streams
@@ -16,15 +17,18 @@ from bridge.hc11.robot import Hc11Robot
 from bridge.hc11.srecord import load_srecords
 from bridge.protocol import (
     Config,
+    ConfigAck,
     Direction,
     FrameDecoder,
     Hello,
     HelloRequest,
     Sensors,
+    Status,
     StatusRequest,
     Wheels,
     encode_frame,
 )
+from bridge.protocol.robot_link import RobotLink
 from neotorch.onboard import HOLD, READY, TURN, OnboardParams
 from sims.experiments.scenario import load_scenario
 from sims.sim_robot import SimRobot
@@ -134,3 +138,41 @@ def test_host_mode_is_protocol_v1_and_an_invalid_block_falls_back_to_it() -> Non
         assert [m.cmd_seq for m in messages if isinstance(m, Sensors)][-1] == 1
         assert robot.wheels() == pytest.approx((64 / 127, -64 / 127), abs=1e-3)
         assert robot.board.cpu.mem[ONBOARD_RAM_SYMBOLS["omode"]] == 0x80  # host mode
+
+
+HOST_VECTORS = [(m, w) for m, _, w in ACCEPTED if m.DIRECTION is Direction.HOST_TO_ROBOT]
+#: the v1 vectors of a frame a v1 robot drops; the onboard image takes protocol v2's frames (docs/onboard.md)
+V1_DROPS = [(case, direction, wire, counter) for case, direction, wire, counter in DROPPED if "protocol-2" not in case]
+DROP_COUNTERS = ("crc_errors", "framing_errors", "oversize", "unknown_type")
+
+
+@pytest.mark.parametrize(("message", "wire"), HOST_VECTORS, ids=[repr(v[0]) for v in HOST_VECTORS])
+def test_in_host_mode_a_v1_vector_has_the_python_robots_effect(message: object, wire: bytes) -> None:
+    robot = Hc11Robot(load_srecords(ONBOARD_IMAGE), eeprom=OnboardParams(start_mode=0).to_eeprom())
+    robot.receive(wire)
+    run(robot, 0.06)
+    robot.receive(encode_frame(StatusRequest(), 200))
+    run(robot, 0.06)
+    link = RobotLink(sensors=4, firmware_id=0x6812)
+    link.receive(wire, now_ms=5)
+    link.receive(encode_frame(StatusRequest(), 200), now_ms=70)
+    kinds = (Hello, ConfigAck, Status)
+
+    def replies(data: bytes) -> list[object]:
+        messages = [f.message for f in FrameDecoder(Direction.ROBOT_TO_HOST).feed(data, 0.0)]
+        return [m for m in messages if isinstance(m, kinds) and not (isinstance(m, Hello) and m.reason == 1)]
+
+    assert replies(robot.take_output()) == replies(link.data_to_send())
+    assert (round(robot.wheels()[0] * 127), round(robot.wheels()[1] * 127)) == link.wheels
+
+
+@pytest.mark.parametrize(("case", "direction", "wire", "counter"), V1_DROPS, ids=[row[0] for row in V1_DROPS])
+def test_in_host_mode_a_v1_drop_is_counted(case: str, direction: Direction, wire: bytes, counter: str) -> None:
+    robot = Hc11Robot(load_srecords(ONBOARD_IMAGE), eeprom=OnboardParams(start_mode=0).to_eeprom())
+    robot.receive(wire + encode_frame(StatusRequest(), 0))
+    run(robot, 0.1)
+    messages = [f.message for f in FrameDecoder(Direction.ROBOT_TO_HOST).feed(robot.take_output(), 0.0)]
+    (status,) = [m for m in messages if isinstance(m, Status)]
+    assert sum(getattr(status, name) for name in DROP_COUNTERS) == 1  # dropped once, nothing acted on
+    if direction is Direction.HOST_TO_ROBOT:
+        assert getattr(status, counter) == 1
