@@ -1,5 +1,5 @@
 ; 1 ms tick on output compare 4: the millisecond clock, sampling, the frame timeout, the link watchdog,
-; and (onboard) the end of a turn. 64 cycles with the interrupt's entry and exit when nothing is due.
+; and (onboard) the end of a turn. About 75 E cycles, the interrupt's entry and exit included, when nothing is due.
         .include "regs.inc"
         .section .text
         .globl tick_isr
