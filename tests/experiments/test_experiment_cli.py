@@ -29,7 +29,8 @@ SHORT = ["--set", "timing.stage=6.0", "--set", "timing.lead_in=2.0", "--set", "t
 def test_table1_json_has_24_rows_per_network_with_the_issue_fields(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    code = main(["experiment", "table1", "--network", "kmeans", "--seeds", "2", "--json", *SHORT])
+    # system.network narrows the sweep as --network does
+    code = main(["experiment", "table1", "--set", "system.network=kmeans", "--seeds", "2", "--json", *SHORT])
     captured = capsys.readouterr()
     assert code == 0
     rows = json.loads(captured.out)
@@ -97,9 +98,14 @@ def test_patterns_and_scan_json(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_bad_settings_exit_2_with_a_message(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["experiment", "table1", "--set", "world.nosie=1"]) == 2
-    assert "no key 'nosie' in world" in capsys.readouterr().err
+    assert "--set: world.nosie: unknown key; valid keys: sample_period, sample_jitter, noise_lsb," in capsys.readouterr().err
     assert main(["experiment", "table1", "--set", "system.tua=1"]) == 2
-    assert "no setting 'tua' in NeotaxisConfig" in capsys.readouterr().err
+    assert "--set: system.tua: unknown key; valid keys: network, tuned_network, units," in capsys.readouterr().err
+    assert main(["experiment", "patterns", "--set", "kinds.fast.period=1"]) == 2  # a Table 1 table
+    err = capsys.readouterr().err
+    assert "--set: kinds.fast.period: unknown table 'kinds'; valid tables: daemon, link, system, agent, world, timing, patterns" in err
+    assert main(["experiment", "table1", "--set", "timing.window=0"]) == 2
+    assert "--set: timing.window: expected a number (float) > 0, got 0" in capsys.readouterr().err
 
 
 def test_plot_writes_the_trajectory_and_novelty_figures(
@@ -118,12 +124,16 @@ def test_plot_writes_the_trajectory_and_novelty_figures(
             "--plot",
             str(tmp_path),
             *SHORT,
+            "--set",
+            "daemon.port=/dev/ttyUSB0",  # a setting of the daemon's: named as not used
         ]
     )
     assert code == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["novelty_kmeans_on.png", "trajectory_kmeans_on.png"]
     assert all(p.stat().st_size > 10_000 for p in tmp_path.iterdir())
-    assert "Table 1, profile default" in capsys.readouterr().out  # without --json the table is on stdout
+    out = capsys.readouterr()
+    assert "Table 1, profile default" in out.out  # without --json the table is on stdout
+    assert "neotaxis experiment: not used by table1: daemon.port" in out.err
 
 
 def test_progress_bar_only_on_a_terminal(
@@ -139,3 +149,20 @@ def test_progress_bar_only_on_a_terminal(
     bar(10)
     err = capsys.readouterr().err
     assert "sweep [###############...............] 5/10" in err and err.endswith("10/10\n")
+
+
+def test_exposure_json_names_the_same_sensor_and_what_it_saw(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["experiment", "exposure", "--network", "kmeans", "--forgetting", "on", "--seeds", "2", "--json", *SHORT]
+    assert main(argv) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [(r["network"], r["forgetting"], r["experiment"], r["sensor"], r["runs"]) for r in rows] == [
+        ("kmeans", "on", 2, 1, 2),  # the copy lands on the left sensor (relative_deg.same = 90)
+        ("kmeans", "on", 3, 1, 2),
+    ]
+    # the first copy is stage 2's light in Experiment 2 and stage 1's in Experiment 3: at most one and two
+    # 6 s stages of 20 frames a second before the copy's event
+    assert 0 <= rows[0]["frames_seen_min"] <= rows[0]["frames_seen_median"] <= rows[0]["frames_seen_max"] <= 120
+    assert 0 <= rows[1]["frames_seen_min"] <= rows[1]["frames_seen_max"] <= 240
+    for r in rows:
+        assert r["span"] == 16 and 0 <= r["novel_frames_median"] <= 16
+        assert 0.0 <= r["novelty_min_mean"] <= r["novelty_mean"] <= 1.0
