@@ -91,7 +91,8 @@ from typing import Any, NamedTuple
 import torch
 from torch import Tensor, nn
 
-from neotorch.agent import AgentStep, wrap_angle
+from neotorch.agent import AgentStep
+from neotorch.angles import wrap_angle
 from neotorch.robot import SensorFrame
 
 __all__ = [
@@ -386,13 +387,7 @@ def turn_times(bearings_rad: Sequence[float], turn_rate_dps: float) -> tuple[int
     """
     if not turn_rate_dps > 0:
         raise ValueError(f"turn_rate_dps: expected degrees per second > 0, got {turn_rate_dps!r}")
-    out = []
-    for bearing in bearings_rad:
-        degrees = math.degrees(bearing) % 360.0
-        if degrees > 180.0:
-            degrees -= 360.0
-        out.append(round(1000.0 * degrees / turn_rate_dps))
-    return tuple(out)
+    return tuple(round(1000.0 * wrap_angle(math.degrees(b), 360.0) / turn_rate_dps) for b in bearings_rad)
 
 
 class OnboardCycle(NamedTuple):

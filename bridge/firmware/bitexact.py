@@ -39,7 +39,7 @@ from bridge.hc11.registers import E_CLOCK_HZ
 from bridge.hc11.robot import Hc11Robot
 from bridge.hc11.srecord import load_srecords
 from neotorch.onboard import START, UNITS, Onboard, OnboardParams, turn_times
-from sims.experiments.scenario import load_scenario
+from sims.scenario import load_scenario
 from sims.sim_robot import SimRobot
 
 __all__ = ["Comparison", "compare", "main", "random_stream", "read_chip", "table1_streams"]

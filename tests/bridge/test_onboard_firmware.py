@@ -30,7 +30,7 @@ from bridge.protocol import (
 )
 from bridge.protocol.robot_link import RobotLink
 from neotorch.onboard import HOLD, READY, TURN, OnboardParams
-from sims.experiments.scenario import load_scenario
+from sims.scenario import load_scenario
 from sims.sim_robot import SimRobot
 
 #: 25 % of a 50 ms sample period at a 2 MHz E clock
