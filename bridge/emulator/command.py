@@ -2,7 +2,8 @@
 
     neotaxis emulate [--pty [--link PATH] | --tcp 127.0.0.1:PORT] [--scenario FILE] [--set KEY=VALUE ...]
                      [--experiment N] [--layout start|chain] [--baud 9600] [--speed N] [--faults SPEC]
-                     [--record FILE.jsonl] [--report FILE.json] [--seed N] [--hc11]
+                     [--record FILE.jsonl] [--report FILE.json] [--seed N]
+                     [--hc11 [--onboard [--network som|kmeans|tkm] [--forgetting on|off]]]
 
 Plays the robot's side of protocol v1 over a real pseudo-terminal (the default) or a loopback TCP
 port, backed by the simulated light world of Experiment ``--experiment`` (1) of ``--scenario``
@@ -19,6 +20,11 @@ instructions=<n> cycles=<n> headroom=<x>``). ``--report FILE.json`` also writes 
 stops: ``{"faults": {"to_robot": {...}, "to_host": {...}, "disconnects": n}, "firmware": null}``, with
 ``--hc11`` ``"firmware": {"sha256", "instructions", "cycles", "headroom"}`` (:meth:`Hc11Backend.report
 <bridge.emulator.hc11.Hc11Backend.report>`; ``headroom`` is ``null`` before the board ran).
+
+``--onboard`` runs the onboard image (``bridge/firmware/neotaxis-onboard.s19``, ``docs/onboard.md``): the
+chip itself classifies, decides and turns the robot, from reset, whether a host is attached or not. Its
+EEPROM holds the parameter block of ``--network`` (``som``), ``--forgetting`` (``on``) and ``--seed``, with
+the turn times of the emulated robot's turning rate.
 """
 
 from __future__ import annotations
@@ -88,6 +94,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="run the 68HC11 firmware (bridge/firmware/neotaxis.s19) on the emulated board instead",
     )
+    parser.add_argument(
+        "--onboard",
+        action="store_true",
+        help="with --hc11: the onboard image, the chip decides and turns (docs/onboard.md)",
+    )
+    parser.add_argument("--network", default="som", choices=("som", "kmeans", "tkm"), help="--onboard's (som)")
+    parser.add_argument("--forgetting", default="on", choices=("on", "off"), help="--onboard's (on)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -113,6 +126,8 @@ def run(args: argparse.Namespace) -> int:
         check_speed(args.speed)
         if args.hc11 and args.baud != 9600:
             raise ValueError(f"--hc11: the firmware's SCI runs at 9600 baud (BAUD = $30), got --baud {args.baud}")
+        if args.onboard and not args.hc11:
+            raise ValueError("--onboard runs on the emulated 68HC11: it goes with --hc11")
         faults = FaultSpec.parse(args.faults)
         address = parse_tcp_address(args.tcp) if args.tcp is not None else None
         import torch  # only once the flags are good: it takes a second or two to load
@@ -136,7 +151,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"neotaxis emulate: {error}", file=sys.stderr)
         return 2
     try:
-        hc11 = _hc11_backend(world) if args.hc11 else None
+        hc11 = _hc11_backend(world, args) if args.hc11 else None
         emulator = Emulator(
             hc11 if hc11 is not None else SimulatedRobot(world),
             end,
@@ -198,8 +213,13 @@ def _open(args: argparse.Namespace, address: tuple[str, int] | None) -> tuple[En
         raise ValueError(f"--record {args.record}: cannot be written ({error})") from error
 
 
-def _hc11_backend(world: LightWorld) -> Hc11Backend:
-    """The firmware on the emulated 68HC11 board (imported only for ``--hc11``)."""
+def _hc11_backend(world: LightWorld, args: argparse.Namespace) -> Hc11Backend:
+    """The firmware on the emulated 68HC11 board (imported only for ``--hc11``): the host image, or with
+    ``--onboard`` the onboard image with the parameter block for this world's robot."""
     from bridge.emulator.hc11 import Hc11Backend
 
-    return Hc11Backend(world)
+    if not args.onboard:
+        return Hc11Backend(world)
+    from bridge.emulator.hc11 import onboard_robot
+
+    return Hc11Backend(world, onboard_robot(world, args.network, forgetting=args.forgetting == "on", seed=args.seed))

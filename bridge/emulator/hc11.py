@@ -30,8 +30,10 @@ from typing import Any
 import torch
 
 from bridge.emulator.backend import Truth
+from bridge.firmware import ONBOARD_IMAGE
 from bridge.hc11.registers import E_CLOCK_HZ, VECTOR_OC
 from bridge.hc11.robot import Hc11Robot
+from bridge.hc11.srecord import load_srecords
 from sims.sensors import FULL_SCALE
 from sims.world import LightWorld
 
@@ -51,6 +53,17 @@ def firmware_line(report: dict[str, Any]) -> str:
     'firmware sha256=abababab'
     """
     return f"firmware sha256={report['sha256']} instructions={report['instructions']} cycles={report['cycles']}"
+
+
+def onboard_robot(world: LightWorld, network: str, *, forgetting: bool = True, seed: int = 0) -> Hc11Robot:
+    """The onboard image on the board, its EEPROM programmed for ``network`` and the world's robot: the
+    project's settings (:meth:`neotorch.onboard.OnboardParams.for_network`) with the turn times of the world's
+    turning rate at full wheel command, and the generator seeded from ``seed``."""
+    from neotorch.onboard import OnboardParams, turn_times
+
+    turns = turn_times(world.sensor_bearings.tolist(), math.degrees(world.drive.nominal_turn_rate))
+    params = OnboardParams.for_network(network, forgetting=forgetting, seed=seed, turn_ms=turns)
+    return Hc11Robot(load_srecords(ONBOARD_IMAGE), eeprom=params.to_eeprom())
 
 
 class Hc11Backend:

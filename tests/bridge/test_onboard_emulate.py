@@ -1,0 +1,34 @@
+"""End to end: ``neotaxis emulate --hc11 --onboard``, the onboard image deciding on the emulated board with
+no host attached: it turns the simulated robot towards the light that comes on at its left."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from processes import emulator, stop_process
+
+from bridge.firmware import ONBOARD_IMAGE
+from bridge.hc11.srecord import load_srecords
+
+
+def test_the_onboard_chip_turns_the_robot_by_itself(tmp_path: Path) -> None:
+    record = tmp_path / "truth.jsonl"
+    args = ("--hc11", "--onboard", "--network", "kmeans", "--pty", "--record", str(record))
+    with emulator(tmp_path, *args, "--set", "timing.lead_in=1.6") as (_, process):
+        deadline = time.monotonic() + 90  # robot time may run at half the wall clock's on a busy machine
+        rows: list[dict[str, object]] = []
+        while time.monotonic() < deadline:
+            time.sleep(0.5)
+            rows = [json.loads(line) for line in record.read_text().splitlines() if line.endswith("}")]
+            if rows and float(rows[-1]["t"]) > 3.5:  # type: ignore[arg-type]
+                break
+        assert stop_process(process) == 0
+    lit = [r for r in rows if r["lights"] == [True, False, False]]
+    assert lit and float(rows[-1]["t"]) > 3.5  # type: ignore[arg-type]
+    heading = float(rows[-1]["heading_deg"])  # type: ignore[arg-type]
+    assert 75 < heading < 100  # the light is at 90 degrees: one counter-clockwise turn of 471 ms
+    assert all(r["wheels"] == [0.0, 0.0] for r in rows if float(r["t"]) < 1.6)  # type: ignore[arg-type]
+    stderr = (tmp_path / "emulator.stderr").read_text()
+    assert f"firmware sha256={load_srecords(ONBOARD_IMAGE).sha256()}" in stderr
