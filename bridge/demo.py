@@ -4,13 +4,19 @@
 
     neotaxis demo [--json] [--speed N] [--network som|tkm|kmeans|ng] [--forgetting on|off]
                   [--scenario FILE] [--config FILE.toml] [--set KEY=VALUE ...] [--seed N]
-                  [--log FILE.jsonl] [--record FILE.jsonl] [--hc11]
+                  [--log FILE.jsonl] [--record FILE.jsonl] [--hc11 [--onboard]]
 
 With ``--hc11`` the robot is the 68HC11 firmware on the emulated board (``neotaxis emulate --hc11``)
 at ``--speed`` :data:`HC11_SPEED` by default, and stderr also gets the line
 ``firmware sha256=<hex> instructions=<n> cycles=<n>``: the SHA-256 of the image's data bytes in address
 order, and the instructions and E-clock cycles the emulated chip executed (from the emulator's
 ``--report``).
+
+With ``--hc11 --onboard`` the robot is the onboard image (``neotaxis emulate --hc11 --onboard``,
+``docs/onboard.md``): every decision and every turn is the emulated chip's own, with its EEPROM set for
+``--network`` (``som``, ``kmeans`` or ``tkm``), ``--forgetting`` and ``--seed``; no host commands it. The
+turns are read off the emulator's record (a turn starts where its wheels start and ends where they stop)
+and scored by the same rule.
 
 The demo orchestrates; the emulator lays the world out:
 
@@ -221,6 +227,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--hc11", action="store_true", help="the robot is the 68HC11 firmware on the emulated board (emulate --hc11)"
     )
+    parser.add_argument(
+        "--onboard", action="store_true", help="with --hc11: the onboard image decides and turns (docs/onboard.md)"
+    )
 
 
 def _first_line(process: subprocess.Popen[str], timeout_s: float, errors: Path) -> str:
@@ -262,6 +271,7 @@ def run_demo(
     progress: IO[str],
     record: Path | None = None,
     hc11: bool = False,
+    onboard: bool = False,
     turn_rate_given: bool = False,
 ) -> list[StageResult]:
     """Run the demo (see the module docstring) and return its stages; ``progress`` gets what happens.
@@ -271,10 +281,10 @@ def run_demo(
             keeps the telemetry).
         scenario, overrides: the scenario file (``None``: the shipped one) and its ``--set`` values.
         turn_rate_given: ``settings.agent.turn_rate_dps`` was given; otherwise the emulated robot's is used.
+        onboard: the onboard image decides (with ``hc11``); the demo only waits for the experiment's end.
     """
-    from bridge.daemon import Daemon, build_agent, open_robot
     from bridge.emulator.hc11 import firmware_line
-    from bridge.telemetry import TelemetryLog, read_records
+    from bridge.telemetry import read_records
     from sims.drive import DifferentialDrive
     from sims.scenario import fixed_lights, load_scenario
     from sims.settings import assignment
@@ -289,7 +299,6 @@ def run_demo(
         turn_rate_dps = math.degrees(drive.nominal_turn_rate) * settings.agent.turn_speed
         settings = replace(settings, agent=replace(settings.agent, turn_rate_dps=turn_rate_dps))
     seed = settings.daemon.seed
-    frames: list[tuple[int, bool, bool]] = []
     with tempfile.TemporaryDirectory(prefix="neotaxis-demo-") as folder:
         record = record or Path(folder) / "emulator.jsonl"
         report = Path(folder) / "emulator.json"
@@ -298,6 +307,9 @@ def run_demo(
             "--record", str(record), "--report", str(report), "--speed", f"{speed:g}", "--seed", str(seed),
         ] + (["--scenario", str(scenario)] if scenario is not None else [])  # fmt: skip
         command += [part for one in overrides for part in ("--set", one.text)] + (["--hc11"] if hc11 else [])
+        if onboard:
+            on = "on" if settings.system.forgetting else "off"
+            command += ["--onboard", "--network", settings.system.network, "--forgetting", on]
         root = str(Path(__file__).resolve().parent.parent)
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
         print(f"neotaxis demo: starting the emulated robot ({' '.join(command[1:])})", file=progress)
@@ -307,33 +319,16 @@ def run_demo(
             process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=errors, text=True, env=env)
             try:
                 port = _first_line(process, START_TIMEOUT_S, errors_file)
-                settings = replace(settings, daemon=replace(settings.daemon, port=port))
-                robot = open_robot(settings)
-                print(
-                    f"neotaxis demo: robot on {port}; network {settings.system.network}, forgetting "
-                    f"{'on' if settings.system.forgetting else 'off'}; Experiment 1 takes {variant.end:g} s of "
-                    "robot time",
-                    file=progress,
-                )
-                agent = build_agent(settings, robot.sensors, robot.sensor_bearings)
-                daemon = Daemon(
-                    robot,
-                    agent,
-                    TelemetryLog(log_file),
-                    on_step=lambda sample, step: frames.append(
-                        (sample.robot_ms, bool(step.turn[0] != 0), bool(step.turn_done[0]))
-                    ),
-                )
-                start = time.monotonic()
-                try:
-                    daemon.run(until_robot_ms=round(variant.end * 1000))
-                finally:
-                    daemon.close()
-                print(
-                    f"neotaxis demo: {daemon.frames_handled} frames in {time.monotonic() - start:.1f} s, "
-                    f"{daemon.decisions} decisions; link counters {_drops(daemon.counters())}",
-                    file=progress,
-                )
+                if onboard:
+                    print(
+                        f"neotaxis demo: the onboard chip decides ({settings.system.network}, forgetting "
+                        f"{'on' if settings.system.forgetting else 'off'}); Experiment 1 takes {variant.end:g} s "
+                        "of robot time",
+                        file=progress,
+                    )
+                    frames = turns_in_record(_wait_for_robot_time(record, variant.end, speed, process))
+                else:
+                    frames = _run_daemon(settings, port, round(variant.end * 1000), log_file, progress)
             finally:
                 _stop(process)
         headings = settled_headings(list(read_records(record)))
@@ -352,6 +347,84 @@ def run_demo(
         tolerance_deg=float(timing["tolerance_deg"]),
         end_ms=round(variant.end * 1000),
     )
+
+
+def _run_daemon(
+    settings: Settings, port: str, end_ms: int, log_file: TextIO | None, progress: IO[str]
+) -> list[tuple[int, bool, bool]]:
+    """The daemon's loop against the robot on ``port`` until robot time ``end_ms``; per frame it handled
+    ``(robot_ms, a comparator turn started, one ended)``."""
+    from bridge.daemon import Daemon, build_agent, open_robot
+    from bridge.telemetry import TelemetryLog
+
+    frames: list[tuple[int, bool, bool]] = []
+    settings = replace(settings, daemon=replace(settings.daemon, port=port))
+    robot = open_robot(settings)
+    print(
+        f"neotaxis demo: robot on {port}; network {settings.system.network}, forgetting "
+        f"{'on' if settings.system.forgetting else 'off'}; Experiment 1 takes {end_ms / 1000:g} s of "
+        "robot time",
+        file=progress,
+    )
+    agent = build_agent(settings, robot.sensors, robot.sensor_bearings)
+    daemon = Daemon(
+        robot,
+        agent,
+        TelemetryLog(log_file),
+        on_step=lambda sample, step: frames.append(
+            (sample.robot_ms, bool(step.turn[0] != 0), bool(step.turn_done[0]))
+        ),
+    )
+    start = time.monotonic()
+    try:
+        daemon.run(until_robot_ms=end_ms)
+    finally:
+        daemon.close()
+    print(
+        f"neotaxis demo: {daemon.frames_handled} frames in {time.monotonic() - start:.1f} s, "
+        f"{daemon.decisions} decisions; link counters {_drops(daemon.counters())}",
+        file=progress,
+    )
+    return frames
+
+
+def turns_in_record(records: Sequence[dict[str, Any]]) -> list[tuple[int, bool, bool]]:
+    """Per recorded frame ``(robot_ms, a turn started, a turn ended)``, read off the wheels: a turn starts at
+    the last frame before they move (the sample the chip decided on) and ends at the first with them stopped.
+
+    >>> turns_in_record([{"t": 0.0, "wheels": [0, 0]}, {"t": 0.05, "wheels": [-1, 1]}, {"t": 0.1, "wheels": [0, 0]}])
+    [(0, True, False), (50, False, False), (100, False, True)]
+    """
+    moving = [any(record["wheels"]) for record in records]
+    return [
+        (
+            round(float(record["t"]) * 1000),
+            not moving[k] and k + 1 < len(moving) and moving[k + 1],
+            k > 0 and moving[k - 1] and not moving[k],
+        )
+        for k, record in enumerate(records)
+    ]
+
+
+def _wait_for_robot_time(
+    record: Path, end_s: float, speed: float, process: subprocess.Popen[str]
+) -> list[dict[str, Any]]:
+    """The emulator's record once its robot time reaches ``end_s`` (the chip runs alone meanwhile).
+
+    Raises:
+        RuntimeError: the emulator exits first, or its robot time lags far behind the wall clock.
+    """
+    from bridge.telemetry import read_records
+
+    deadline = time.monotonic() + 4 * end_s / speed + 60  # a busy machine slows the board down
+    while time.monotonic() < deadline:
+        if process.poll() is not None:
+            raise RuntimeError(f"the emulated robot exited (status {process.returncode}) before the experiment's end")
+        rows = list(read_records(record)) if record.exists() else []
+        if rows and float(rows[-1]["t"]) >= end_s:
+            return rows
+        time.sleep(0.5)
+    raise RuntimeError(f"the emulated robot did not reach {end_s:g} s of robot time in {4 * end_s / speed + 60:.0f} s")
 
 
 def emulator_report(path: Path, errors: Path) -> dict[str, Any]:
@@ -416,6 +489,10 @@ def run(args: argparse.Namespace) -> int:
         check_distinct_files(log=log, record=args.record, scenario=args.scenario, configuration=args.config)
         check_in_a_folder("--log" if args.log is not None else "daemon.log", log)
         check_in_a_folder("--record", args.record)  # found before the run, not after it
+        if args.onboard and not args.hc11:
+            raise ValueError("--onboard runs on the emulated 68HC11: it goes with --hc11")
+        if args.onboard and resolved.settings.system.network not in ("som", "kmeans", "tkm"):
+            raise ValueError(f"--onboard runs som, kmeans or tkm, got network {resolved.settings.system.network!r}")
         unused = [key for key in UNUSED if key in resolved.given]
         if unused:
             print(f"neotaxis demo: not used by the demo: {', '.join(unused)}", file=sys.stderr)
@@ -431,6 +508,7 @@ def run(args: argparse.Namespace) -> int:
             progress=sys.stderr,
             record=args.record,
             hc11=args.hc11,
+            onboard=args.onboard,
             turn_rate_given="agent.turn_rate_dps" in resolved.given,
         )
     except ValueError as error:

@@ -1,5 +1,7 @@
 """End to end: ``neotaxis emulate --hc11 --onboard``, the onboard image deciding on the emulated board with
-no host attached: it turns the simulated robot towards the light that comes on at its left."""
+no host attached: it turns the simulated robot towards the light that comes on at its left; and the flags of
+``emulate`` and ``demo`` for it. (``neotaxis demo --hc11 --onboard``, Experiment 1 on the chip, takes minutes on
+a busy machine: it is measured, not run here.)"""
 
 from __future__ import annotations
 
@@ -7,8 +9,10 @@ import json
 import time
 from pathlib import Path
 
+import pytest
 from processes import emulator, stop_process
 
+from bridge.cli import main
 from bridge.firmware import ONBOARD_IMAGE
 from bridge.hc11.srecord import load_srecords
 
@@ -32,3 +36,13 @@ def test_the_onboard_chip_turns_the_robot_by_itself(tmp_path: Path) -> None:
     assert all(r["wheels"] == [0.0, 0.0] for r in rows if float(r["t"]) < 1.6)  # type: ignore[arg-type]
     stderr = (tmp_path / "emulator.stderr").read_text()
     assert f"firmware sha256={load_srecords(ONBOARD_IMAGE).sha256()}" in stderr
+
+
+def test_onboard_flags_are_checked_before_anything_starts(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["demo", "--onboard"]) == 2
+    assert "--onboard runs on the emulated 68HC11: it goes with --hc11" in capsys.readouterr().err
+    assert main(["demo", "--hc11", "--onboard", "--network", "gwr"]) == 2
+    out = capsys.readouterr()
+    assert "--onboard runs som, kmeans or tkm, got network 'gwr'" in out.err and "starting" not in out.err
+    assert main(["emulate", "--onboard"]) == 2
+    assert "--onboard runs on the emulated 68HC11: it goes with --hc11" in capsys.readouterr().err
