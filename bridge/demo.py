@@ -101,6 +101,8 @@ __all__ = [
 DEFAULT_SPEED = 2.0
 #: Robot seconds per wall-clock second with ``--hc11``: the emulated chip runs about 1.5 times real time.
 HC11_SPEED = 1.0
+#: Wall seconds the onboard demo waits for the emulated robot's time to advance before giving up.
+STALL_S = 60.0
 #: How long the emulated robot may take to start and print its port.
 START_TIMEOUT_S = 60.0
 #: The daemon's settings the demo has no use for: its robot is its own emulator, and it keeps no checkpoint.
@@ -409,22 +411,27 @@ def turns_in_record(records: Sequence[dict[str, Any]]) -> list[tuple[int, bool, 
 def _wait_for_robot_time(
     record: Path, end_s: float, speed: float, process: subprocess.Popen[str]
 ) -> list[dict[str, Any]]:
-    """The emulator's record once its robot time reaches ``end_s`` (the chip runs alone meanwhile).
+    """The emulator's record once its robot time reaches ``end_s`` (the chip runs alone meanwhile). A busy
+    machine slows the board down, which only takes longer; a robot time that stops advancing is an error.
 
     Raises:
-        RuntimeError: the emulator exits first, or its robot time lags far behind the wall clock.
+        RuntimeError: the emulator exits first, or its robot time does not advance for :data:`STALL_S`.
     """
     from bridge.telemetry import read_records
 
-    deadline = time.monotonic() + 4 * end_s / speed + 60  # a busy machine slows the board down
-    while time.monotonic() < deadline:
+    reached, since = -1.0, time.monotonic()
+    while True:
         if process.poll() is not None:
             raise RuntimeError(f"the emulated robot exited (status {process.returncode}) before the experiment's end")
         rows = list(read_records(record)) if record.exists() else []
-        if rows and float(rows[-1]["t"]) >= end_s:
+        now = float(rows[-1]["t"]) if rows else -1.0
+        if now >= end_s:
             return rows
-        time.sleep(0.5)
-    raise RuntimeError(f"the emulated robot did not reach {end_s:g} s of robot time in {4 * end_s / speed + 60:.0f} s")
+        if now > reached:
+            reached, since = now, time.monotonic()
+        elif time.monotonic() - since > STALL_S:
+            raise RuntimeError(f"the emulated robot's time stopped at {max(reached, 0):g} s for {STALL_S:g} s")
+        time.sleep(max(0.2, min(2.0, 0.05 / speed * 10)))
 
 
 def emulator_report(path: Path, errors: Path) -> dict[str, Any]:
