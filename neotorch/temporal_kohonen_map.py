@@ -5,12 +5,14 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
+from neotorch._fixed import Fixed
 from neotorch._grad_mode import without_grad
-from neotorch._validation import check_count, check_positive
-from neotorch.clusterer import PrototypeClusterer, ring_mask, squared_distances
+from neotorch._rows import update_rows
+from neotorch._validation import check_positive
+from neotorch.clusterer import RingClusterer, squared_distances
 
 
-class TemporalKohonenMap(PrototypeClusterer):
+class TemporalKohonenMap(RingClusterer):
     r"""A ring of leaky-integrator units: recent inputs bias which unit wins now.
 
     Every unit keeps a leaky activity and the winner is the unit with the largest one (ties: lower index):
@@ -62,6 +64,9 @@ class TemporalKohonenMap(PrototypeClusterer):
 
     activity: Tensor
     trace: Tensor
+    #: settings, fixed at construction (derived state depends on them)
+    gamma = Fixed[float]()
+    width = Fixed[float]()
 
     def __init__(
         self,
@@ -77,18 +82,9 @@ class TemporalKohonenMap(PrototypeClusterer):
         device: torch.device | str | None = None,
         dtype: torch.dtype | None = None,
     ) -> None:
-        reach = check_count("radius", radius, minimum=0)
         super().__init__(
-            units,
-            dim,
-            neighbourhood=ring_mask(check_count("units", units), reach),
-            lr=lr,
-            filters=filters,
-            generator=generator,
-            device=device,
-            dtype=dtype,
+            units, dim, lr=lr, radius=radius, filters=filters, generator=generator, device=device, dtype=dtype
         )
-        self.radius = reach
         self.gamma = float(gamma)
         if not 0 <= self.gamma < 1:
             raise ValueError(f"gamma: expected a leak in [0, 1), got {gamma!r}")
@@ -109,17 +105,24 @@ class TemporalKohonenMap(PrototypeClusterer):
         diff, d2 = squared_distances(x, self.weight)
         return diff, d2.mul_(self._kernel_scale).exp_()
 
-    def _learn(self, x: Tensor) -> tuple[Tensor, Tensor]:
+    def _learn(self, x: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor]:
         if not self.training:
             return self._winner(x), self._no_units
         diff, kernel = self._kernel(x)
-        winner = self._best(self.activity.mul_(self.gamma).add_(kernel), largest=True)
-        self.trace.mul_(self.gamma).add_(diff)
-        self._move(winner, self.trace)
+        winner = self._best(self._leak(self.activity, kernel, active), largest=True)
+        self._move(winner, self._leak(self.trace, diff, active), active)
         return winner, self._no_units
+
+    def _leak(self, state: Tensor, drive: Tensor, active: Tensor | None) -> Tensor:
+        """``gamma * state + drive``, kept in ``state`` in the ``active`` filters (all for ``None``); every row."""
+        if active is None:
+            return state.mul_(self.gamma).add_(drive)
+        leaked = state.mul(self.gamma).add_(drive)
+        update_rows(state, leaked, active)
+        return leaked
 
     def _winner(self, x: Tensor) -> Tensor:
         return self._best(self.activity.mul(self.gamma).add_(self._kernel(x)[1]), largest=True)
 
     def extra_repr(self) -> str:
-        return f"{super().extra_repr()}, gamma={self.gamma}, radius={self.radius}, width={self.width}"
+        return f"{super().extra_repr()}, gamma={self.gamma}, width={self.width}"

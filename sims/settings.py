@@ -12,7 +12,7 @@
 ``[system]``
     any field of :class:`neotorch.neotaxis.NeotaxisConfig` (``network``, ``forgetting``, ``threshold``...).
 ``[agent]``
-    any field of :class:`neotorch.agent.AgentConfig`; ``turn_rate_dps`` is the robot's turning rate at
+    any field of :class:`neotorch.neotaxis.agent.AgentConfig`; ``turn_rate_dps`` is the robot's turning rate at
     full turning speed, a calibration of the robot.
 
 **Where values come from**, each overriding the one before: the command's defaults (:class:`Settings`'s own
@@ -80,8 +80,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Annotated, Any, Literal, NamedTuple, is_typeddict
 
-from neotorch.agent import AgentConfig
-from neotorch.neotaxis import NETWORKS, NeotaxisConfig, network
+from neotorch.neotaxis import NETWORKS, AgentConfig, NeotaxisConfig
 
 __all__ = [
     "DEFAULT_NETWORK",
@@ -257,7 +256,6 @@ def network_name(name: str) -> str:
 
 def network_choices() -> list[str]:
     """Every name ``--network`` accepts: the registered networks and their aliases."""
-    network("som")  # fills the registry
     return [*NETWORKS, *NETWORK_ALIASES]
 
 

@@ -24,8 +24,8 @@ import statistics
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 
-from neotorch.agent import TURN
 from neotorch.angles import wrap_angle
+from neotorch.neotaxis.agent import TURN
 from sims.experiments.table1 import Batch, run_table1
 from sims.lights import LightSpec
 from sims.scenario import Scenario, Variant
