@@ -57,9 +57,9 @@ def firmware_line(report: dict[str, Any]) -> str:
 
 def onboard_robot(world: LightWorld, network: str, *, forgetting: bool = True, seed: int = 0) -> Hc11Robot:
     """The onboard image on the board, its EEPROM programmed for ``network`` and the world's robot: the
-    project's settings (:meth:`neotorch.onboard.OnboardParams.for_network`) with the turn times of the world's
+    project's settings (:meth:`neotorch.neotaxis.onboard.OnboardParams.for_network`) with the turn times of the world's
     turning rate at full wheel command, and the generator seeded from ``seed``."""
-    from neotorch.onboard import OnboardParams, turn_times
+    from neotorch.neotaxis.onboard import OnboardParams, turn_times
 
     turns = turn_times(world.sensor_bearings.tolist(), math.degrees(world.drive.nominal_turn_rate))
     params = OnboardParams.for_network(network, forgetting=forgetting, seed=seed, turn_ms=turns)

@@ -4,7 +4,7 @@
 emulated 68HC711E9 (each sample's counts are the converter's inputs at its sampling instant) and, after every
 sample cycle, reads the chip's RAM (every weight and efficacy, the lag vectors, the novelty and winner of
 each sensor, the evidence bits, the decision, the mode, the turn's deadline, the generator) and compares it
-with :class:`neotorch.onboard.Onboard` fed the same counts at the same times. It also measures each cycle's
+with :class:`neotorch.neotaxis.onboard.Onboard` fed the same counts at the same times. It also measures each cycle's
 cost in E-clock cycles: from the sample instant's tick to the frame handed to the transmitter.
 
 Streams: :func:`random_stream` (readings that wander and jump, so that lights come and go, units win and
@@ -14,7 +14,7 @@ Table 1 experiments while the reference drives it).
 ``python -m bridge.firmware.bitexact --cycles 10000`` runs the long check and prints the agreement counts
 and the cycle costs (``--table1`` adds the Table 1 streams).
 
->>> from neotorch.onboard import OnboardParams
+>>> from neotorch.neotaxis.onboard import OnboardParams
 >>> result = compare(OnboardParams.for_network("kmeans"), random_stream(0, 30))
 >>> result.cycles, result.mismatches
 (30, 0)
@@ -38,7 +38,7 @@ from bridge.hc11.board import Board
 from bridge.hc11.registers import E_CLOCK_HZ
 from bridge.hc11.robot import Hc11Robot
 from bridge.hc11.srecord import load_srecords
-from neotorch.onboard import START, UNITS, Onboard, OnboardParams, turn_times
+from neotorch.neotaxis.onboard import START, UNITS, Onboard, OnboardParams, turn_times
 from sims.scenario import load_scenario
 from sims.sim_robot import SimRobot
 

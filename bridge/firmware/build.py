@@ -186,7 +186,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     if args.eeprom:
-        from neotorch.onboard import OnboardParams  # torch, only for the parameter block's values
+        from neotorch.neotaxis.onboard import OnboardParams  # torch, only for the parameter block's values
 
         (FIRMWARE_DIR / EEPROM_SOURCE).write_text(eeprom_source(OnboardParams.for_network("som").to_eeprom()))
     out: Path | None = args.out

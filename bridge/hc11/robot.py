@@ -35,7 +35,7 @@ class Hc11Robot:
         cop_enabled: the COP watchdog runs (a firmware that stops servicing it is reset).
         ram_fill: RAM contents at power-on (tests paint RAM to measure the stack's high-water mark).
         eeprom: bytes programmed into the EEPROM from ``$B600`` before power-on (the onboard image's
-            parameter block, ``neotorch.onboard.OnboardParams.to_eeprom``); ``None`` keeps the image's.
+            parameter block, ``neotorch.neotaxis.onboard.OnboardParams.to_eeprom``); ``None`` keeps the image's.
     """
 
     def __init__(

@@ -18,7 +18,7 @@ from bridge.firmware import (
 )
 from bridge.firmware.build import EEPROM_SOURCE, IMAGES, ToolchainMissing, build, eeprom_source, missing_tools
 from bridge.hc11.srecord import load_srecords
-from neotorch.onboard import EEPROM_SIZE, OnboardParams
+from neotorch.neotaxis.onboard import EEPROM_SIZE, OnboardParams
 
 needs_toolchain = pytest.mark.skipif(
     bool(missing_tools()), reason="binutils-m68hc1x not installed (scripts/setup installs it as root)"

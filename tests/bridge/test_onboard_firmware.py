@@ -1,4 +1,4 @@
-"""The onboard image on the emulated board: bit for bit its reference (neotorch.onboard), within its cycle,
+"""The onboard image on the emulated board: bit for bit its reference (neotorch.neotaxis.onboard), within its cycle,
 RAM and stack budgets, untethered from reset, and still a protocol v1 robot in host mode.
 
 The long check (10^4 random cycles per network and every Table 1 stream) is a command:
@@ -29,7 +29,7 @@ from bridge.protocol import (
     encode_frame,
 )
 from bridge.protocol.robot_link import RobotLink
-from neotorch.onboard import HOLD, READY, TURN, OnboardParams
+from neotorch.neotaxis.onboard import HOLD, READY, TURN, OnboardParams
 from sims.scenario import load_scenario
 from sims.sim_robot import SimRobot
 

@@ -11,7 +11,7 @@ from bridge.hc11.robot import Hc11Robot
 from bridge.hc11.srecord import load_srecords
 from bridge.protocol import Config, HelloRequest, cobs, encode_frame
 from bridge.protocol.codec import frame_check
-from neotorch.onboard import HOLD, OnboardParams
+from neotorch.neotaxis.onboard import HOLD, OnboardParams
 
 STATE_BYTES, STATE_CHUNK, WRITE_CHUNK = 384, 12, 8
 T_STATE_REQ, T_STATE_WRITE, T_HELLO, T_ACK, T_STATE, T_STATE_ACK, T_TELEMETRY = 7, 8, 0x81, 0x83, 0x85, 0x86, 0x87

@@ -1,4 +1,4 @@
-"""The onboard system's reference (neotorch.onboard): its fixed-point steps against hand-computed values, its
+"""The onboard system's reference (neotorch.neotaxis.onboard): its fixed-point steps against hand-computed values, its
 parameter block, batching and state; the firmware is held against it in tests/bridge/test_onboard_firmware.py."""
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ import math
 import pytest
 import torch
 
-from neotorch.agent import AgentStep
-from neotorch.onboard import (
+from neotorch.neotaxis.agent import AgentStep
+from neotorch.neotaxis.onboard import (
     HOLD,
     READY,
     TURN,
@@ -21,7 +21,7 @@ from neotorch.onboard import (
     turn_times,
     xorshift16,
 )
-from neotorch.robot import SensorFrame
+from neotorch.neotaxis.robot import SensorFrame
 
 
 def test_for_network_quantises_the_project_settings() -> None:

@@ -59,7 +59,7 @@ cycles; it is *fresh* when it was novel and new within the span. Fresh candidate
 the strongest reading among them wins; otherwise the candidate of the largest novelty; ties to the lower
 sensor.
 
-**Modes and turns** (the float agent's, :mod:`neotorch.agent`, timed in the chip's 16-bit milliseconds,
+**Modes and turns** (the float agent's, :mod:`neotorch.neotaxis.agent`, timed in the chip's 16-bit milliseconds,
 wrapping every 65.536 s; a time ``t`` is *due* for a deadline ``u`` when ``(t - u) mod 65536 < 32768``):
 from the first sample the robot holds still for ``warmup_ms`` (HOLD); a TURN ends at the first sample at or
 after its deadline, and a HOLD of ``settle_ms`` follows; then READY. The filters see every sample but those
@@ -91,9 +91,9 @@ from typing import Any, NamedTuple
 import torch
 from torch import Tensor, nn
 
-from neotorch.agent import AgentStep
 from neotorch.angles import wrap_angle
-from neotorch.robot import SensorFrame
+from neotorch.neotaxis.agent import AgentStep
+from neotorch.neotaxis.robot import SensorFrame
 
 __all__ = [
     "EEPROM_SIZE",
@@ -268,7 +268,7 @@ class OnboardParams:
     ) -> OnboardParams:
         """The project's documented settings for ``network``, quantised for the chip.
 
-        Float settings (``neotorch.neotaxis.NeotaxisConfig``, ``neotorch.agent.AgentConfig`` defaults): the
+        Float settings (``neotorch.neotaxis.NeotaxisConfig``, ``neotorch.neotaxis.agent.AgentConfig`` defaults): the
         ``seed`` is a robot's integer seed (the chip's generator starts at :func:`seed16` of it, as
         :class:`Onboard`'s ``seeds`` do). The learning rates (SOM 0.25, K-means 0.02, TKM 0.05), the SOM's
         vigilance 0.25, twins within 3 counts,
@@ -444,7 +444,7 @@ class Onboard(nn.Module):
         last_ms ``(B,)``.
 
     :meth:`cycle` is the chip's sample cycle on A/D counts and its millisecond clock; :meth:`step` is the
-    same behind the float agent's interface (:class:`neotorch.agent.AgentStep`), for the simulator.
+    same behind the float agent's interface (:class:`neotorch.neotaxis.agent.AgentStep`), for the simulator.
     """
 
     weight: Tensor
@@ -675,8 +675,8 @@ class Onboard(nn.Module):
 
     @torch.no_grad()
     def step(self, frame: SensorFrame) -> AgentStep:
-        """The cycle behind the float agent's interface: a :class:`neotorch.robot.SensorFrame` in, an
-        :class:`neotorch.agent.AgentStep` out (wheels turning at ``turn_speed`` while TURN, scaled down on
+        """The cycle behind the float agent's interface: a :class:`neotorch.neotaxis.robot.SensorFrame` in, an
+        :class:`neotorch.neotaxis.agent.AgentStep` out (wheels turning at ``turn_speed`` while TURN, scaled down on
         the last frame of a turn so that it ends at its deadline, as the chip's motors stop on their tick)."""
         counts = (frame.readings.to(torch.float64) * 255).round().clamp(0, 255).long()
         t = (frame.timestamp.to(torch.float64) * 1000).round().long() & _MASK16
