@@ -9,7 +9,7 @@ cost in E-clock cycles: from the sample instant's tick to the frame handed to th
 
 Streams: :func:`random_stream` (readings that wander and jump, so that lights come and go, units win and
 recover, and the robot turns) and :func:`table1_streams` (what the simulated robot's sensors read in the
-Table 1 experiments while the reference drives it).
+Table 1 experiments of the ``onboard-*`` networks, while the reference drives it).
 
 ``python -m bridge.firmware.bitexact --cycles 10000`` runs the long check and prints the agreement counts
 and the cycle costs (``--table1`` adds the Table 1 streams).
@@ -39,6 +39,7 @@ from bridge.hc11.registers import E_CLOCK_HZ
 from bridge.hc11.robot import Hc11Robot
 from bridge.hc11.srecord import load_srecords
 from neotorch.neotaxis.onboard import START, UNITS, Onboard, OnboardParams, turn_times
+from sims.experiments.runner import for_batch, profile, simulate
 from sims.scenario import load_scenario
 from sims.sim_robot import SimRobot
 
@@ -235,38 +236,23 @@ def random_stream(seed: int, cycles: int) -> Iterator[list[int]]:
 def table1_streams(
     network: str, forgetting: bool, seeds: Sequence[int], variants: Sequence[int] | None = None
 ) -> list[list[list[int]]]:
-    """What the simulated robot's four sensors read in the Table 1 runs, driven by the chip's reference:
-    one stream of counts per run (the scenario's variants, or those of index ``variants``, x ``seeds``),
-    from the project's ``table1`` scenario."""
+    """What the simulated robot's four sensors read in the Table 1 runs of ``experiment table1 --network
+    onboard-<network>`` (the runner's batch, driven by the chip's reference): one stream of counts per run
+    (the ``table1`` scenario's variants, or those of index ``variants``, x ``seeds``)."""
     scenario = load_scenario(None, [], name="table1")
     every = scenario.variants()
     picked = [every[i] for i in (range(len(every)) if variants is None else variants)]
     runs = [(variant, seed) for variant in picked for seed in seeds]
-    world = scenario.make_world([v.lights for v, _ in runs], [s for _, s in runs])
-    robot = SimRobot(world)
-    params = table1_params(network, forgetting, robot)
-    chip = Onboard(len(runs), params, seeds=[s for _, s in runs], sensor_bearings=robot.sensor_bearings)
-    frames = int(max(v.end for v in picked) / world.sample_period + 0.5)
-    pending = sorted({(t, light) for v, _ in runs for t, light, _ in v.placements})
-    distance = float(scenario.world["distance"])
-    streams: list[list[list[int]]] = [[] for _ in runs]
-    for _ in range(frames):
-        frame = robot.read()
-        upcoming = float(frame.timestamp.max()) + world.sample_period
-        while pending and pending[0][0] <= upcoming:
-            when, light = pending.pop(0)
-            bearing = torch.zeros(len(runs), dtype=torch.float64)
-            where = torch.zeros(len(runs), dtype=torch.bool)
-            for b, (variant, _) in enumerate(runs):
-                for t, index, angle in variant.placements:
-                    if (t, index) == (when, light):
-                        bearing[b], where[b] = angle, True
-            world.place_light(light, bearing, distance, where)
-        counts = (frame.readings.to(torch.float64) * 255).round().long()
-        for b in range(len(runs)):
-            streams[b].append(counts[b].tolist())
-        robot.drive(chip.step(frame).wheels)
-    return streams
+    recording = simulate(
+        scenario,
+        [variant.lights for variant, _ in runs],
+        [seed for _, seed in runs],
+        for_batch(profile("default"), f"onboard-{network}", forgetting),
+        max(variant.end for variant in picked),
+        placements=[variant.placements for variant, _ in runs],
+    )
+    counts = (recording.readings.to(torch.float64) * 255).round().long()  # (T, B, S)
+    return [counts[:, b].tolist() for b in range(len(runs))]
 
 
 def table1_params(network: str, forgetting: bool, robot: SimRobot, seed: int = 0) -> OnboardParams:

@@ -6,7 +6,7 @@ leave some settings to its network (``None``); :func:`resolve` fills in every on
 system and the agent alike.
 
 >>> sorted(NETWORKS)
-['gas', 'gwr', 'kmeans', 'som', 'tkm']
+['gas', 'gwr', 'kmeans', 'onboard-kmeans', 'onboard-som', 'onboard-tkm', 'som', 'tkm']
 >>> from neotorch.neotaxis import NeotaxisConfig
 >>> resolve(NeotaxisConfig(network="gwr"))
 Resolved(units=50, tau=3.0, recovery_tau=1000.0, vigilance=0.0, options={'firing_threshold': 1.0}, settle=4.0, dwell=2.0)
@@ -15,7 +15,7 @@ Resolved(units=50, tau=3.0, recovery_tau=1000.0, vigilance=0.0, options={'firing
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 from neotorch.clusterer import Clusterer
@@ -52,6 +52,11 @@ class Network:
             :class:`~neotorch.neotaxis.AgentConfig`): how long a robot holds still after a turn.
         dwell: the project's dwell for this network, seconds (see :class:`~neotorch.neotaxis.AgentConfig`):
             how long a robot keeps watching what it decided on before it turns.
+        onboard: for the chip's networks, the network the 68HC11's onboard firmware runs (``"som"``,
+            ``"kmeans"``, ``"tkm"``): the robot's whole system is then the firmware's fixed-point one
+            (:class:`~neotorch.neotaxis.onboard.Onboard`, its settings these quantised), not the float
+            :class:`~neotorch.neotaxis.Neotaxis`; ``build`` and the rest are the float network it stands for.
+            ``None``: a float network.
     """
 
     build: Callable[..., Clusterer]
@@ -63,6 +68,7 @@ class Network:
     recovery_tau: float = 150.0
     settle: float = 4.0
     dwell: float = 0.0
+    onboard: str | None = None
 
 
 # The tuned settings (the experiments' documentation, "Mechanisms"): a familiar prototype that learns fast is dragged onto a new input's
@@ -91,6 +97,8 @@ NETWORKS: dict[str, Network] = {
         dwell=2.0,
     ),
 }
+# The onboard firmware's networks (docs/onboard.md): the float network's settings, in the chip's arithmetic.
+NETWORKS.update({f"onboard-{name}": replace(NETWORKS[name], onboard=name) for name in ("som", "kmeans", "tkm")})
 
 
 def network(name: str) -> Network:
@@ -99,7 +107,7 @@ def network(name: str) -> Network:
     >>> network("hopfield")
     Traceback (most recent call last):
     ...
-    ValueError: unknown network 'hopfield'; valid networks: som, tkm, kmeans, gas, gwr
+    ValueError: unknown network 'hopfield'; valid networks: som, tkm, kmeans, gas, gwr, onboard-som, onboard-kmeans, onboard-tkm
     """
     if name not in NETWORKS:
         raise ValueError(f"unknown network {name!r}; valid networks: {', '.join(NETWORKS)}")

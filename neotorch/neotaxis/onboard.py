@@ -83,6 +83,7 @@ Example (one robot, a light appearing on the left sensor)::
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
@@ -92,7 +93,9 @@ import torch
 from torch import Tensor, nn
 
 from neotorch.angles import wrap_angle
-from neotorch.neotaxis.agent import AgentStep
+from neotorch.neotaxis.agent import AgentConfig, AgentStep
+from neotorch.neotaxis.config import NeotaxisConfig
+from neotorch.neotaxis.networks import network, resolve
 from neotorch.neotaxis.robot import SensorFrame
 
 __all__ = [
@@ -165,6 +168,11 @@ def kernel_table(width: float) -> tuple[int, ...]:
     if not 0 < width <= 0.25:
         raise ValueError(f"width: expected a kernel width in (0, 0.25] (reading units), got {width!r}")
     return tuple(round(KERNEL_ONE * math.exp(-0.5 * (d / 255) ** 2 / width**2)) for d in range(KERNEL_SPAN))
+
+
+def _counts(value: float) -> int:
+    """A threshold in reading units as whole A/D counts, floored (``x / 255 > v`` is ``x > floor(255 v)``)."""
+    return math.floor(255 * value + 1e-9)
 
 
 def _complement_q16(alpha: float, tau: float) -> int:
@@ -257,6 +265,87 @@ class OnboardParams:
             raise ValueError(f"kernel: expected {KERNEL_SPAN} integers in 0..{KERNEL_ONE} (kernel_table(width))")
 
     @classmethod
+    def from_settings(
+        cls,
+        system: NeotaxisConfig,
+        agent: AgentConfig | None = None,
+        *,
+        seed: int = 0,
+        turn_ms: Sequence[int] = (0, 471, 942, -471),
+    ) -> OnboardParams:
+        """The float system's settings, quantised for the chip: ``system`` (its network ``"som"``,
+        ``"kmeans"``, ``"tkm"`` or their ``"onboard-"`` entries, with the settings it leaves to the
+        network filled in by :func:`~neotorch.neotaxis.resolve`) and ``agent``'s warm-up, settle period and
+        turning speed (``None``: :class:`~neotorch.neotaxis.AgentConfig`'s defaults).
+
+        Rates are rounded to 1/256 (the learning rate, the TKM's leak) or 1/65536 (the habituation
+        steps' shares, exact over one cycle and, for recovery, four); the thresholds of strict
+        comparisons (novelty above ``threshold``, a component farther than ``vigilance``) and the twins'
+        ``resolution`` (within) are floored to counts, which is the same test on 8-bit readings. The
+        ``seed`` is a robot's integer seed (the chip's generator starts at :func:`seed16` of it, as
+        :class:`Onboard`'s ``seeds`` do); ``turn_ms`` comes from the robot's turning rate
+        (:func:`turn_times`).
+
+        >>> from neotorch.neotaxis import NeotaxisConfig
+        >>> p = OnboardParams.from_settings(NeotaxisConfig(network="onboard-som", threshold=0.5))
+        >>> p.network, p.lr, p.radius, p.vigilance, p.resolution, p.threshold, p.settle_ms
+        ('som', 64, 1, 63, 3, 127, 4000)
+        >>> OnboardParams.from_settings(NeotaxisConfig(network="kmeans", units=16))
+        Traceback (most recent call last):
+        ...
+        ValueError: units: the chip runs 12 only, got 16
+
+        Raises:
+            ValueError: a network the chip does not run, or a setting it cannot carry out (units other
+                than 12, a lag other than 6, the Euler integrator, a stimulus to the neighbours, a filter
+                shared by the sensors, a dwell, the scan after a turn), or a value out of the chip's range.
+        """
+        agent = agent or AgentConfig()
+        spec = network(system.network)
+        chip = spec.onboard or system.network
+        if chip not in NETWORK_CODES:
+            choices = ", ".join([*NETWORK_CODES, *(f"onboard-{n}" for n in NETWORK_CODES)])
+            raise ValueError(f"network: the chip runs {choices}, got {system.network!r}")
+        resolved = resolve(system, agent)
+        carried: dict[str, tuple[object, object]] = {
+            "units": (resolved.units, UNITS),
+            "lag": (system.lag, LAG),
+            "integrator": (system.integrator, "exact"),
+            "neighbour_stimulus": (system.neighbour_stimulus, 0.0),
+            "shared_filter": (system.shared_filter, False),
+            "dwell": (resolved.dwell, 0.0),
+            "scan_on_novelty": (agent.scan_on_novelty, False),
+        }
+        for name, (value, runs) in carried.items():
+            if value != runs:
+                raise ValueError(f"{name}: the chip runs {runs!r} only, got {value!r}")
+        defaults = {k: v.default for k, v in inspect.signature(spec.build).parameters.items()}
+        options = {**defaults, **resolved.options}
+        kernel = {"kernel": kernel_table(float(options["width"]))} if chip == "tkm" else {}
+        return cls(
+            network=chip,
+            seed=seed16(seed),
+            lr=round(256 * float(options["lr"])),
+            radius=int(options.get("radius", 0)),
+            vigilance=_counts(resolved.vigilance),
+            resolution=_counts(system.resolution),
+            threshold=_counts(system.threshold),
+            confirm=system.confirm,
+            span=system.span,
+            forgetting=system.forgetting,
+            bypass=system.bypass,
+            habituation_target=max(0, round(255 * (1 - 1 / system.alpha))),
+            habituation_rate=_complement_q16(system.alpha, resolved.tau),
+            recovery_rate=_complement_q16(4 * system.alpha, resolved.recovery_tau),
+            gamma=round(256 * float(options.get("gamma", 0.4))),
+            warmup_ms=round(1000 * agent.warmup),
+            settle_ms=round(1000 * resolved.settle),
+            turn_ms=tuple(int(t) for t in turn_ms),
+            turn_speed=max(1, round(127 * agent.turn_speed)),
+            **kernel,  # type: ignore[arg-type]
+        )
+
+    @classmethod
     def for_network(
         cls,
         network: str,
@@ -266,35 +355,19 @@ class OnboardParams:
         turn_ms: Sequence[int] = (0, 471, 942, -471),
         **changes: Any,
     ) -> OnboardParams:
-        """The project's documented settings for ``network``, quantised for the chip.
+        """The project's documented settings for ``network`` (:meth:`from_settings` of the default
+        :class:`~neotorch.neotaxis.NeotaxisConfig` and :class:`~neotorch.neotaxis.AgentConfig`): the
+        learning rates (SOM 0.25, K-means 0.02, TKM 0.05), the SOM's vigilance 0.25, twins within 3
+        counts, tau 10 and recovery tau 150 cycles with alpha 1.05, threshold 0.4, 6 of 16, bypass on, the
+        TKM's leak 0.4 and kernel width 0.2, warm-up 1.5 s, settle 4 s (TKM 6 s). ``changes`` override any
+        attribute.
 
-        Float settings (``neotorch.neotaxis.NeotaxisConfig``, ``neotorch.neotaxis.agent.AgentConfig`` defaults): the
-        ``seed`` is a robot's integer seed (the chip's generator starts at :func:`seed16` of it, as
-        :class:`Onboard`'s ``seeds`` do). The learning rates (SOM 0.25, K-means 0.02, TKM 0.05), the SOM's
-        vigilance 0.25, twins within 3 counts,
-        tau 10 and recovery tau 150 cycles with alpha 1.05, threshold 0.4, 6 of 16, bypass on, the TKM's
-        leak 0.4 and kernel width 0.2, warm-up 1.5 s, settle 4 s (TKM 6 s). ``turn_ms`` comes from the
-        robot's turning rate (:func:`turn_times`). ``changes`` override any attribute.
+        >>> p = OnboardParams.for_network("kmeans", seed=3)
+        >>> p.lr, p.radius, p.vigilance, p.threshold, p.habituation_target, p.seed
+        (5, 0, 0, 102, 12, 4)
         """
-        tau, recovery_tau, alpha = 10.0, 150.0, 1.05
-        tuned = {
-            "som": {"lr": 64, "radius": 1, "vigilance": 63},
-            "kmeans": {"lr": 5, "radius": 0, "vigilance": 0},
-            "tkm": {"lr": 13, "radius": 1, "vigilance": 0, "settle_ms": 6000},
-        }
-        if network not in tuned:
-            raise ValueError(f"network: expected one of {', '.join(tuned)}, got {network!r}")
-        base = cls(
-            network=network,
-            seed=seed16(seed),
-            forgetting=forgetting,
-            habituation_target=round(255 * (1 - 1 / alpha)),
-            habituation_rate=_complement_q16(alpha, tau),
-            recovery_rate=_complement_q16(4 * alpha, recovery_tau),
-            turn_ms=tuple(int(t) for t in turn_ms),
-            **tuned[network],  # type: ignore[arg-type]
-        )
-        return replace(base, **changes)
+        system = NeotaxisConfig(network=network, forgetting=forgetting)
+        return replace(cls.from_settings(system, seed=seed, turn_ms=turn_ms), **changes)
 
     def to_eeprom(self) -> bytes:
         """The 512-byte EEPROM block: the settings (35 bytes, checksummed), then the kernel at offset 64
@@ -513,24 +586,26 @@ class Onboard(nn.Module):
     @classmethod
     def for_robots(
         cls,
-        network: str,
+        system: NeotaxisConfig,
+        agent: AgentConfig,
         seeds: Sequence[int],
         *,
         sensor_bearings: Tensor,
-        turn_rate_dps: float,
-        forgetting: bool = True,
         device: torch.device | str | None = None,
     ) -> Onboard:
-        """The chip's system for ``len(seeds)`` robots with these sensors and turning rate (the simulator's):
-        :meth:`OnboardParams.for_network` with the turn times of :func:`turn_times`.
+        """The chip's system for ``len(seeds)`` robots with these sensors (the simulator's): the float
+        settings quantised (:meth:`OnboardParams.from_settings`), the turn times from the agent's turning
+        rate ``agent.turn_rate_dps`` (:func:`turn_times`).
 
+        >>> from neotorch.neotaxis import AgentConfig, NeotaxisConfig
         >>> bearings = torch.tensor([0.0, 90.0, 180.0, 270.0], dtype=torch.float64).deg2rad()
-        >>> chip = Onboard.for_robots("som", [0, 1], sensor_bearings=bearings, turn_rate_dps=190.99)
-        >>> chip.params.turn_ms, chip.batch_size
-        ((0, 471, 942, -471), 2)
+        >>> system, agent = NeotaxisConfig(network="onboard-som"), AgentConfig(turn_rate_dps=190.99)
+        >>> chip = Onboard.for_robots(system, agent, [0, 1], sensor_bearings=bearings)
+        >>> chip.params.network, chip.params.turn_ms, chip.batch_size
+        ('som', (0, 471, 942, -471), 2)
         """
-        turns = turn_times(sensor_bearings.tolist(), turn_rate_dps)
-        params = OnboardParams.for_network(network, forgetting=forgetting, turn_ms=turns)
+        turns = turn_times(sensor_bearings.tolist(), agent.turn_rate_dps)
+        params = OnboardParams.from_settings(system, agent, turn_ms=turns)
         return cls(len(seeds), params, seeds=seeds, sensor_bearings=sensor_bearings, device=device)
 
     @torch.no_grad()

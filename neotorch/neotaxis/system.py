@@ -142,6 +142,11 @@ class Neotaxis(nn.Module):
             raise ValueError(f"batch_size and sensors must be >= 1, got {batch_size} and {sensors}")
         config = config or NeotaxisConfig()
         spec = network(config.network)
+        if spec.onboard is not None:
+            raise ValueError(
+                f"network {config.network!r} is the onboard firmware's whole system in the chip's arithmetic: "
+                "build it with neotorch.neotaxis.onboard.Onboard.for_robots, not Neotaxis"
+            )
         settings = resolve(config)
         units, tau, recovery_tau, options = settings.units, settings.tau, settings.recovery_tau, settings.options
         self.config = config = replace(

@@ -2,8 +2,10 @@
 
 One call of :func:`simulate` runs ``B`` worlds (every run of a sweep: variants x seeds) as one batch:
 one :class:`~sims.world.LightWorld`, one :class:`~neotorch.neotaxis.Neotaxis` holding ``B x sensors``
-filters, one :class:`~neotorch.neotaxis.Agent`. Robot ``b``'s filters are drawn from its own seed, and the
-world's random streams are keyed by it, so a run does not depend on the batch it is in.
+filters, one :class:`~neotorch.neotaxis.Agent` (for the chip's networks, ``onboard-*``, one
+:class:`~neotorch.neotaxis.onboard.Onboard`: the 68HC11 firmware's fixed-point system, bit for bit).
+Robot ``b``'s filters are drawn from its own seed, and the world's random streams are keyed by it, so a
+run does not depend on the batch it is in.
 
 Profiles (``--profile``, :func:`profile`): ``default`` is the project's documented configuration
 (:class:`~neotorch.neotaxis.NeotaxisConfig` and :class:`~neotorch.neotaxis.agent.AgentConfig` defaults);
@@ -22,7 +24,8 @@ from dataclasses import dataclass, fields, replace
 import torch
 from torch import Tensor
 
-from neotorch.neotaxis import Agent, AgentConfig, Neotaxis, NeotaxisConfig
+from neotorch.neotaxis import Agent, AgentConfig, Neotaxis, NeotaxisConfig, network
+from neotorch.neotaxis.onboard import Onboard
 from sims.lights import LightSpec
 from sims.scenario import Scenario
 from sims.settings import Settings
@@ -98,6 +101,16 @@ def progress(total: int, label: str) -> Callable[[int], None]:
     return show
 
 
+def _agent(config: Settings, robot: SimRobot, seeds: Sequence[int]) -> Agent | Onboard:
+    """What drives the robots: the float system and agent, or for the chip's networks (``onboard-*``) the
+    onboard firmware's system in its own arithmetic; either turns at the simulated robot's rate."""
+    agent = replace(config.agent, turn_rate_dps=math.degrees(robot.turn_rate))
+    if network(config.system.network).onboard is not None:
+        return Onboard.for_robots(config.system, agent, seeds, sensor_bearings=robot.sensor_bearings)
+    system = Neotaxis(robot.batch_size, robot.sensors, config.system, seeds=list(seeds))
+    return Agent(system, robot.sensor_bearings, agent)
+
+
 def simulate(
     scenario: Scenario,
     lights: Sequence[Sequence[LightSpec]],
@@ -118,10 +131,7 @@ def simulate(
     pending = sorted({(t, light) for per_world in placements for t, light, _ in per_world})
     distance = float(scenario.world["distance"])
     robot = SimRobot(world)
-    system = Neotaxis(robot.batch_size, robot.sensors, config.system, seeds=list(seeds))
-    agent = Agent(
-        system, robot.sensor_bearings, replace(config.agent, turn_rate_dps=math.degrees(robot.turn_rate))
-    )
+    agent = _agent(config, robot, seeds)
     frames = math.ceil(duration / world.sample_period)
     names = [f.name for f in fields(Recording)]
     record: dict[str, list[Tensor]] = {name: [] for name in names}

@@ -154,7 +154,10 @@ _ACTIONS = {"turn": "turns towards it", "none": "does not respond"}
 
 def format_rows(rows: Sequence[Row]) -> str:
     """The reproduced table as text, beside the paper's expected action, one line per row."""
-    header = f"{'exp':>3} {'forget':>6} {'stage':<22} {'placement':<9} {'network':<7} {'paper':<17} {'matched':>7}  observed"
+    net = max([7, *(len(r.network) for r in rows)])
+    header = (
+        f"{'exp':>3} {'forget':>6} {'stage':<22} {'placement':<9} {'network':<{net}} {'paper':<17} {'matched':>7}  observed"
+    )
     lines = [header, "-" * len(header)]
     for r in rows:
         counts = ", ".join(
@@ -162,6 +165,6 @@ def format_rows(rows: Sequence[Row]) -> str:
         )
         lines.append(
             f"{r.experiment:>3} {r.forgetting:>6} {f'{r.stage} {r.stage_name}':<22} {r.placement or '':<9} "
-            f"{r.network:<7} {_ACTIONS[r.expected]:<17} {r.matched:>7.2f}  {counts}"
+            f"{r.network:<{net}} {_ACTIONS[r.expected]:<17} {r.matched:>7.2f}  {counts}"
         )
     return "\n".join(lines)

@@ -188,7 +188,7 @@ def test_a_robot_masked_out_in_a_batch_equals_the_robot_alone_masked_out(network
 
 def test_constructing_a_system_with_seeds_or_a_generator_leaves_the_global_generator_alone() -> None:
     state = torch.random.get_rng_state()
-    for name in NETWORKS:
+    for name in [n for n, spec in NETWORKS.items() if spec.onboard is None]:  # the float networks
         system = Neotaxis(2, 4, NeotaxisConfig(network=name), seeds=[1, 2])
         Agent(system, torch.zeros(4, dtype=torch.float64))
         Neotaxis(2, 4, NeotaxisConfig(network=name), generator=torch.Generator().manual_seed(0))

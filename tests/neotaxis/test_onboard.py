@@ -4,10 +4,13 @@ parameter block, batching and state; the firmware is held against it in tests/br
 from __future__ import annotations
 
 import math
+from dataclasses import replace
+from typing import Any
 
 import pytest
 import torch
 
+from neotorch.neotaxis import NETWORKS, AgentConfig, Neotaxis, NeotaxisConfig
 from neotorch.neotaxis.agent import AgentStep
 from neotorch.neotaxis.onboard import (
     HOLD,
@@ -34,6 +37,50 @@ def test_for_network_quantises_the_project_settings() -> None:
     assert (kmeans.lr, kmeans.radius, kmeans.vigilance) == (5, 0, 0)  # 0.02 -> 5/256
     assert (tkm.lr, tkm.gamma, tkm.settle_ms, tkm.dim) == (13, 102, 6000, 1)
     assert OnboardParams.for_network("som", seed=0).seed == seed16(0) == 1
+
+
+def test_the_chips_networks_are_the_float_networks_in_the_chips_arithmetic() -> None:
+    for name in ("som", "kmeans", "tkm"):
+        chip = NETWORKS[f"onboard-{name}"]
+        assert chip.onboard == name and replace(chip, onboard=None) == NETWORKS[name]
+        default = OnboardParams.from_settings(NeotaxisConfig(network=f"onboard-{name}"))
+        assert default == OnboardParams.from_settings(NeotaxisConfig(network=name)) == OnboardParams.for_network(name)
+    with pytest.raises(ValueError, match="'onboard-som' is the onboard firmware's whole system"):
+        Neotaxis(1, 4, NeotaxisConfig(network="onboard-som"))
+
+
+def test_from_settings_quantises_the_settings_given() -> None:
+    system = NeotaxisConfig(network="onboard-kmeans", tau=20.0, threshold=0.3, forgetting=False, confirm=4, span=8)
+    p = OnboardParams.from_settings(system, AgentConfig(settle=2.5, warmup=0.5, turn_speed=0.5), seed=9)
+    assert p.habituation_rate == round(65536 * (1 - math.exp(-1.05 / 20)))  # 3353
+    assert (p.threshold, p.forgetting, p.confirm, p.span, p.seed) == (76, False, 4, 8, 10)  # 0.3 * 255 = 76.5
+    assert (p.settle_ms, p.warmup_ms, p.turn_speed) == (2500, 500, 64)
+    tkm = OnboardParams.from_settings(NeotaxisConfig(network="onboard-tkm", vigilance=0.1, resolution=0.0))
+    assert (tkm.vigilance, tkm.resolution, tkm.kernel) == (25, 0, kernel_table(0.2))
+    # a strict threshold floored to counts is the same test on 8-bit readings: 102/255 is not above 0.4
+    assert OnboardParams.from_settings(NeotaxisConfig(threshold=0.4)).threshold == 102
+
+
+@pytest.mark.parametrize(
+    ("system", "agent", "message"),
+    [
+        ({"integrator": "euler"}, {}, "integrator: the chip runs 'exact' only, got 'euler'"),
+        ({"units": 16}, {}, "units: the chip runs 12 only, got 16"),
+        ({"lag": 4}, {}, "lag: the chip runs 6 only"),
+        ({"shared_filter": True}, {}, "shared_filter"),
+        ({"neighbour_stimulus": 0.1}, {}, "neighbour_stimulus"),
+        ({}, {"dwell": 1.0}, "dwell: the chip runs 0.0 only, got 1.0"),
+        ({}, {"scan_on_novelty": True}, "scan_on_novelty"),
+        ({"network": "gwr"}, {}, "network: the chip runs som, kmeans, tkm, onboard-som"),
+        ({"network": "onboard-tkm", "tuned_network": False}, {}, r"width: expected a kernel width in \(0, 0.25\]"),
+    ],
+)
+def test_from_settings_refuses_what_the_chip_cannot_run(
+    system: dict[str, Any], agent: dict[str, Any], message: str
+) -> None:
+    config = NeotaxisConfig(**{"network": "onboard-som", **system})
+    with pytest.raises(ValueError, match=message):
+        OnboardParams.from_settings(config, AgentConfig(**agent))
 
 
 def test_eeprom_block_round_trips_and_is_checked() -> None:
