@@ -14,6 +14,9 @@ Fields (flushed line by line):
 
 The recorder reads the robot's bytes as the robot sent them, before any injected fault, and pairs
 each ``SENSORS`` frame with the backend's :class:`~bridge.emulator.backend.Truth` of the same instant.
+Nothing on the line can interrupt those bytes, so they are decoded as one unbroken stream, each chunk
+taking its wire time after the one before: a board that lags the front on a busy host hands a frame over
+in slices far apart in the front's time, and no frame is dropped for that.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import json
 from typing import TextIO
 
 from bridge.emulator.backend import Truth
-from bridge.protocol.codec import FrameDecoder
+from bridge.protocol.codec import FrameDecoder, wire_time
 from bridge.protocol.messages import Direction, Flags, Sensors
 
 __all__ = ["Recorder"]
@@ -38,14 +41,18 @@ class Recorder:
 
     def __init__(self, file: TextIO, baudrate: int = 9600) -> None:
         self.file = file
+        self.baudrate = baudrate
         self.decoder = FrameDecoder(Direction.ROBOT_TO_HOST, baudrate)
         self._truths: list[Truth] = []
+        self._wire_s = 0.0  # the robot's bytes back to back on the wire
         self.written = 0
 
     def tap(self, robot_bytes: bytes, truths: list[Truth], t: float) -> None:
-        """Record the ``SENSORS`` frames in ``robot_bytes``, sent by robot time ``t``, with their ``truths``."""
+        """Record the ``SENSORS`` frames in ``robot_bytes`` with their ``truths``; ``t``, the front's robot time
+        when the bytes were handed over, does not bear on decoding them (see above)."""
         self._truths += truths
-        for frame in self.decoder.feed(robot_bytes, t):
+        self._wire_s += wire_time(len(robot_bytes), self.baudrate)
+        for frame in self.decoder.feed(robot_bytes, self._wire_s):
             message = frame.message
             if not isinstance(message, Sensors):
                 continue

@@ -128,6 +128,20 @@ def test_recorder_pairs_frames_with_their_truth() -> None:
     assert not any(line["watchdog"] for line in lines)
 
 
+def test_recorder_keeps_a_frame_handed_over_in_slices_far_apart() -> None:
+    """A board that lags the front (a busy host) hands a frame over in pieces, seconds apart in the front's
+    time; the robot's own bytes are never interrupted, so the frame is still recorded."""
+    robot = SimulatedRobot(experiment_world(seed=0))
+    out = io.StringIO()
+    recorder = Recorder(out)
+    data = robot.advance(0.1)
+    truths = robot.truths()
+    middle = len(data) // 2
+    recorder.tap(data[:middle], truths, 0.1)
+    recorder.tap(data[middle:], [], 5.0)
+    assert [json.loads(line)["t"] for line in out.getvalue().splitlines()] == pytest.approx([0.05, 0.1])
+
+
 def test_pty_end_reopens_under_a_new_name_and_keeps_the_link(tmp_path: Path) -> None:
     link = tmp_path / "robot"
     end = PtyEnd(link)
