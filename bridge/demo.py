@@ -4,8 +4,9 @@
 
     neotaxis demo [--json] [--speed N] [--network som|tkm|kmeans|ng] [--forgetting on|off]
                   [--scenario FILE] [--config FILE.toml] [--set KEY=VALUE ...] [--seed N]
-                  [--log FILE.jsonl] [--record FILE.jsonl] [--hc11 [--onboard]]
+                  [--log FILE.jsonl] [--record FILE.jsonl] [--hc11 [--onboard]] [--throttle N]
 
+``--throttle N`` slows the emulated robot on purpose (``neotaxis emulate --throttle``: a busy machine).
 With ``--hc11`` the robot is the 68HC11 firmware on the emulated board (``neotaxis emulate --hc11``)
 at ``--speed`` :data:`HC11_SPEED` by default, and stderr also gets the line
 ``firmware sha256=<hex> instructions=<n> cycles=<n>``: the SHA-256 of the image's data bytes in address
@@ -232,6 +233,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--onboard", action="store_true", help="with --hc11: the onboard image decides and turns (docs/onboard.md)"
     )
+    parser.add_argument(
+        "--throttle", type=float, metavar="N", help="slow the emulated robot on purpose (emulate --throttle N)"
+    )
 
 
 def _first_line(process: subprocess.Popen[str], timeout_s: float, errors: Path) -> str:
@@ -274,6 +278,7 @@ def run_demo(
     record: Path | None = None,
     hc11: bool = False,
     onboard: bool = False,
+    throttle: float | None = None,
     turn_rate_given: bool = False,
 ) -> list[StageResult]:
     """Run the demo (see the module docstring) and return its stages; ``progress`` gets what happens.
@@ -312,6 +317,7 @@ def run_demo(
         if onboard:
             on = "on" if settings.system.forgetting else "off"
             command += ["--onboard", "--network", settings.system.network, "--forgetting", on]
+        command += [f"--throttle={throttle:g}"] if throttle is not None else []
         root = str(Path(__file__).resolve().parent.parent)
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
         print(f"neotaxis demo: starting the emulated robot ({' '.join(command[1:])})", file=progress)
@@ -477,7 +483,7 @@ def table(results: Sequence[StageResult]) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run the demo and print its stages."""
     from bridge.daemon import agent_flags, check_distinct_files, check_in_a_folder
-    from bridge.emulator.emulator import check_speed
+    from bridge.emulator.emulator import check_speed, check_throttle
     from bridge.serial_port import Disconnected
     from sims.scenario import tables
     from sims.settings import SettingsError, read_settings
@@ -486,6 +492,7 @@ def run(args: argparse.Namespace) -> int:
         args.speed = HC11_SPEED if args.hc11 else DEFAULT_SPEED
     try:
         check_speed(args.speed)
+        check_throttle(args.throttle)
         flags = {
             **agent_flags(args),
             "daemon.seed": ("--seed", args.seed),
@@ -516,6 +523,7 @@ def run(args: argparse.Namespace) -> int:
             record=args.record,
             hc11=args.hc11,
             onboard=args.onboard,
+            throttle=args.throttle,
             turn_rate_given="agent.turn_rate_dps" in resolved.given,
         )
     except ValueError as error:

@@ -10,6 +10,8 @@ Fields (flushed line by line):
 ``cmd_seq``       the ``seq`` of the last ``WHEELS`` or ``STOP`` the robot applied (from the frame)
 ``wheels``        ``[left, right]`` wheel speeds in force from that instant on, fractions of full speed
 ``watchdog``      whether the link watchdog had stopped the motors (the frame's ``WATCHDOG`` flag)
+``behind_ms``     robot ms the robot had fallen behind the wall clock by then, in all (0 while it kept
+                  up; see :mod:`bridge.emulator.emulator`)
 ================  ==============================================================================
 
 The recorder reads the robot's bytes as the robot sent them, before any injected fault, and pairs
@@ -47,9 +49,10 @@ class Recorder:
         self._wire_s = 0.0  # the robot's bytes back to back on the wire
         self.written = 0
 
-    def tap(self, robot_bytes: bytes, truths: list[Truth], t: float) -> None:
-        """Record the ``SENSORS`` frames in ``robot_bytes`` with their ``truths``; ``t``, the front's robot time
-        when the bytes were handed over, does not bear on decoding them (see above)."""
+    def tap(self, robot_bytes: bytes, truths: list[Truth], t: float, *, behind_ms: int = 0) -> None:
+        """Record the ``SENSORS`` frames in ``robot_bytes`` with their ``truths`` (``behind_ms``: how far the
+        robot has fallen behind the wall clock, in all); ``t``, the front's robot time when the bytes were
+        handed over, does not bear on decoding them (see above)."""
         self._truths += truths
         self._wire_s += wire_time(len(robot_bytes), self.baudrate)
         for frame in self.decoder.feed(robot_bytes, self._wire_s):
@@ -69,6 +72,7 @@ class Recorder:
                 "cmd_seq": message.cmd_seq,
                 "wheels": [round(w, 6) for w in truth.wheels],
                 "watchdog": bool(message.flags & Flags.WATCHDOG),
+                "behind_ms": behind_ms,
             }
             self.file.write(json.dumps(line) + "\n")
             self.file.flush()

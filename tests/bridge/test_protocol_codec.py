@@ -138,7 +138,8 @@ def test_decoder_rejects_bad_arguments() -> None:
 
 def test_frame_timeout_follows_baud_rate() -> None:
     assert frame_timeout(9600) == pytest.approx(2 * 35 * 10 / 9600)
-    assert frame_timeout(115200) == pytest.approx(frame_timeout(9600) * 9600 / 115200)
+    assert frame_timeout(4800) == pytest.approx(frame_timeout(9600) * 2)
+    assert frame_timeout(115200) == frame_timeout(4_000_000) == 0.05  # never less than a host's delays
 
 
 def test_frame_cut_off_by_timeout_is_framing_and_its_rest_skipped() -> None:
@@ -183,6 +184,24 @@ def test_sequence_gaps() -> None:
     decoder.feed(encode_frame(Stop(), 100), now=0.0)
     assert decoder.counters.seq_gaps == 2  # so does a reset (a reconnect)
     assert decoder.counters.frames == 7
+
+
+@pytest.mark.parametrize(
+    ("seqs", "gaps"),
+    [
+        ((10, 11, 11, 12), 0),  # a repeated frame
+        ((10, 11, 5, 12), 0),  # a late (or replayed) frame
+        ((10, 11, 5, 12, 14), 1),  # ... and the comparison goes on from 12
+        ((10, 11, 138), 126),  # 126 missing: a step forward of 127
+        ((200, 201, 100, 101, 102), 0),  # a sender that started again: two frames in a row behind, one after the other
+        ((200, 201, 100, 101, 103), 1),
+    ],
+)
+def test_repeated_and_late_frames_are_not_gaps(seqs: tuple[int, ...], gaps: int) -> None:
+    decoder = FrameDecoder(Direction.HOST_TO_ROBOT)
+    frames = decoder.feed(b"".join(encode_frame(Stop(), seq) for seq in seqs), now=0.0)
+    assert len(frames) == len(seqs)  # the decoder counts; what is done with such frames is the link's business
+    assert decoder.counters.seq_gaps == gaps
 
 
 def test_version_mismatch_fails_every_frame() -> None:
