@@ -84,7 +84,7 @@ from pathlib import Path
 from typing import IO, Any, TextIO
 
 from neotorch.angles import wrap_angle
-from sims.settings import Assignment, Settings
+from sims.settings import Assignment, Resolved, Settings
 
 __all__ = [
     "DEFAULT_SPEED",
@@ -108,6 +108,8 @@ STALL_S = 60.0
 START_TIMEOUT_S = 60.0
 #: The daemon's settings the demo has no use for: its robot is its own emulator, and it keeps no checkpoint.
 UNUSED = ("daemon.port", "daemon.baudrate", "daemon.checkpoint", "daemon.checkpoint_every")
+#: The settings ``--onboard`` passes on to the chip (its parameter block); the others are not used.
+ONBOARD_SET = ("system.network", "system.forgetting")
 
 
 @dataclass(frozen=True)
@@ -480,6 +482,26 @@ def table(results: Sequence[StageResult]) -> str:
     return "\n".join(lines)
 
 
+def _onboard_network(resolved: Resolved, onboard: bool) -> Resolved:
+    """``resolved`` with the chip's network for ``--onboard`` (``onboard-kmeans`` is ``kmeans`` there).
+
+    Raises:
+        ValueError: ``--onboard`` with a network the chip does not run, or a chip's network without it.
+    """
+    from neotorch.neotaxis import network
+
+    name = resolved.settings.system.network
+    chip = network(name).onboard
+    if onboard:
+        if chip is None and name not in ("som", "kmeans", "tkm"):
+            raise ValueError(f"--onboard runs som, kmeans or tkm, got network {name!r}")
+        system = replace(resolved.settings.system, network=chip or name)
+        return resolved._replace(settings=replace(resolved.settings, system=system))
+    if chip is not None:
+        raise ValueError(f"network {name!r} runs on the chip: --hc11 --onboard --network {chip}")
+    return resolved
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the demo and print its stages."""
     from bridge.daemon import agent_flags, check_distinct_files, check_in_a_folder
@@ -505,9 +527,10 @@ def run(args: argparse.Namespace) -> int:
         check_in_a_folder("--record", args.record)  # found before the run, not after it
         if args.onboard and not args.hc11:
             raise ValueError("--onboard runs on the emulated 68HC11: it goes with --hc11")
-        if args.onboard and resolved.settings.system.network not in ("som", "kmeans", "tkm"):
-            raise ValueError(f"--onboard runs som, kmeans or tkm, got network {resolved.settings.system.network!r}")
+        resolved = _onboard_network(resolved, args.onboard)
         unused = [key for key in UNUSED if key in resolved.given]
+        if args.onboard:  # the chip's EEPROM holds the network's documented settings for --network and --forgetting
+            unused += [k for k in resolved.given if k.partition(".")[0] in ("system", "agent") and k not in ONBOARD_SET]
         if unused:
             print(f"neotaxis demo: not used by the demo: {', '.join(unused)}", file=sys.stderr)
     except (SettingsError, ValueError) as error:

@@ -64,5 +64,7 @@ def test_onboard_flags_are_checked_before_anything_starts(capsys: pytest.Capture
     assert main(["demo", "--hc11", "--onboard", "--network", "gwr"]) == 2
     out = capsys.readouterr()
     assert "--onboard runs som, kmeans or tkm, got network 'gwr'" in out.err and "starting" not in out.err
+    assert main(["demo", "--network", "onboard-som"]) == 2  # the chip's network runs on the chip only
+    assert "network 'onboard-som' runs on the chip: --hc11 --onboard --network som" in capsys.readouterr().err
     assert main(["emulate", "--onboard"]) == 2
     assert "--onboard runs on the emulated 68HC11: it goes with --hc11" in capsys.readouterr().err
