@@ -1,4 +1,4 @@
-"""Protocol v1 between the host and the robot (``docs/protocol.md``), sans-I/O.
+"""Protocol v1 between the host and the robot, and its version 2 (``docs/protocol.md``), sans-I/O.
 
 Messages are frozen dataclasses (:mod:`.messages`); :func:`encode_frame` and :class:`FrameDecoder`
 turn them into bytes and back (:mod:`.codec`, on :mod:`.cobs` and :mod:`.crc`); :class:`HostLink`
@@ -30,6 +30,8 @@ from bridge.protocol.messages import (
     MAX_SENSORS,
     MESSAGE_TYPES,
     PROTOCOL_VERSION,
+    STATE_BYTES,
+    V2_MESSAGE_TYPES,
     Config,
     ConfigAck,
     ConfigKey,
@@ -43,11 +45,18 @@ from bridge.protocol.messages import (
     Message,
     RobotMessage,
     Sensors,
+    State,
+    StateAck,
+    StateRequest,
+    StateResult,
+    StateWrite,
     Status,
     StatusRequest,
     Stop,
+    Telemetry,
     Wheels,
     config_in_range,
+    message_types,
 )
 from bridge.protocol.robot_link import RobotLink
 
@@ -62,6 +71,8 @@ __all__ = [
     "MAX_SENSORS",
     "MESSAGE_TYPES",
     "PROTOCOL_VERSION",
+    "STATE_BYTES",
+    "V2_MESSAGE_TYPES",
     "Config",
     "ConfigAck",
     "ConfigKey",
@@ -82,12 +93,19 @@ __all__ = [
     "RobotLink",
     "RobotMessage",
     "Sensors",
+    "State",
+    "StateAck",
+    "StateRequest",
+    "StateResult",
+    "StateWrite",
     "Status",
     "StatusRequest",
     "Stop",
+    "Telemetry",
     "Wheels",
     "config_in_range",
     "encode_frame",
     "frame_timeout",
+    "message_types",
     "wire_time",
 ]

@@ -28,12 +28,12 @@ from dataclasses import dataclass
 from bridge.protocol import cobs
 from bridge.protocol.crc import crc16_mcrf4xx
 from bridge.protocol.messages import (
-    MESSAGE_TYPES,
     PROTOCOL_VERSION,
     Direction,
     Hello,
     HelloRequest,
     Message,
+    message_types,
 )
 
 __all__ = [
@@ -146,7 +146,8 @@ class FrameDecoder:
     Args:
         direction: which direction this decoder reads; the other direction's types are unknown here.
         baudrate: the line's baud rate, for the frame timeout.
-        version: the protocol version folded into the CRC.
+        version: the protocol version folded into the CRC; it also decides the message types known
+            (:func:`~bridge.protocol.messages.message_types`).
 
     Attributes:
         counters: what was dropped and accepted so far.
@@ -165,7 +166,7 @@ class FrameDecoder:
         self.version = version
         self.timeout = frame_timeout(baudrate)
         self.counters = DecoderCounters()
-        self._types = {t: cls for t, cls in MESSAGE_TYPES.items() if cls.DIRECTION is direction}
+        self._types = {t: cls for t, cls in message_types(version).items() if cls.DIRECTION is direction}
         self._buffer = bytearray()
         self._synced = False
         self._last_byte_at = 0.0

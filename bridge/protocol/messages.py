@@ -1,4 +1,7 @@
-"""The messages of protocol v1 (``docs/protocol.md``), as frozen dataclasses.
+"""The messages of protocol v1 and version 2 (``docs/protocol.md``), as frozen dataclasses.
+
+Version 2 (the onboard firmware's: telemetry, the learned state) adds five message types to v1's
+(:data:`V2_MESSAGE_TYPES`); a v1 link knows only :data:`MESSAGE_TYPES`.
 
 Each message class knows its ``TYPE`` byte, its direction and its payload layout; constructing one
 checks every field against its wire range (an :class:`ValueError` naming the field, the range and
@@ -30,6 +33,8 @@ __all__ = [
     "MAX_SENSORS",
     "MESSAGE_TYPES",
     "PROTOCOL_VERSION",
+    "STATE_BYTES",
+    "V2_MESSAGE_TYPES",
     "Config",
     "ConfigAck",
     "ConfigKey",
@@ -43,11 +48,18 @@ __all__ = [
     "Message",
     "RobotMessage",
     "Sensors",
+    "State",
+    "StateAck",
+    "StateRequest",
+    "StateResult",
+    "StateWrite",
     "Status",
     "StatusRequest",
     "Stop",
+    "Telemetry",
     "Wheels",
     "config_in_range",
+    "message_types",
 ]
 
 PROTOCOL_VERSION = 1
@@ -56,6 +68,8 @@ DEFAULT_SAMPLE_PERIOD_MS = 50
 DEFAULT_WATCHDOG_MS = 500
 FIRMWARE_EMULATED = 0x0100
 FIRMWARE_HC11 = 0x6811
+#: bytes of the onboard firmware's learned state (version 2's STATE and STATE_WRITE address it)
+STATE_BYTES = 384
 
 #: struct code of a field -> its inclusive range
 _RANGES = {"b": (-128, 127), "B": (0, 255), "H": (0, 0xFFFF)}
@@ -89,6 +103,9 @@ class ConfigKey(enum.IntEnum):
 
     SAMPLE_PERIOD_MS = 1
     WATCHDOG_MS = 2
+    MODE = 3  #: version 2: 0 the host drives, 1 the robot decides (onboard)
+    RELEARN = 4  #: version 2: value ``5A`` makes the robot's filters forget
+    EEPROM = 0x40  #: version 2: keys ``40`` + n set byte n of the robot's parameter block
 
 
 class ConfigResult(enum.IntEnum):
@@ -97,6 +114,7 @@ class ConfigResult(enum.IntEnum):
     APPLIED = 0
     UNKNOWN_KEY = 1
     OUT_OF_RANGE = 2
+    NOT_PROGRAMMED = 4  #: version 2: the EEPROM byte read back is not the value sent
 
 
 def config_in_range(key: ConfigKey, value: int) -> bool:
@@ -285,8 +303,135 @@ class Status(_Message):
     watchdog_trips: int
 
 
-HostMessage: TypeAlias = HelloRequest | Wheels | Stop | Config | StatusRequest
-RobotMessage: TypeAlias = Hello | Sensors | ConfigAck | Status
+class StateResult(enum.IntEnum):
+    """The ``result`` of a :class:`StateAck` (version 2)."""
+
+    WRITTEN = 0
+    OUT_OF_RANGE = 1  #: the piece would reach past the state's last byte
+    RUNNING = 3  #: the robot's filters are running (onboard mode): the state is written in host mode only
+
+
+class _StatePiece(_Message):
+    """A message carrying ``offset: u16`` and a fixed number of bytes of the learned state."""
+
+    DATA_BYTES: ClassVar[int]
+    offset: int
+    data: bytes
+
+    def __post_init__(self) -> None:
+        _check_int(self, "offset", self.offset, 0, STATE_BYTES - 1)
+        if not isinstance(self.data, bytes) or len(self.data) != self.DATA_BYTES:
+            raise ValueError(f"{type(self).__name__}.data: expected {self.DATA_BYTES} bytes, got {self.data!r}")
+
+    def payload(self) -> bytes:
+        return struct.pack(">H", self.offset) + self.data
+
+    @classmethod
+    def payload_sizes(cls) -> range:
+        return range(2 + cls.DATA_BYTES, 3 + cls.DATA_BYTES)
+
+    @classmethod
+    def _unpack(cls, payload: bytes) -> tuple[object, ...]:
+        return (struct.unpack(">H", payload[:2])[0], bytes(payload[2:]))
+
+
+@dataclass(frozen=True)
+class StateRequest(_Message):
+    """``STATE_REQ`` (``07``, version 2): asks for the 12 bytes of the learned state from ``offset``."""
+
+    TYPE: ClassVar[int] = 0x07
+    DIRECTION: ClassVar[Direction] = Direction.HOST_TO_ROBOT
+    FORMAT: ClassVar[str] = "H"
+    offset: int
+
+
+@dataclass(frozen=True)
+class StateWrite(_StatePiece):
+    """``STATE_WRITE`` (``08``, version 2): 8 bytes of the learned state from ``offset`` (host mode only)."""
+
+    TYPE: ClassVar[int] = 0x08
+    DIRECTION: ClassVar[Direction] = Direction.HOST_TO_ROBOT
+    DATA_BYTES: ClassVar[int] = 8
+    offset: int
+    data: bytes
+
+
+@dataclass(frozen=True)
+class State(_StatePiece):
+    """``STATE`` (``85``, version 2): 12 bytes of the learned state from ``offset``."""
+
+    TYPE: ClassVar[int] = 0x85
+    DIRECTION: ClassVar[Direction] = Direction.ROBOT_TO_HOST
+    DATA_BYTES: ClassVar[int] = 12
+    offset: int
+    data: bytes
+
+
+@dataclass(frozen=True)
+class StateAck(_Message):
+    """``STATE_ACK`` (``86``, version 2): the answer to a :class:`StateWrite` (a :class:`StateResult`)."""
+
+    TYPE: ClassVar[int] = 0x86
+    DIRECTION: ClassVar[Direction] = Direction.ROBOT_TO_HOST
+    FORMAT: ClassVar[str] = "HB"
+    offset: int
+    result: int
+
+
+@dataclass(frozen=True)
+class Telemetry(_Message):
+    """``TELEMETRY`` (``87``, version 2): what the onboard robot made of one sample, sent instead of
+    ``SENSORS`` in onboard mode.
+
+    ``winner`` bit 7: the winning unit had never fired (new); ``decided`` bits 0-2: the sensor acted on
+    plus 1 (0: none), bits 4-5: the mode (0 ready, 1 turning, 2 holding still, 3 starting).
+    """
+
+    TYPE: ClassVar[int] = 0x87
+    DIRECTION: ClassVar[Direction] = Direction.ROBOT_TO_HOST
+    FORMAT: ClassVar[str] = "HBBBBBBBBBBBBBB"
+    time_ms: int
+    flags: int
+    readings: tuple[int, int, int, int]
+    novelty: tuple[int, int, int, int]
+    winner: tuple[int, int, int, int]
+    decided: int
+
+    def __post_init__(self) -> None:
+        _check_int(self, "time_ms", self.time_ms, 0, 0xFFFF)
+        _check_int(self, "flags", self.flags, 0, 255)
+        _check_int(self, "decided", self.decided, 0, 255)
+        for name in ("readings", "novelty", "winner"):
+            values = getattr(self, name)
+            if not isinstance(values, tuple) or len(values) != 4:
+                raise ValueError(f"Telemetry.{name}: expected a tuple of 4 bytes, got {values!r}")
+            for index, value in enumerate(values):
+                _check_int(self, f"{name}[{index}]", value, 0, 255)
+
+    def payload(self) -> bytes:
+        return struct.pack(">HB", self.time_ms, self.flags) + bytes(
+            (*self.readings, *self.novelty, *self.winner, self.decided)
+        )
+
+    @classmethod
+    def _unpack(cls, payload: bytes) -> tuple[object, ...]:
+        time_ms, flags = struct.unpack(">HB", payload[:3])
+        rest = tuple(payload[3:])
+        return (time_ms, flags, rest[0:4], rest[4:8], rest[8:12], rest[12])
+
+    @property
+    def decision(self) -> int:
+        """The sensor acted on at this sample, -1 for none."""
+        return (self.decided & 0x07) - 1
+
+    @property
+    def mode(self) -> int:
+        """The robot's mode after this sample (0 ready, 1 turning, 2 holding still, 3 starting)."""
+        return (self.decided >> 4) & 0x03
+
+
+HostMessage: TypeAlias = HelloRequest | Wheels | Stop | Config | StatusRequest | StateRequest | StateWrite
+RobotMessage: TypeAlias = Hello | Sensors | ConfigAck | Status | State | StateAck | Telemetry
 Message: TypeAlias = HostMessage | RobotMessage
 
 #: type byte -> message class, for every message of protocol v1
@@ -294,3 +439,17 @@ MESSAGE_TYPES: dict[int, type[Message]] = {
     cls.TYPE: cls
     for cls in (HelloRequest, Wheels, Stop, Config, StatusRequest, Hello, Sensors, ConfigAck, Status)
 }
+#: type byte -> message class, for every message of version 2 (v1's and the onboard firmware's)
+V2_MESSAGE_TYPES: dict[int, type[Message]] = {
+    **MESSAGE_TYPES,
+    **{cls.TYPE: cls for cls in (StateRequest, StateWrite, State, StateAck, Telemetry)},
+}
+
+
+def message_types(version: int) -> dict[int, type[Message]]:
+    """The message types a link of protocol ``version`` knows (1: v1's; 2: with version 2's).
+
+    >>> sorted(set(message_types(2)) - set(message_types(1)))
+    [7, 8, 133, 134, 135]
+    """
+    return V2_MESSAGE_TYPES if version >= 2 else MESSAGE_TYPES

@@ -51,3 +51,9 @@ DROPPED = [
 ]
 #: (case, events, results) of every row of the robot time table, events and results as lists of words
 ROBOT_TIME = [(case, events.split(), results.split()) for case, events, results in doc_table("### Robot time on the host")]
+#: (message, seq, wire) of every version 2 frame a receiver of version 2 accepts, and the message's text
+V2_ACCEPTED = [
+    (parse_message(m), int(seq), bytes.fromhex(wire))
+    for m, seq, wire in doc_table("### Frames a version 2 receiver accepts")
+]
+V2_ACCEPTED_IDS = [m for m, _, _ in doc_table("### Frames a version 2 receiver accepts")]
