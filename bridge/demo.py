@@ -15,7 +15,8 @@ order, and the instructions and E-clock cycles the emulated chip executed (from 
 
 With ``--hc11 --onboard`` the robot is the onboard image (``neotaxis emulate --hc11 --onboard``,
 ``docs/onboard.md``): every decision and every turn is the emulated chip's own, with its EEPROM set for
-``--network`` (``som``, ``kmeans`` or ``tkm``), ``--forgetting`` and ``--seed``; no host commands it. The
+``--network`` (``som``, the default here, ``kmeans`` or ``tkm``), ``--forgetting`` and ``--seed``; no host
+commands it. The
 turns are read off the emulator's record (a turn starts where its wheels start and ends where they stop)
 and scored by the same rule.
 
@@ -483,14 +484,15 @@ def table(results: Sequence[StageResult]) -> str:
 
 
 def _onboard_network(resolved: Resolved, onboard: bool) -> Resolved:
-    """``resolved`` with the chip's network for ``--onboard`` (``onboard-kmeans`` is ``kmeans`` there).
+    """``resolved`` with the chip's network for ``--onboard`` (``onboard-kmeans`` is ``kmeans`` there; none
+    given: ``som``, the chip's network that matches its float network in every row of Table 1).
 
     Raises:
         ValueError: ``--onboard`` with a network the chip does not run, or a chip's network without it.
     """
     from neotorch.neotaxis import network
 
-    name = resolved.settings.system.network
+    name = resolved.settings.system.network if "system.network" in resolved.given or not onboard else "som"
     chip = network(name).onboard
     if onboard:
         if chip is None and name not in ("som", "kmeans", "tkm"):

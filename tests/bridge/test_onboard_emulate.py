@@ -55,7 +55,7 @@ def test_the_onboard_demo_scores_experiment_1_from_the_chips_own_turns() -> None
     first = results[0]
     assert first["observed"] == "turn" and 80 < first["heading_change_deg"] < 95  # the left light, at 90 degrees
     assert f"firmware sha256={load_srecords(ONBOARD_IMAGE).sha256()}" in done.stderr
-    assert "the onboard chip decides (kmeans, forgetting on)" in done.stderr
+    assert "the onboard chip decides (som, forgetting on)" in done.stderr  # the SOM unless a network is given
 
 
 def test_onboard_flags_are_checked_before_anything_starts(capsys: pytest.CaptureFixture[str]) -> None:
