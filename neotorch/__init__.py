@@ -13,14 +13,17 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+from neotorch.alarm import Alarm
 from neotorch.clusterer import Clusterer, ClusterStep, PrototypeClusterer, RingClusterer
 from neotorch.grow_when_required import GrowWhenRequired
 from neotorch.habituation import Habituation
 from neotorch.lag_vector import LagVector
 from neotorch.neural_gas import NeuralGas
+from neotorch.novelty_detector import DetectorConfig, NoveltyDetector
 from neotorch.novelty_filter import NoveltyFilter, NoveltyResult
 from neotorch.online_kmeans import OnlineKMeans
 from neotorch.ring_som import RingSOM
+from neotorch.stream_scaler import StreamScaler
 from neotorch.temporal_kohonen_map import TemporalKohonenMap
 
 if TYPE_CHECKING:
@@ -42,8 +45,10 @@ __all__ = [
     "Agent",
     "AgentConfig",
     "AgentStep",
+    "Alarm",
     "ClusterStep",
     "Clusterer",
+    "DetectorConfig",
     "GrowWhenRequired",
     "Habituation",
     "LagVector",
@@ -51,6 +56,7 @@ __all__ = [
     "NeotaxisConfig",
     "NeotaxisStep",
     "NeuralGas",
+    "NoveltyDetector",
     "NoveltyFilter",
     "NoveltyResult",
     "OnlineKMeans",
@@ -59,6 +65,7 @@ __all__ = [
     "RingSOM",
     "Robot",
     "SensorFrame",
+    "StreamScaler",
     "TemporalKohonenMap",
 ]
 

@@ -34,6 +34,7 @@ from neotorch import (
     Habituation,
     LagVector,
     NeuralGas,
+    NoveltyDetector,
     NoveltyFilter,
     OnlineKMeans,
     RingSOM,
@@ -60,8 +61,14 @@ class Case:
     peek: Callable[[nn.Module, Tensor], Any] | None = None
     #: False for a delay line, which keeps shifting in eval mode (it has nothing to learn)
     frozen_in_eval: bool = True
+    #: True for a module that takes any numeric input and converts it (the stream detector): only bad shapes and
+    #: non-finite values are refused
+    converts_input: bool = False
     #: True where forward returns the module's state (the synapses' efficacy), which a masked-out row keeps
     returns_state: bool = False
+    #: False for the stream detector, which takes no row mask: a series without a reading at some step simply has
+    #: none (with timestamps, its next reading comes after a gap)
+    masks: bool = True
 
 
 def module_dtype(module: nn.Module) -> torch.dtype:
@@ -140,6 +147,25 @@ def lag_vector(length: int) -> Case:
     return Case(f"LagVector({length})", make, readings(shape), frozen_in_eval=False)
 
 
+def detector(channels: int, **settings: Any) -> Case:
+    """A NoveltyDetector of ``channels`` per series, one series per filter row of the contract (the rows of its
+    modules are series times channels, so the contract's batch test needs ``channels=1``)."""
+
+    def make(filters: int, dtype: torch.dtype, generator: torch.Generator) -> nn.Module:
+        return NoveltyDetector(channels, series=filters, **settings, generator=generator, dtype=dtype)
+
+    def shape(module: nn.Module) -> tuple[int, ...]:
+        assert isinstance(module, NoveltyDetector)
+        return (module.series, module.channels)
+
+    def peek(module: nn.Module, x: Tensor) -> Any:
+        assert isinstance(module, NoveltyDetector)
+        return module.score(x)
+
+    return Case(f"NoveltyDetector({channels}, {settings})", make, readings(shape), peek, converts_input=True,
+                masks=False)
+
+
 HABITUATION = {"tau": 3.33, "alpha": 1.05, "recovery_tau": 40.0}
 
 CASES: list[Case] = [
@@ -163,6 +189,8 @@ CASES: list[Case] = [
     habituation(tau=2.0, alpha=0.5, forgetting=False, integrator="euler"),
     habituation(tau=3.0, alpha=1.2, recovery_tau=50.0, dt=0.5),
     lag_vector(6),
+    detector(1, units=6, warmup=5),
+    detector(1, network="kmeans", units=8, warmup=5, lag=3, scaler="quantile"),
 ]
 
 
@@ -239,7 +267,7 @@ def test_to_float64_moves_every_buffer(case: Case) -> None:
     assert floating and all(b.dtype == F64 for b in floating)
     outputs = run(module, xs.to(F64))
     assert all(t.dtype == F64 for out in outputs for t in out if t.is_floating_point())
-    if case.peek is not None or isinstance(module, (Habituation, LagVector)):
+    if (case.peek is not None or isinstance(module, (Habituation, LagVector))) and not case.converts_input:
         with pytest.raises(ValueError, match="expected dtype torch.float64"):
             module(xs[0])
 
@@ -311,6 +339,7 @@ def same_bits(a: Tensor, b: Tensor) -> bool:
     return torch.equal(a, b)
 
 
+@pytest.mark.parametrize("case", [c for c in CASES if c.masks], ids=lambda case: case.name)
 def test_a_mask_steps_the_active_filters_only(case: Case) -> None:
     """Rows not active keep every buffer bit for bit and report what they would have; active rows step exactly
     as those filters alone (with masks of every kind: none, all, some)."""
@@ -405,13 +434,17 @@ def test_bad_input_raises_value_error_saying_expected_and_got(case: Case) -> Non
     if case.peek is not None:
         peek = case.peek
         calls.append(lambda x: peek(module, x))
+    refused = bad_inputs(module, xs[0])
+    if case.converts_input:  # other dtypes and lists are converted; shapes and values are still checked
+        refused = [(bad, message) for bad, message in refused if not message.startswith(("expected dtype", "expected a"))]
     for call in calls:
-        for bad, message in bad_inputs(module, xs[0]):
+        for bad, message in refused:
             with pytest.raises(ValueError, match=re.escape(message)) as raised:
                 call(bad)
             assert "got" in str(raised.value)
-    for mask, got in ((torch.ones(3, dtype=torch.bool), "got shape (3,)"), (torch.ones(2), "got dtype torch.float32"),
-                      ([True, False], "got list")):
+    masks = ((torch.ones(3, dtype=torch.bool), "got shape (3,)"), (torch.ones(2), "got dtype torch.float32"),
+             ([True, False], "got list"))
+    for mask, got in masks if case.masks else ():
         with pytest.raises(ValueError, match=re.escape(f"expected a bool tensor of shape (2,) (filters,) on cpu, {got}")):
             module(xs[0], active=mask)
     assert_same_buffers(before, buffers(module))
