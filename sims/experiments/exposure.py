@@ -73,8 +73,7 @@ def _first_copy(variant: Variant) -> int:
 
 def _sensor(variant: Variant, bearings: Sequence[float]) -> int:
     """The sensor the placed copy lands on: the one whose bearing is nearest to its placement."""
-    light = variant.stages[-1].light
-    angle = math.degrees(next(a for _, index, a in variant.placements if index == light))
+    angle = float(variant.lights[variant.stages[-1].light].relative_deg or 0.0)
     return min(range(len(bearings)), key=lambda s: abs(wrap_angle(angle - bearings[s], 360.0)))
 
 
@@ -125,6 +124,7 @@ def run_exposure(
     forgettings: Sequence[str],
     seeds: int,
     *,
+    seed_start: int = 0,
     settings: Settings,
     on_frame: Callable[[int], None] | None = None,
 ) -> list[ExposureRow]:
@@ -134,7 +134,16 @@ def run_exposure(
     def collect(batch: Batch) -> None:
         rows.extend(exposure_rows(batch, scenario, settings))
 
-    run_table1(scenario, networks, forgettings, seeds, settings=settings, on_batch=collect, on_frame=on_frame)
+    run_table1(
+        scenario,
+        networks,
+        forgettings,
+        seeds,
+        seed_start=seed_start,
+        settings=settings,
+        on_batch=collect,
+        on_frame=on_frame,
+    )
     return rows
 
 

@@ -20,7 +20,7 @@ from sims.experiments.scoring import observe, turns_of
 from sims.scenario import Scenario, Variant
 from sims.settings import Settings
 
-__all__ = ["Row", "format_rows", "run_table1"]
+__all__ = ["Batch", "Row", "format_rows", "markdown_rows", "rows_of", "run_table1"]
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,9 @@ class Batch:
     recording: Recording
 
 
-def _rows(batch: Batch, scenario: Scenario) -> list[Row]:
+def rows_of(batch: Batch, scenario: Scenario) -> list[Row]:
+    """The rows of one batch (its network and forgetting setting, every variant it ran), scored with the
+    window and tolerance of ``scenario``."""
     rec = batch.recording
     turns = turns_of(rec.time, rec.turn != 0, rec.turn_done, rec.offsets)
     window = float(scenario.timing["window"])
@@ -104,11 +106,13 @@ def run_table1(
     forgettings: Sequence[str],
     seeds: int,
     *,
+    seed_start: int = 0,
     settings: Settings | None = None,
     on_batch: Callable[[Batch], None] | None = None,
     on_frame: Callable[[int], None] | None = None,
 ) -> list[Row]:
-    """All rows for ``networks`` x ``forgettings`` (``"on"``/``"off"``), ``seeds`` seeds each.
+    """All rows for ``networks`` x ``forgettings`` (``"on"``/``"off"``), ``seeds`` seeds each, from
+    ``seed_start`` on (a robot's run depends only on its seed, not on the others run with it).
 
     One batch per network and forgetting setting, each with ``settings`` (default: the default
     :func:`~sims.experiments.runner.profile`) for that network and forgetting setting; ``on_batch`` sees
@@ -116,7 +120,7 @@ def run_table1(
     """
     base = settings if settings is not None else profile("default")
     variants = scenario.variants()
-    runs = [(variant, seed) for variant in variants for seed in range(seeds)]
+    runs = [(variant, seed) for variant in variants for seed in range(seed_start, seed_start + seeds)]
     duration = max(variant.end for variant in variants)
     rows: list[Row] = []
     for network in networks:
@@ -128,13 +132,12 @@ def run_table1(
                 [seed for _, seed in runs],
                 config,
                 duration,
-                placements=[variant.placements for variant, _ in runs],
                 on_frame=on_frame,
             )
             batch = Batch(network, forgetting, runs, recording)
             if on_batch is not None:
                 on_batch(batch)
-            rows.extend(_rows(batch, scenario))
+            rows.extend(rows_of(batch, scenario))
     order = {"on": 0, "off": 1}
     rows.sort(
         key=lambda r: (
@@ -150,10 +153,18 @@ def run_table1(
 
 
 _ACTIONS = {"turn": "turns towards it", "none": "does not respond"}
+#: Why a copy on the sensor that has seen its kind is expected to turn the robot with forgetting only: the
+#: table rows of the paper speak of a different sensor; its text of both.
+SAME_SENSOR = (
+    "same sensor: a turn with forgetting only (the paper: \"Whether or not the robot responded to this "
+    "depended on whether or not the forgetting mechanism was switched on and which sensor it was on -- if "
+    "it was a sensor which had not previously seen it, the robot responded.\")"
+)
 
 
 def format_rows(rows: Sequence[Row]) -> str:
-    """The reproduced table as text, beside the paper's expected action, one line per row."""
+    """The reproduced table as text, beside the paper's expected action, one line per row (and, under
+    rows of a copy on the same sensor, the reason for their expectation)."""
     net = max([7, *(len(r.network) for r in rows)])
     header = (
         f"{'exp':>3} {'forget':>6} {'stage':<22} {'placement':<9} {'network':<{net}} {'paper':<17} {'matched':>7}  observed"
@@ -166,5 +177,29 @@ def format_rows(rows: Sequence[Row]) -> str:
         lines.append(
             f"{r.experiment:>3} {r.forgetting:>6} {f'{r.stage} {r.stage_name}':<22} {r.placement or '':<9} "
             f"{r.network:<{net}} {_ACTIONS[r.expected]:<17} {r.matched:>7.2f}  {counts}"
+        )
+    if any(r.placement == "same" for r in rows):
+        lines.append(SAME_SENSOR)
+    return "\n".join(lines)
+
+
+def markdown_rows(rows: Sequence[Row]) -> str:
+    """The reproduced table as Markdown: one line per row of the table, one column per network (the
+    fraction of seeds matched, bold below 0.90), beside the paper's expected action."""
+    networks = list(dict.fromkeys(r.network for r in rows))
+    cells: dict[tuple[int, str, int, str | None], dict[str, Row]] = {}
+    for r in rows:
+        cells.setdefault((r.experiment, r.forgetting, r.stage, r.placement), {})[r.network] = r
+    lines = [
+        "| exp | forgetting | stage | placement | paper | " + " | ".join(networks) + " |",
+        "|" + " --- |" * (5 + len(networks)),
+    ]
+    for (experiment, forgetting, stage, placement), by_network in cells.items():
+        first = next(iter(by_network.values()))
+        rates = [by_network[n].matched if n in by_network else math.nan for n in networks]
+        shown = [f"{m:.2f}" if m >= 0.9 else f"**{m:.2f}**" for m in rates]
+        lines.append(
+            f"| {experiment} | {forgetting} | {stage} {first.stage_name} | {placement or ''} | "
+            f"{_ACTIONS[first.expected]} | " + " | ".join(shown) + " |"
         )
     return "\n".join(lines)

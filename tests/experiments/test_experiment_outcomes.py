@@ -29,23 +29,20 @@ def test_runs_are_deterministic_and_a_seed_runs_as_it_does_alone() -> None:
     scenario = load_scenario(overrides=["timing.stage=5.0"])
     variant = scenario.variants()[0]
     config = for_batch(profile("default"), "som", True)
-    batch = simulate(
-        scenario, [variant.lights] * 3, [4, 5, 6], config, 12.0, placements=[variant.placements] * 3
-    )
-    again = simulate(
-        scenario, [variant.lights] * 3, [4, 5, 6], config, 12.0, placements=[variant.placements] * 3
-    )
-    alone = simulate(scenario, [variant.lights], [5], config, 12.0, placements=[variant.placements])
+    batch = simulate(scenario, [variant.lights] * 3, [4, 5, 6], config, 12.0)
+    again = simulate(scenario, [variant.lights] * 3, [4, 5, 6], config, 12.0)
+    alone = simulate(scenario, [variant.lights], [5], config, 12.0)
     for name in ("heading", "novelty", "turn", "readings"):
         assert torch.equal(getattr(batch, name), getattr(again, name))
         assert torch.equal(getattr(batch, name)[:, 1:2], getattr(alone, name))
 
 
-def test_gwr_ignores_a_second_copy_on_the_same_sensor_and_turns_to_one_on_another() -> None:
-    """GWR's own configuration (dwell, fast habituation, slow recovery): the same-sensor rows, both ways."""
+def test_gwr_answers_a_second_copy_on_the_same_sensor_only_with_forgetting_and_turns_to_one_on_another() -> None:
+    """GWR's own configuration (dwell, fast habituation, recovery): the placed rows, both ways. A copy on the
+    sensor that detected the first copy is familiar to it until it has forgotten (forgetting on: a turn)."""
     rows = run_table1(load_scenario(), ["gwr"], ["on", "off"], 3)
     placed = {(r.experiment, r.forgetting, r.placement): r.observed for r in rows if r.placement is not None}
     assert len(placed) == 8
     for (experiment, forgetting, placement), observed in placed.items():
-        expected = "none" if placement == "same" else "turn"
+        expected = "none" if (placement, forgetting) == ("same", "off") else "turn"
         assert observed == [expected] * 3, (experiment, forgetting, placement)
