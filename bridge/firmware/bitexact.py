@@ -249,7 +249,6 @@ def table1_streams(
         [seed for _, seed in runs],
         for_batch(profile("default"), f"onboard-{network}", forgetting),
         max(variant.end for variant in picked),
-        placements=[variant.placements for variant, _ in runs],
     )
     counts = (recording.readings.to(torch.float64) * 255).round().long()  # (T, B, S)
     return [counts[:, b].tolist() for b in range(len(runs))]

@@ -15,7 +15,7 @@ Resolved(units=50, tau=2.0, recovery_tau=150.0, vigilance=0.0, recruit=0.0, opti
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from neotorch.clusterer import Clusterer
@@ -120,7 +120,22 @@ NETWORKS: dict[str, Network] = {
     ),
 }
 # The onboard firmware's networks (docs/onboard.md): the float network's settings, in the chip's arithmetic.
-NETWORKS.update({f"onboard-{name}": replace(NETWORKS[name], onboard=name) for name in ("som", "kmeans", "tkm")})
+# Their settings are the chip's own (its parameter block, docs/onboard.md), fixed here: 12 units, no dwell.
+NETWORKS.update(
+    {
+        "onboard-som": Network(
+            RingSOM, lagged=True, vigilance=0.25, units=12, tau=10.0, recovery_tau=150.0, settle=4.0, onboard="som"
+        ),
+        "onboard-kmeans": Network(
+            OnlineKMeans, lagged=True, tuned={"lr": 0.02}, units=12, tau=10.0, recovery_tau=150.0, settle=4.0,
+            onboard="kmeans",
+        ),
+        "onboard-tkm": Network(
+            TemporalKohonenMap, lagged=False, tuned={"lr": 0.05, "width": 0.2}, units=12, tau=10.0,
+            recovery_tau=150.0, settle=6.0, onboard="tkm",
+        ),
+    }
+)
 
 
 def network(name: str) -> Network:

@@ -366,7 +366,7 @@ class OnboardParams:
         >>> p.lr, p.radius, p.vigilance, p.threshold, p.habituation_target, p.seed
         (5, 0, 0, 102, 12, 4)
         """
-        system = NeotaxisConfig(network=network, forgetting=forgetting)
+        system = NeotaxisConfig(network=f"onboard-{network}" if network in NETWORK_CODES else network, forgetting=forgetting)
         return replace(cls.from_settings(system, seed=seed, turn_ms=turn_ms), **changes)
 
     def to_eeprom(self) -> bytes:

@@ -24,7 +24,7 @@ def test_a_batch_of_onboard_robots_decides_as_the_chips_reference_fed_what_they_
     variant = scenario.variants()[0]
     config = for_batch(profile("default"), "onboard-kmeans", True)
     seeds = [3, 4]
-    rec = simulate(scenario, [variant.lights] * 2, seeds, config, 14.0, placements=[variant.placements] * 2)
+    rec = simulate(scenario, [variant.lights] * 2, seeds, config, 14.0)
     assert bool((rec.decision >= 0).any()) and bool((rec.turn != 0).any())  # the robots turned
     assert torch.equal(rec.novelty * 255, (rec.novelty * 255).round())  # the chip's bytes
     robot = SimRobot(scenario.make_world([variant.lights], [0]))

@@ -4,7 +4,6 @@ parameter block, batching and state; the firmware is held against it in tests/br
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from typing import Any
 
 import pytest
@@ -39,12 +38,12 @@ def test_for_network_quantises_the_project_settings() -> None:
     assert OnboardParams.for_network("som", seed=0).seed == seed16(0) == 1
 
 
-def test_the_chips_networks_are_the_float_networks_in_the_chips_arithmetic() -> None:
+def test_the_chips_networks_are_the_float_algorithms_with_the_chips_settings() -> None:
     for name in ("som", "kmeans", "tkm"):
         chip = NETWORKS[f"onboard-{name}"]
-        assert chip.onboard == name and replace(chip, onboard=None) == NETWORKS[name]
+        assert chip.onboard == name and chip.build is NETWORKS[name].build and chip.units == 12
         default = OnboardParams.from_settings(NeotaxisConfig(network=f"onboard-{name}"))
-        assert default == OnboardParams.from_settings(NeotaxisConfig(network=name)) == OnboardParams.for_network(name)
+        assert default == OnboardParams.for_network(name)
     with pytest.raises(ValueError, match="'onboard-som' is the onboard firmware's whole system"):
         Neotaxis(1, 4, NeotaxisConfig(network="onboard-som"))
 
@@ -58,7 +57,7 @@ def test_from_settings_quantises_the_settings_given() -> None:
     tkm = OnboardParams.from_settings(NeotaxisConfig(network="onboard-tkm", vigilance=0.1, resolution=0.0))
     assert (tkm.vigilance, tkm.resolution, tkm.kernel) == (25, 0, kernel_table(0.2))
     # a strict threshold floored to counts is the same test on 8-bit readings: 102/255 is not above 0.4
-    assert OnboardParams.from_settings(NeotaxisConfig(threshold=0.4)).threshold == 102
+    assert OnboardParams.from_settings(NeotaxisConfig(network="onboard-som", threshold=0.4)).threshold == 102
 
 
 @pytest.mark.parametrize(
