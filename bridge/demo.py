@@ -4,7 +4,7 @@
 
     neotaxis demo [--json] [--speed N] [--network som|tkm|kmeans|ng] [--forgetting on|off]
                   [--scenario FILE] [--config FILE.toml] [--set KEY=VALUE ...] [--seed N]
-                  [--log FILE.jsonl] [--record FILE.jsonl] [--hc11] [--throttle N]
+                  [--log FILE.jsonl] [--record FILE.jsonl] [--hc11 [--onboard]] [--throttle N]
 
 ``--throttle N`` slows the emulated robot on purpose (``neotaxis emulate --throttle``: a busy machine).
 With ``--hc11`` the robot is the 68HC11 firmware on the emulated board (``neotaxis emulate --hc11``)
@@ -12,6 +12,13 @@ at ``--speed`` :data:`HC11_SPEED` by default, and stderr also gets the line
 ``firmware sha256=<hex> instructions=<n> cycles=<n>``: the SHA-256 of the image's data bytes in address
 order, and the instructions and E-clock cycles the emulated chip executed (from the emulator's
 ``--report``).
+
+With ``--hc11 --onboard`` the robot is the onboard image (``neotaxis emulate --hc11 --onboard``,
+``docs/onboard.md``): every decision and every turn is the emulated chip's own, with its EEPROM set for
+``--network`` (``som``, the default here, ``kmeans`` or ``tkm``), ``--forgetting`` and ``--seed``; no host
+commands it. The
+turns are read off the emulator's record (a turn starts where its wheels start and ends where they stop)
+and scored by the same rule.
 
 The demo orchestrates; the emulator lays the world out:
 
@@ -78,7 +85,7 @@ from pathlib import Path
 from typing import IO, Any, TextIO
 
 from neotorch.angles import wrap_angle
-from sims.settings import Assignment, Settings
+from sims.settings import Assignment, Resolved, Settings
 
 __all__ = [
     "DEFAULT_SPEED",
@@ -96,10 +103,14 @@ __all__ = [
 DEFAULT_SPEED = 2.0
 #: Robot seconds per wall-clock second with ``--hc11``: the emulated chip runs about 1.5 times real time.
 HC11_SPEED = 1.0
+#: Wall seconds the onboard demo waits for the emulated robot's time to advance before giving up.
+STALL_S = 60.0
 #: How long the emulated robot may take to start and print its port.
 START_TIMEOUT_S = 60.0
 #: The daemon's settings the demo has no use for: its robot is its own emulator, and it keeps no checkpoint.
 UNUSED = ("daemon.port", "daemon.baudrate", "daemon.checkpoint", "daemon.checkpoint_every")
+#: The settings ``--onboard`` passes on to the chip (its parameter block); the others are not used.
+ONBOARD_SET = ("system.network", "system.forgetting")
 
 
 @dataclass(frozen=True)
@@ -223,6 +234,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--hc11", action="store_true", help="the robot is the 68HC11 firmware on the emulated board (emulate --hc11)"
     )
     parser.add_argument(
+        "--onboard", action="store_true", help="with --hc11: the onboard image decides and turns (docs/onboard.md)"
+    )
+    parser.add_argument(
         "--throttle", type=float, metavar="N", help="slow the emulated robot on purpose (emulate --throttle N)"
     )
 
@@ -266,6 +280,7 @@ def run_demo(
     progress: IO[str],
     record: Path | None = None,
     hc11: bool = False,
+    onboard: bool = False,
     throttle: float | None = None,
     turn_rate_given: bool = False,
 ) -> list[StageResult]:
@@ -276,10 +291,10 @@ def run_demo(
             keeps the telemetry).
         scenario, overrides: the scenario file (``None``: the shipped one) and its ``--set`` values.
         turn_rate_given: ``settings.agent.turn_rate_dps`` was given; otherwise the emulated robot's is used.
+        onboard: the onboard image decides (with ``hc11``); the demo only waits for the experiment's end.
     """
-    from bridge.daemon import Daemon, build_agent, open_robot
     from bridge.emulator.hc11 import firmware_line
-    from bridge.telemetry import TelemetryLog, read_records
+    from bridge.telemetry import read_records
     from sims.drive import DifferentialDrive
     from sims.scenario import fixed_lights, load_scenario
     from sims.settings import assignment
@@ -294,7 +309,6 @@ def run_demo(
         turn_rate_dps = math.degrees(drive.nominal_turn_rate) * settings.agent.turn_speed
         settings = replace(settings, agent=replace(settings.agent, turn_rate_dps=turn_rate_dps))
     seed = settings.daemon.seed
-    frames: list[tuple[int, bool, bool]] = []
     with tempfile.TemporaryDirectory(prefix="neotaxis-demo-") as folder:
         record = record or Path(folder) / "emulator.jsonl"
         report = Path(folder) / "emulator.json"
@@ -303,6 +317,9 @@ def run_demo(
             "--record", str(record), "--report", str(report), "--speed", f"{speed:g}", "--seed", str(seed),
         ] + (["--scenario", str(scenario)] if scenario is not None else [])  # fmt: skip
         command += [part for one in overrides for part in ("--set", one.text)] + (["--hc11"] if hc11 else [])
+        if onboard:
+            on = "on" if settings.system.forgetting else "off"
+            command += ["--onboard", "--network", settings.system.network, "--forgetting", on]
         command += [f"--throttle={throttle:g}"] if throttle is not None else []
         root = str(Path(__file__).resolve().parent.parent)
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
@@ -313,33 +330,16 @@ def run_demo(
             process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=errors, text=True, env=env)
             try:
                 port = _first_line(process, START_TIMEOUT_S, errors_file)
-                settings = replace(settings, daemon=replace(settings.daemon, port=port))
-                robot = open_robot(settings)
-                print(
-                    f"neotaxis demo: robot on {port}; network {settings.system.network}, forgetting "
-                    f"{'on' if settings.system.forgetting else 'off'}; Experiment 1 takes {variant.end:g} s of "
-                    "robot time",
-                    file=progress,
-                )
-                agent = build_agent(settings, robot.sensors, robot.sensor_bearings)
-                daemon = Daemon(
-                    robot,
-                    agent,
-                    TelemetryLog(log_file),
-                    on_step=lambda sample, step: frames.append(
-                        (sample.robot_ms, bool(step.turn[0] != 0), bool(step.turn_done[0]))
-                    ),
-                )
-                start = time.monotonic()
-                try:
-                    daemon.run(until_robot_ms=round(variant.end * 1000))
-                finally:
-                    daemon.close()
-                print(
-                    f"neotaxis demo: {daemon.frames_handled} frames in {time.monotonic() - start:.1f} s, "
-                    f"{daemon.decisions} decisions; link counters {_drops(daemon.counters())}",
-                    file=progress,
-                )
+                if onboard:
+                    print(
+                        f"neotaxis demo: the onboard chip decides ({settings.system.network}, forgetting "
+                        f"{'on' if settings.system.forgetting else 'off'}); Experiment 1 takes {variant.end:g} s "
+                        "of robot time",
+                        file=progress,
+                    )
+                    frames = turns_in_record(_wait_for_robot_time(record, variant.end, speed, process))
+                else:
+                    frames = _run_daemon(settings, port, round(variant.end * 1000), log_file, progress)
             finally:
                 _stop(process)
         headings = settled_headings(list(read_records(record)))
@@ -365,6 +365,89 @@ def run_demo(
         tolerance_deg=float(timing["tolerance_deg"]),
         end_ms=round(variant.end * 1000),
     )
+
+
+def _run_daemon(
+    settings: Settings, port: str, end_ms: int, log_file: TextIO | None, progress: IO[str]
+) -> list[tuple[int, bool, bool]]:
+    """The daemon's loop against the robot on ``port`` until robot time ``end_ms``; per frame it handled
+    ``(robot_ms, a comparator turn started, one ended)``."""
+    from bridge.daemon import Daemon, build_agent, open_robot
+    from bridge.telemetry import TelemetryLog
+
+    frames: list[tuple[int, bool, bool]] = []
+    settings = replace(settings, daemon=replace(settings.daemon, port=port))
+    robot = open_robot(settings)
+    print(
+        f"neotaxis demo: robot on {port}; network {settings.system.network}, forgetting "
+        f"{'on' if settings.system.forgetting else 'off'}; Experiment 1 takes {end_ms / 1000:g} s of "
+        "robot time",
+        file=progress,
+    )
+    agent = build_agent(settings, robot.sensors, robot.sensor_bearings)
+    daemon = Daemon(
+        robot,
+        agent,
+        TelemetryLog(log_file),
+        on_step=lambda sample, step: frames.append(
+            (sample.robot_ms, bool(step.turn[0] != 0), bool(step.turn_done[0]))
+        ),
+    )
+    start = time.monotonic()
+    try:
+        daemon.run(until_robot_ms=end_ms)
+    finally:
+        daemon.close()
+    print(
+        f"neotaxis demo: {daemon.frames_handled} frames in {time.monotonic() - start:.1f} s, "
+        f"{daemon.decisions} decisions; link counters {_drops(daemon.counters())}",
+        file=progress,
+    )
+    return frames
+
+
+def turns_in_record(records: Sequence[dict[str, Any]]) -> list[tuple[int, bool, bool]]:
+    """Per recorded frame ``(robot_ms, a turn started, a turn ended)``, read off the wheels: a turn starts at
+    the last frame before they move (the sample the chip decided on) and ends at the first with them stopped.
+
+    >>> turns_in_record([{"t": 0.0, "wheels": [0, 0]}, {"t": 0.05, "wheels": [-1, 1]}, {"t": 0.1, "wheels": [0, 0]}])
+    [(0, True, False), (50, False, False), (100, False, True)]
+    """
+    moving = [any(record["wheels"]) for record in records]
+    return [
+        (
+            round(float(record["t"]) * 1000),
+            not moving[k] and k + 1 < len(moving) and moving[k + 1],
+            k > 0 and moving[k - 1] and not moving[k],
+        )
+        for k, record in enumerate(records)
+    ]
+
+
+def _wait_for_robot_time(
+    record: Path, end_s: float, speed: float, process: subprocess.Popen[str]
+) -> list[dict[str, Any]]:
+    """The emulator's record once its robot time reaches ``end_s`` (the chip runs alone meanwhile). A busy
+    machine slows the board down, which only takes longer; a robot time that stops advancing is an error.
+
+    Raises:
+        RuntimeError: the emulator exits first, or its robot time does not advance for :data:`STALL_S`.
+    """
+    from bridge.telemetry import read_records
+
+    reached, since = -1.0, time.monotonic()
+    while True:
+        if process.poll() is not None:
+            raise RuntimeError(f"the emulated robot exited (status {process.returncode}) before the experiment's end")
+        rows = list(read_records(record)) if record.exists() else []
+        now = float(rows[-1]["t"]) if rows else -1.0
+        if now >= end_s:
+            return rows
+        if now > reached:
+            reached, since = now, time.monotonic()
+        elif time.monotonic() - since > STALL_S:
+            raise RuntimeError(f"the emulated robot's time stopped at {max(reached, 0):g} s for {STALL_S:g} s")
+        time.sleep(max(0.2, min(2.0, 0.05 / speed * 10)))
 
 
 def emulator_report(path: Path, errors: Path) -> dict[str, Any]:
@@ -407,6 +490,27 @@ def table(results: Sequence[StageResult]) -> str:
     return "\n".join(lines)
 
 
+def _onboard_network(resolved: Resolved, onboard: bool) -> Resolved:
+    """``resolved`` with the chip's network for ``--onboard`` (``onboard-kmeans`` is ``kmeans`` there; none
+    given: ``som``, the chip's network that matches its float network in every row of Table 1).
+
+    Raises:
+        ValueError: ``--onboard`` with a network the chip does not run, or a chip's network without it.
+    """
+    from neotorch.neotaxis import network
+
+    name = resolved.settings.system.network if "system.network" in resolved.given or not onboard else "som"
+    chip = network(name).onboard
+    if onboard:
+        if chip is None and name not in ("som", "kmeans", "tkm"):
+            raise ValueError(f"--onboard runs som, kmeans or tkm, got network {name!r}")
+        system = replace(resolved.settings.system, network=chip or name)
+        return resolved._replace(settings=replace(resolved.settings, system=system))
+    if chip is not None:
+        raise ValueError(f"network {name!r} runs on the chip: --hc11 --onboard --network {chip}")
+    return resolved
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the demo and print its stages."""
     from bridge.daemon import agent_flags, check_distinct_files, check_in_a_folder
@@ -430,7 +534,12 @@ def run(args: argparse.Namespace) -> int:
         check_distinct_files(log=log, record=args.record, scenario=args.scenario, configuration=args.config)
         check_in_a_folder("--log" if args.log is not None else "daemon.log", log)
         check_in_a_folder("--record", args.record)  # found before the run, not after it
+        if args.onboard and not args.hc11:
+            raise ValueError("--onboard runs on the emulated 68HC11: it goes with --hc11")
+        resolved = _onboard_network(resolved, args.onboard)
         unused = [key for key in UNUSED if key in resolved.given]
+        if args.onboard:  # the chip's EEPROM holds the network's documented settings for --network and --forgetting
+            unused += [k for k in resolved.given if k.partition(".")[0] in ("system", "agent") and k not in ONBOARD_SET]
         if unused:
             print(f"neotaxis demo: not used by the demo: {', '.join(unused)}", file=sys.stderr)
     except (SettingsError, ValueError) as error:
@@ -445,6 +554,7 @@ def run(args: argparse.Namespace) -> int:
             progress=sys.stderr,
             record=args.record,
             hc11=args.hc11,
+            onboard=args.onboard,
             throttle=args.throttle,
             turn_rate_given="agent.turn_rate_dps" in resolved.given,
         )

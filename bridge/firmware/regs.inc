@@ -86,3 +86,83 @@
         .equ C_OVERRUN, 8
         .equ C_TRIPS, 10
         .equ RX_RING_MASK, 0x0F
+
+; the onboard image (ONBOARD = 1, assembled with --defsym; the host image has ONBOARD = 0): the receive
+; buffer holds host-to-robot frames only (at most 15 bytes encoded), so that the filters fit the RAM
+        .if ONBOARD
+        .equ RX_MAX, 16
+        .else
+        .equ RX_MAX, MAX_ENCODED
+        .endif
+; pending: a sample waits for the cycle (tick to main loop)
+        .equ P_CYCLE, 0x20
+
+; the onboard system (docs/onboard.md): EEPROM parameter block at $B600 (neotorch/onboard.py writes it)
+        .equ EEPROM, 0xB600
+        .equ EE_MAGIC, EEPROM+0         ; "N", then the layout version
+        .equ EE_MODE, EEPROM+2          ; 1: onboard from reset, 0: host
+        .equ EE_NET, EEPROM+3           ; 0 SOM, 1 K-means, 2 TKM
+        .equ EE_SEED, EEPROM+4
+        .equ EE_LR, EEPROM+6            ; learning rate x 256
+        .equ EE_RADIUS, EEPROM+7
+        .equ EE_VIG, EEPROM+8           ; vigilance, counts (0: off)
+        .equ EE_RES, EEPROM+9           ; twins' resolution, counts (0: off)
+        .equ EE_THR, EEPROM+10          ; boredom threshold, counts
+        .equ EE_CONFIRM, EEPROM+11
+        .equ EE_SPAN, EEPROM+12
+        .equ EE_OPTS, EEPROM+13         ; bit 0 forgetting, bit 1 bypass
+        .equ EE_HAB, EEPROM+14          ; winner: target, rate (Q0.16); recovery: the same at EE_HAB+3
+        .equ EE_GAMMA, EEPROM+20        ; TKM leak x 256
+        .equ EE_WARMUP, EEPROM+21
+        .equ EE_SETTLE, EEPROM+23
+        .equ EE_TURN, EEPROM+25         ; i16 per sensor, ms (+ counter-clockwise)
+        .equ EE_SPEED, EEPROM+33
+        .equ EE_KERNEL, EEPROM+64       ; TKM kernel, 16 bits for each distance below KERNEL_SPAN counts
+        .equ KERNEL_SPAN, 224
+        .equ PARAM_BYTES, 35
+        .equ MAGIC, 0x4E
+        .equ LAYOUT, 0x01
+        .equ OPT_FORGET, 0x01
+        .equ OPT_BYPASS, 0x02
+        .equ NET_TKM, 2
+; modes (omode)
+        .equ M_READY, 0
+        .equ M_TURN, 1
+        .equ M_HOLD, 2
+        .equ M_START, 3
+        .equ M_HOST, 0x80
+; filters: 12 units a sensor, each a record {efficacy, weights...} of REC bytes; TKM: {e, w, a.16, tr.16}
+        .equ UNITS, 12
+        .equ DIM, 6
+        .equ REC, 7
+        .equ R_E, 0
+        .equ R_W, 1
+        .equ R_A, 2
+        .equ R_T, 4
+        .equ SENSOR_RECS, UNITS*REC
+        .equ NEVER_FIRED, 255
+        .equ FIRED_MAX, 254
+        .equ WEYL, 159
+
+; protocol v2 (docs/protocol.md), onboard image: a v2 host is answered in v2, a v1 host in v1
+        .equ PROTOCOL_V2, 0x02
+        .equ FIRMWARE_ONBOARD, 0x6812
+        .equ T_STATE_REQ, 0x07
+        .equ T_STATE_WRITE, 0x08
+        .equ T_STATE, 0x85
+        .equ T_STATE_ACK, 0x86
+        .equ T_TELEMETRY, 0x87
+        .equ P_STATE, 0x40              ; a STATE or STATE_ACK reply waits (ack_res $80: STATE)
+        .equ P_JOB, 0x80                ; a CONFIG the main loop carries out (EEPROM, relearning)
+        .equ K_MODE, 3                  ; CONFIG keys of v2
+        .equ K_RELEARN, 4
+        .equ RELEARN_VALUE, 0x5A
+        .equ K_PARAM, 0x40              ; 0x40 + n: byte n (0..33) of the EEPROM parameter block
+        .equ STATE_BYTES, 384           ; the learned state (ram.s: decision .. recs)
+        .equ STATE_CHUNK, 12            ; bytes of state per STATE frame
+        .equ WRITE_CHUNK, 8             ; bytes of state per STATE_WRITE frame
+        .equ STATE_FRAME, 0x80
+        .equ PPROG, 0x103B
+        .equ PP_BYTE_ERASE, 0x16        ; BYTE | ERASE | EELAT
+        .equ PP_LATCH, 0x02             ; EELAT
+        .equ PP_PULSE, 0x01             ; EEPGM

@@ -1,8 +1,9 @@
 """The emulated board: the ``m68hc11`` CPU core, our peripherals on its memory hooks, our interrupts.
 
-A 68HC711E9 in single-chip mode: RAM at ``$0000``, registers at ``$1000-$103F`` (:mod:`.registers`),
-EPROM at ``$D000-$FFFF`` with the vectors at the top. The package is a CPU core only; everything else is
-this layer, through the core's public interface (registers, ``mem``, ``step()``, ``cycles``, hooks):
+A 68HC711E9 in single-chip mode: 512 bytes of RAM at ``$0000-$01FF``, registers at ``$1000-$103F``
+(:mod:`.registers`), 512 bytes of EEPROM at ``$B600-$B7FF``, EPROM at ``$D000-$FFFF`` with the vectors at
+the top; nothing else answers. The package is a CPU core only; everything else is this layer, through the
+core's public interface (registers, ``mem``, ``step()``, ``cycles``, hooks):
 
 * Peripherals (:mod:`.timer`, :mod:`.sci`, :mod:`.adc`, :mod:`.motors`, :mod:`.cop`, :mod:`.option`)
   compute their state lazily from the cycle counter: at every access to one of their registers, and
@@ -20,7 +21,10 @@ Workarounds for the defects of ``m68hc11`` 0.2.0, each tested in ``tests/bridge/
   stacks the context a second time after WAI, is never enabled, and ``run()`` (which clears
   ``waiting``) and ``call()`` (no timer, no cycles for interrupts) are never used.
 * Reset fetches PC from the vector at ``$FFFE`` (``$FFFA`` after a COP timeout) and sets CCR to ``$D0``.
-* Writes to the EPROM are ignored (counted in :attr:`Board.rom_writes`), as on the chip.
+* Writes to the EPROM are ignored (counted in :attr:`Board.rom_writes`), as on the chip; the EEPROM takes
+  them only through its programming register (:mod:`.eeprom`), and :meth:`Board.program_eeprom` fills it
+  from outside, as a programmer does; writes where the chip has no memory are dropped and counted
+  (:attr:`Board.unmapped_writes`): the test of a firmware's RAM budget.
 * An illegal opcode traps through ``$FFF8`` with the context stacked, instead of raising.
 * Our hooks are installed first, so they win over any later one.
 
@@ -35,11 +39,13 @@ Workarounds for the defects of ``m68hc11`` 0.2.0, each tested in ``tests/bridge/
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Callable
 
 from m68hc11 import HC11, IllegalOpcode
 
 from bridge.hc11.adc import Adc
 from bridge.hc11.cop import Cop
+from bridge.hc11.eeprom import EEPROM_END, EEPROM_START, Eeprom
 from bridge.hc11.motors import MotorOutputs
 from bridge.hc11.option import OptionRegister
 from bridge.hc11.registers import (
@@ -57,6 +63,7 @@ from bridge.hc11.sci import Sci
 from bridge.hc11.srecord import Image
 from bridge.hc11.timer import Timer
 
+RAM_END = 0x01FF
 EPROM_START = 0xD000
 #: E cycles to stack the context and fetch the vector
 INTERRUPT_CYCLES = 12
@@ -71,27 +78,34 @@ class Board:
         image: the firmware (data bytes and addresses); loaded into memory as is.
         cop_enabled: the COP watchdog runs (CONFIG's NOCOP programmed to 0), as the firmware expects.
         ram_fill: the byte every RAM location holds at power-on (real RAM holds garbage; tests paint it).
+        eeprom: bytes programmed into the EEPROM from ``$B600`` before power-on (:meth:`program_eeprom`).
 
     Attributes:
         cpu: the ``m68hc11.HC11`` core.
-        timer, sci, adc, motors, cop, option: the peripherals.
+        timer, sci, adc, motors, cop, option, eeprom: the peripherals.
         instructions: instructions executed; ``cpu.cycles`` counts E cycles.
         idle_cycles: cycles skipped while the CPU waited in WAI.
         interrupts: interrupts taken since the last reset, by vector; resets: resets by vector
             (power-on included).
-        rom_writes: ignored writes to the EPROM; illegal_opcodes: traps through ``$FFF8``.
+        rom_writes: ignored writes to the EPROM or (not latched) the EEPROM; unmapped_writes: writes where the chip has no
+            memory (above the RAM, outside the registers and the ROMs); illegal_opcodes: traps through ``$FFF8``.
     """
 
-    def __init__(self, image: Image, *, cop_enabled: bool = True, ram_fill: int = 0x00) -> None:
+    def __init__(
+        self, image: Image, *, cop_enabled: bool = True, ram_fill: int = 0x00, eeprom: bytes | None = None
+    ) -> None:
         self.cpu = HC11(ram_fill=ram_fill)
         for address, data in image.segments():
             self.cpu.load(data, address)
+        if eeprom is not None:
+            self.program_eeprom(eeprom)
         self.option = OptionRegister()
         self.cop = Cop(self.option, enabled=cop_enabled)
         self.timer = Timer()
         self.sci = Sci()
         self.adc = Adc(self.option)
         self.motors = MotorOutputs(self.timer)
+        self.eeprom = Eeprom(self.cpu.mem)
         # interrupt priority order: the timer's sources, then the SCI
         self._peripherals: list[Peripheral] = [
             self.timer,
@@ -100,6 +114,7 @@ class Board:
             self.motors,
             self.option,
             self.cop,
+            self.eeprom,
         ]
         # the ones with events or interrupts; the others are synced when their registers are touched
         self._active: list[Peripheral] = [self.timer, self.sci, self.cop]
@@ -112,12 +127,13 @@ class Board:
                 self._registers[offset] = (peripheral, read, write, peripheral in eventful)
         self.cpu.on_read(REGISTER_BASE, REGISTER_END, self._read_register)
         self.cpu.on_write(REGISTER_BASE, REGISTER_END, self._write_register)
-        self.cpu.on_write(EPROM_START, 0xFFFF, self._write_eprom)
+        self.cpu.on_write(RAM_END + 1, 0xFFFF, self._write_outside_ram)
         self.instructions = 0
         self.idle_cycles = 0
         self.interrupts: Counter[int] = Counter()
         self.resets: Counter[int] = Counter()
         self.rom_writes = 0
+        self.unmapped_writes = 0
         self.illegal_opcodes = 0
         self._vector: int | None = None
         self._next_event = 0
@@ -242,5 +258,37 @@ class Board:
         if eventful:
             self._next_event = 0
 
-    def _write_eprom(self, address: int, value: int) -> None:
-        self.rom_writes += 1
+    def _write_outside_ram(self, address: int, value: int) -> None:
+        if EEPROM_START <= address <= EEPROM_END and self.eeprom.latched:
+            self.eeprom.latch(address, value)
+        elif address >= EPROM_START or EEPROM_START <= address <= EEPROM_END:
+            self.rom_writes += 1
+        else:
+            self.unmapped_writes += 1
+
+    def watch(self, address: int, callback: Callable[[int, int], None]) -> None:
+        """Call ``callback(cycle, value)`` after every write of the firmware to the RAM byte at ``address``
+        (an instrument for tests and measurements: the write itself is unchanged)."""
+        if not 0 <= address <= RAM_END:
+            raise ValueError(f"watch: expected a RAM address in $0000-${RAM_END:04X}, got ${address:04X}")
+        cpu = self.cpu
+
+        def write(where: int, value: int) -> None:
+            cpu.mem[where] = value
+            callback(cpu.cycles, value)
+
+        cpu.on_write(address, address, write)
+
+    def program_eeprom(self, data: bytes, offset: int = 0) -> None:
+        """Program ``data`` into the EEPROM from ``$B600 + offset``, as a programmer does (not the firmware).
+
+        Raises:
+            ValueError: the data would not fit in the 512 bytes.
+        """
+        start = EEPROM_START + offset
+        if offset < 0 or start + len(data) - 1 > EEPROM_END:
+            raise ValueError(
+                f"EEPROM: expected data within {EEPROM_END - EEPROM_START + 1} bytes from $B600, got "
+                f"{len(data)} bytes at offset {offset}"
+            )
+        self.cpu.mem[start : start + len(data)] = data

@@ -6,7 +6,7 @@ leave some settings to its network (``None``); :func:`resolve` fills in every on
 system and the agent alike.
 
 >>> sorted(NETWORKS)
-['gas', 'gwr', 'kmeans', 'som', 'tkm']
+['gas', 'gwr', 'kmeans', 'onboard-kmeans', 'onboard-som', 'onboard-tkm', 'som', 'tkm']
 >>> from neotorch.neotaxis import NeotaxisConfig
 >>> resolve(NeotaxisConfig(network="gwr"))
 Resolved(units=50, tau=2.0, recovery_tau=150.0, vigilance=0.0, recruit=0.0, options={'firing_threshold': 1.0, 'activity_threshold': 0.85}, settle=10.0, calm=16, dwell=2.0)
@@ -56,6 +56,11 @@ class Network:
             how long a sensor must have been calm before it may decide during the settle period.
         dwell: the project's dwell for this network, seconds (see :class:`~neotorch.neotaxis.AgentConfig`):
             how long a robot keeps watching what it decided on before it turns.
+        onboard: for the chip's networks, the network the 68HC11's onboard firmware runs (``"som"``,
+            ``"kmeans"``, ``"tkm"``): the robot's whole system is then the firmware's fixed-point one
+            (:class:`~neotorch.neotaxis.onboard.Onboard`, its settings these quantised), not the float
+            :class:`~neotorch.neotaxis.Neotaxis`; ``build`` and the rest are the float network it stands for.
+            ``None``: a float network.
     """
 
     build: Callable[..., Clusterer]
@@ -69,6 +74,7 @@ class Network:
     settle: float = 4.0
     calm: int = 0
     dwell: float = 0.0
+    onboard: str | None = None
 
 
 # The tuned settings (docs/robustness.md, "Mechanisms", measures each by taking it away over the scenario family):
@@ -113,6 +119,23 @@ NETWORKS: dict[str, Network] = {
         dwell=2.0,
     ),
 }
+# The onboard firmware's networks (docs/onboard.md): the float network's settings, in the chip's arithmetic.
+# Their settings are the chip's own (its parameter block, docs/onboard.md), fixed here: 12 units, no dwell.
+NETWORKS.update(
+    {
+        "onboard-som": Network(
+            RingSOM, lagged=True, vigilance=0.25, units=12, tau=10.0, recovery_tau=150.0, settle=4.0, onboard="som"
+        ),
+        "onboard-kmeans": Network(
+            OnlineKMeans, lagged=True, tuned={"lr": 0.02}, units=12, tau=10.0, recovery_tau=150.0, settle=4.0,
+            onboard="kmeans",
+        ),
+        "onboard-tkm": Network(
+            TemporalKohonenMap, lagged=False, tuned={"lr": 0.05, "width": 0.2}, units=12, tau=10.0,
+            recovery_tau=150.0, settle=6.0, onboard="tkm",
+        ),
+    }
+)
 
 
 def network(name: str) -> Network:
@@ -121,7 +144,7 @@ def network(name: str) -> Network:
     >>> network("hopfield")
     Traceback (most recent call last):
     ...
-    ValueError: unknown network 'hopfield'; valid networks: som, tkm, kmeans, gas, gwr
+    ValueError: unknown network 'hopfield'; valid networks: som, tkm, kmeans, gas, gwr, onboard-som, onboard-kmeans, onboard-tkm
     """
     if name not in NETWORKS:
         raise ValueError(f"unknown network {name!r}; valid networks: {', '.join(NETWORKS)}")
