@@ -47,6 +47,7 @@ from bridge.protocol.host_link import Handshake, LinkChange, RequestFailed, Robo
 from bridge.serial_robot import Reconnect, RobotEvent, SerialRobot
 from bridge.telemetry import StatusLine, TelemetryLog, open_log
 from neotorch.neotaxis import DWELL, HOLD, READY, TURN, Agent, AgentStep, Neotaxis, NeotaxisConfig
+from neotorch.neotaxis.networks import NETWORKS, network
 from sims.settings import (
     DEFAULT_NETWORK,
     Settings,
@@ -413,6 +414,13 @@ def run(args: argparse.Namespace) -> int:
         config = read_settings(args, Settings(), flags=flags).settings
         if not config.daemon.port:
             raise SettingsError("", "no port: give --port URL or daemon.port in the configuration file")
+        if network(config.system.network).onboard is not None:
+            raise SettingsError(
+                "system.network",
+                f"expected a network the host runs ({', '.join(n for n, s in NETWORKS.items() if s.onboard is None)}), "
+                f"got {config.system.network!r}: the onboard networks run on the robot's chip (neotaxis emulate "
+                "--hc11 --onboard, neotaxis demo --hc11 --onboard)",
+            )
         check_distinct_files(configuration=args.config, log=config.daemon.log, checkpoint=config.daemon.checkpoint)
         checkpoint = None
         if config.daemon.checkpoint is not None and Path(config.daemon.checkpoint).exists():

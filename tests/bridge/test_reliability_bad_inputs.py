@@ -42,6 +42,8 @@ Argv = Callable[[Path], list[str]]
 Case = tuple[str, Argv, str]
 
 RUN: list[Case] = [
+    ("a network that runs on the chip", lambda t: ["--network", "onboard-som"],
+     "system.network: expected a network the host runs (som, tkm, kmeans, gas, gwr), got 'onboard-som'"),
     ("turn rate near 0", lambda t: ["--config", config(t, "[agent]\nturn_rate_dps = 1e-300\n")],
      ("configuration file '{tmp}/settings.toml': agent.turn_rate_dps: expected a number (float) from 1 to 36000, "
       "got 1e-300 (the robot's turning rate times a turn")),
@@ -149,6 +151,29 @@ FIGURE1: list[Case] = [
 ]
 
 
+def csv(tmp_path: Path, text: str) -> str:
+    path = tmp_path / "readings.csv"
+    path.write_text(text)
+    return str(path)
+
+
+DETECT: list[Case] = [
+    ("a cell that is no number", lambda t: [csv(t, "a,b\n1,x\n")], "readings.csv:2: column 'b': expected a number, got 'x'"),
+    ("a column that is not there", lambda t: [csv(t, "a,b\n1,2\n"), "--column", "zz"], "no column 'zz'; columns: a, b"),
+    ("times that go back", lambda t: [csv(t, "t,v\n2,1\n1,2\n"), "--time-column", "t"],
+     "column 't': expected times that do not decrease, got '1' after '2'"),
+    ("a file that is not there", lambda t: [str(t / "missing.csv")], "missing.csv: cannot be read as CSV"),
+    ("a setting of the wrong type", lambda t: [csv(t, "a\n1\n"), "--set", "detector.tau=abc"],
+     "--set: detector.tau: expected a number (float), got 'abc' (str)"),
+]
+
+DETECT_BENCHMARK: list[Case] = [
+    ("a folder with no labels", lambda t: [str(t)], "combined_windows.json': cannot be read as JSON"),
+    ("a setting of the wrong type", lambda t: [str(t), "--set", "detector.tau=abc"],
+     "--set: detector.tau: expected a number (float), got 'abc' (str)"),
+]
+
+
 @pytest.fixture
 def nothing_starts(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
     """Every command's work fails the test if reached (a bad input got through); signal handlers restored."""
@@ -227,8 +252,31 @@ def test_figure1_refuses_bad_input_in_one_line(
     refused(capsys, ["figure1", *argv(tmp_path)], says.format(tmp=tmp_path))
 
 
+@cases("detect", DETECT)
+def test_detect_refuses_bad_input_in_one_line(
+    argv: Argv, says: str, tmp_path: Path, capsys: pytest.CaptureFixture[str], nothing_starts: None
+) -> None:
+    refused(capsys, ["detect", *argv(tmp_path)], says)
+
+
+@cases("detect-benchmark", DETECT_BENCHMARK)
+def test_detect_benchmark_refuses_bad_input_in_one_line(
+    argv: Argv, says: str, tmp_path: Path, capsys: pytest.CaptureFixture[str], nothing_starts: None
+) -> None:
+    refused(capsys, ["detect-benchmark", *argv(tmp_path)], says)
+
+
 def test_every_command_has_a_table() -> None:
     from bridge.cli import COMMANDS
 
-    tables = {"run": RUN, "emulate": EMULATE, "demo": DEMO, "experiment": EXPERIMENT, "replay": REPLAY, "figure1": FIGURE1}
+    tables = {
+        "run": RUN,
+        "emulate": EMULATE,
+        "demo": DEMO,
+        "experiment": EXPERIMENT,
+        "replay": REPLAY,
+        "figure1": FIGURE1,
+        "detect": DETECT,
+        "detect-benchmark": DETECT_BENCHMARK,
+    }
     assert set(COMMANDS) <= set(tables), set(COMMANDS) - set(tables)

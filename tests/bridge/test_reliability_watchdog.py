@@ -9,7 +9,6 @@ killed mid-turn beside ``neotaxis emulate``, the trip read off the emulator's re
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import random
 import signal
@@ -32,9 +31,7 @@ FRAME = encode_frame(Wheels(left=-127, right=127), seq=3)
 
 
 def noiseless_robot() -> SimulatedRobot:
-    world = experiment_world(seed=0)
-    world.drive = dataclasses.replace(world.drive, wheel_noise=0.0)
-    return SimulatedRobot(world)
+    return SimulatedRobot(experiment_world(seed=0, overrides=["world.wheel_noise=0"]))
 
 
 def test_the_python_robot_trips_within_a_millisecond_of_watchdog_ms_after_the_last_command() -> None:
