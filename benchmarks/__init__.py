@@ -1,6 +1,6 @@
 """Benchmarks of neotaxis: ``python -m benchmarks [--json] [--quick] [--all] [NAME ...]``.
 
-One module per benchmark. The suite of issue 6 (``benchmarks.__main__.SUITE``: robot_step, throughput,
+One module per benchmark. The benchmark suite (``benchmarks.__main__.SUITE``: robot_step, throughput,
 sequence, large_filters, neotaxis_loop, bridge_frame) has ``run(quick: bool) -> benchmarks.report.Result`` (a
 table, notes with thread counts and checks, and the targets as ratios) and ``main(argv)``; each first checks
 that neotorch and a NumPy or plain-Python reference (:mod:`benchmarks.reference`) compute the same winners on

@@ -1,6 +1,6 @@
 """Run benchmarks: ``python -m benchmarks [--json] [--quick] [--all] [NAME ...]``.
 
-With no names, the suite of issue 6 runs (:data:`SUITE`, six benchmarks, each checking first that neotorch and
+With no names, the benchmark suite runs (:data:`SUITE`, six benchmarks, each checking first that neotorch and
 the NumPy or Python reference compute the same winners on the same stream), printing one Markdown table per
 benchmark, with its thread counts, checks and targets; ``--json`` prints one JSON document instead, ``--quick``
 shortens every benchmark (under a minute in all). The other benchmarks (:data:`BENCHMARKS`) run by name, or all
@@ -20,7 +20,7 @@ from typing import Any
 
 from benchmarks.report import Result, machine, machine_text
 
-#: the suite of issue 6: module name (in this package, with ``run(quick) -> Result``) -> what it measures
+#: the benchmark suite: module name (in this package, with ``run(quick) -> Result``) -> what it measures
 SUITE: dict[str, str] = {
     "robot_step": "1. the four-filter robot step through the public API, beside NumPy, MiniSom and River",
     "throughput": "2. batched throughput at B = 1024, 16384, 131072 filters, 1 and 2 threads, beside NumPy",

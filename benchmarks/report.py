@@ -14,7 +14,7 @@ import torch
 
 @dataclass
 class Target:
-    """A target of issue 6 as a ratio: ``measured <= limit`` (or ``>=`` where ``at_least``)."""
+    """A performance target as a ratio: ``measured <= limit`` (or ``>=`` where ``at_least``)."""
 
     what: str
     measured: float

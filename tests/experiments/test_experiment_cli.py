@@ -1,4 +1,4 @@
-"""``neotaxis experiment``: JSON on stdout with exactly the issue's fields, errors as exit code 2."""
+"""``neotaxis experiment``: JSON on stdout with exactly the documented fields, errors as exit code 2."""
 
 from __future__ import annotations
 
