@@ -1,6 +1,7 @@
 ; The novelty filter of one sensor (cs) for the SOM and K-means (lag vectors), and the steps the TKM
 ; shares (tkm.s): twins, habituation. Records: {efficacy, w0..w5}, 7 bytes a unit, 12 a sensor.
         .include "regs.inc"
+        .include "ring.inc"
         .section .text
         .globl filter_lagged, twins_1, habituate, records, lag_vector
 
@@ -193,19 +194,7 @@ filter_lagged:
         step 3
         step 4
         step 5
-        ldaa *dith              ; the next unit's dither (Weyl)
-        adda #WEYL
-        staa *dith
-        jsr next_moved
-        beq 14f
-        ldab #REC               ; the next record round the ring
-        abx
-        tst cu
-        bne 10b
-        ldx *recp
-        bra 10b
-14:
-        jmp habituate
+        next_unit
 
 ; distance: acc = the squared distance of the record at X from the lag vector at Y (24 bits)
 distance:

@@ -2,6 +2,7 @@
 ; and traces. Records: {efficacy, w, activity (16 bits, 1/16384 of the kernel's peak), trace (16 bits, 1/64
 ; counts), unused}.
         .include "regs.inc"
+        .include "ring.inc"
         .section .text
         .globl filter_tkm
 
@@ -111,18 +112,7 @@ filter_tkm:
         beq 13f
         ldab #255
 13:     stab R_W,x
-        ldaa *dith
-        adda #WEYL
-        staa *dith
-        jsr next_moved
-        beq 14f
-        ldab #REC               ; the next record round the ring
-        abx
-        tst cu
-        bne 10b
-        ldx *recp
-        bra 10b
-14:     jmp habituate
+        next_unit
 
 ; leak: D = |tr|: D = floor(|tr| gamma / 256). Uses acc+2.
 leak:
