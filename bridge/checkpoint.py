@@ -9,6 +9,11 @@ what the robot has learned) with the settings it was learned under::
 The agent's motion state (turning, holding, their deadlines in robot time) is not in it: a restarted
 daemon may meet a robot whose clock restarted, so it begins with the settle period, as on a first start.
 
+An onboard robot's checkpoint (``neotaxis run --onboard``) holds the learned state the robot itself keeps,
+the 384 bytes that protocol v2 reads and writes, and the firmware id of the robot it was read from
+(:func:`onboard_snapshot`, :func:`load_onboard_checkpoint`, :func:`onboard_state`); it is written and read
+the same way. A checkpoint of one kind given where the other is expected is refused, saying which it is.
+
 Writing (:func:`save_checkpoint`) goes to a temporary file beside the target, is flushed and
 ``fsync``-ed, then renamed over the target (and the folder is ``fsync``-ed): a reader sees the old
 checkpoint or the new one, never half of one. :class:`CheckpointWriter` does the writing on a thread
@@ -74,6 +79,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
+from bridge.protocol.messages import STATE_BYTES
 from neotorch.grow_when_required import GrowWhenRequired
 from neotorch.habituation import Habituation
 from neotorch.lag_vector import LagVector
@@ -84,6 +90,7 @@ from neotorch.temporal_kohonen_map import TemporalKohonenMap
 __all__ = [
     "FORMAT",
     "MAX_INFLATED_BYTES",
+    "ONBOARD_FORMAT",
     "PROTOTYPE_BOUND",
     "SHAPE_KEYS",
     "VERSION",
@@ -91,13 +98,22 @@ __all__ = [
     "CheckpointWriter",
     "check_state",
     "load_checkpoint",
+    "load_onboard_checkpoint",
+    "onboard_snapshot",
+    "onboard_state",
     "remove_stale_temporaries",
     "restore",
     "save_checkpoint",
     "snapshot",
 ]
 
-FORMAT = "neotaxis-checkpoint"  #: the ``format`` tag every checkpoint carries
+FORMAT = "neotaxis-checkpoint"  #: the ``format`` tag every checkpoint of the host's agent carries
+ONBOARD_FORMAT = "neotaxis-onboard-checkpoint"  #: the ``format`` tag of an onboard robot's learned state
+#: what each format holds, for the message that refuses one where the other is expected
+_FORMATS = {
+    FORMAT: "a checkpoint of the host's agent (neotaxis run)",
+    ONBOARD_FORMAT: "an onboard robot's learned state (neotaxis run --onboard)",
+}
 VERSION = 1  #: the layout version; another is refused
 #: settings that fix the shapes of the learned state: a checkpoint must agree on each
 SHAPE_KEYS = ("network", "units", "lag", "span", "shared_filter")
@@ -195,6 +211,72 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
         CheckpointError: the file is missing, unreadable, damaged, holds anything but tensors and plain
             data, or is not a neotaxis checkpoint of this version.
     """
+    where, data = _read(path, FORMAT)
+    for key, kind in (("sensors", int), ("batch_size", int), ("system", dict), ("state", dict)):
+        if not isinstance(data.get(key), kind):
+            raise CheckpointError(f"{where}: damaged: {key!r} should be {kind.__name__}, got {data.get(key)!r}")
+    return data
+
+
+def onboard_snapshot(state: bytes, *, firmware: int, robot_ms: tuple[int, int], mode: int) -> dict[str, Any]:
+    """A checkpoint of an onboard robot's learned state: ``state`` (:data:`~bridge.protocol.messages.STATE_BYTES`
+    bytes, read from the robot of firmware id ``firmware`` between robot times ``robot_ms``, in ``mode``: 0 the
+    host's, 1 onboard)::
+
+        {"format": "neotaxis-onboard-checkpoint", "version": 1, "firmware": 0x6812, "mode": 1,
+         "robot_ms": [first, last], "state": uint8 tensor (384,)}
+    """
+    if not isinstance(state, bytes) or len(state) != STATE_BYTES:
+        raise ValueError(f"onboard_snapshot: expected {STATE_BYTES} bytes of state, got {state!r:.40}")
+    return {
+        "format": ONBOARD_FORMAT,
+        "version": VERSION,
+        "firmware": firmware,
+        "mode": mode,
+        "robot_ms": list(robot_ms),
+        "state": torch.tensor(list(state), dtype=torch.uint8),
+    }
+
+
+def load_onboard_checkpoint(path: str | Path) -> dict[str, Any]:
+    """Read an onboard robot's checkpoint (:func:`onboard_snapshot`, written by :func:`save_checkpoint`).
+
+    Raises:
+        CheckpointError: as :func:`load_checkpoint`, or the state is not 384 bytes, or the firmware id is not
+            an integer.
+    """
+    where, data = _read(path, ONBOARD_FORMAT)
+    state = data.get("state")
+    if not isinstance(state, Tensor) or state.dtype != torch.uint8 or tuple(state.shape) != (STATE_BYTES,):
+        got = f"{state.dtype} {tuple(state.shape)}" if isinstance(state, Tensor) else type(state).__name__
+        raise CheckpointError(f"{where}: damaged: 'state' should be {STATE_BYTES} bytes (uint8), got {got}")
+    for key in ("firmware", "mode"):
+        if type(data.get(key)) is not int:
+            raise CheckpointError(f"{where}: damaged: {key!r} should be int, got {data.get(key)!r}")
+    return data
+
+
+def onboard_state(checkpoint: dict[str, Any], firmware: int) -> bytes:
+    """The learned state of an onboard checkpoint, for a robot of firmware id ``firmware``.
+
+    Raises:
+        CheckpointError: the checkpoint was read from a robot of another firmware (its state's layout is that
+            firmware's).
+    """
+    if checkpoint["firmware"] != firmware:
+        raise CheckpointError(
+            f"checkpoint read from a robot of firmware {checkpoint['firmware']:#06x}, this robot's is {firmware:#06x}: "
+            "the learned state's layout is the firmware's"
+        )
+    return bytes(checkpoint["state"].tolist())
+
+
+def _read(path: str | Path, kind: str) -> tuple[str, dict[str, Any]]:
+    """``(where, data)``: the checkpoint at ``path`` read and checked to be of format ``kind``, this version.
+
+    Raises:
+        CheckpointError: see :func:`load_checkpoint`; also a checkpoint of the other format, saying which it is.
+    """
     where = f"checkpoint {str(path)!r}"
     try:
         with zipfile.ZipFile(path) as archive:
@@ -210,14 +292,13 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
         raise CheckpointError(f"{where}: damaged or not a checkpoint ({first})") from error
     if damaged is not None:
         raise CheckpointError(f"{where}: damaged: the checksum of {damaged!r} does not match its bytes")
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise CheckpointError(f"{where}: not a neotaxis checkpoint (expected format {FORMAT!r})")
+    if isinstance(data, dict) and data.get("format") in _FORMATS and data.get("format") != kind:
+        raise CheckpointError(f"{where}: {_FORMATS[data['format']]}, not {_FORMATS[kind]}")
+    if not isinstance(data, dict) or data.get("format") != kind:
+        raise CheckpointError(f"{where}: not a neotaxis checkpoint (expected format {kind!r})")
     if data.get("version") != VERSION:
         raise CheckpointError(f"{where}: format version {data.get('version')!r}; this daemon reads version {VERSION}")
-    for key, kind in (("sensors", int), ("batch_size", int), ("system", dict), ("state", dict)):
-        if not isinstance(data.get(key), kind):
-            raise CheckpointError(f"{where}: damaged: {key!r} should be {kind.__name__}, got {data.get(key)!r}")
-    return data
+    return where, data
 
 
 def _check_members(where: str, archive: zipfile.ZipFile) -> None:

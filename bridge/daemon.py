@@ -4,7 +4,7 @@
 
     neotaxis run --port URL [--network som|tkm|kmeans|ng] [--forgetting on|off] [--config FILE.toml]
                  [--set KEY=VALUE ...] [--log FILE.jsonl] [--checkpoint FILE] [--checkpoint-every SECONDS]
-                 [--steps N]
+                 [--steps N] [--onboard]
 
 One cycle per sensor frame, at the robot's own sensor rate (the robot samples on its timer; the
 daemon waits for each frame): the frame goes to the agent (:class:`neotorch.neotaxis.Agent`), its wheel
@@ -25,6 +25,9 @@ checkpoint and the last counters, closes the log and exits 0. Settings come from
 ``--set`` (:mod:`sims.settings`); the flags are shorthands for keys (``--port`` is ``daemon.port``,
 ``--network`` is ``system.network``...) and override both. Exit codes: 0 done, 1 the robot could not be
 reached, 2 bad settings, configuration or checkpoint.
+
+With ``--onboard`` the robot's own chip decides (the onboard firmware) and the daemon watches it in protocol
+v2, in the same loop (:class:`Bridge`): :mod:`bridge.monitor`.
 """
 
 from __future__ import annotations
@@ -42,9 +45,16 @@ from typing import Any, TextIO
 
 import torch
 
-from bridge.checkpoint import CheckpointError, CheckpointWriter, load_checkpoint, restore, snapshot
+from bridge.checkpoint import (
+    CheckpointError,
+    CheckpointWriter,
+    load_checkpoint,
+    load_onboard_checkpoint,
+    restore,
+    snapshot,
+)
 from bridge.protocol.host_link import Handshake, LinkChange, RequestFailed, RobotReset, Sample
-from bridge.serial_robot import Reconnect, RobotEvent, SerialRobot
+from bridge.serial_robot import Reconnect, RobotEvent, SerialFrame, SerialRobot
 from bridge.telemetry import StatusLine, TelemetryLog, open_log
 from neotorch.neotaxis import DWELL, HOLD, READY, TURN, Agent, AgentStep, Neotaxis, NeotaxisConfig
 from neotorch.neotaxis.networks import NETWORKS, network
@@ -58,6 +68,7 @@ from sims.settings import (
 )
 
 __all__ = [
+    "Bridge",
     "Daemon",
     "Shutdown",
     "build_agent",
@@ -68,6 +79,7 @@ __all__ = [
     "event_record",
     "open_robot",
     "run",
+    "serve",
     "shutdown_on_signals",
 ]
 
@@ -164,8 +176,9 @@ def build_agent(config: Settings, sensors: int, sensor_bearings: torch.Tensor) -
     return Agent(build_system(config.system, sensors, config.daemon.seed), sensor_bearings, config.agent)
 
 
-def open_robot(config: Settings) -> SerialRobot:
-    """The serial robot at ``daemon.port`` with the ``[link]`` settings (waits for its handshake)."""
+def open_robot(config: Settings, *, version: int = 1) -> SerialRobot:
+    """The serial robot at ``daemon.port`` with the ``[link]`` settings, offered protocol ``version`` (waits for
+    its handshake)."""
     if not config.daemon.port:
         raise SettingsError("", "no port: give --port URL or daemon.port in the configuration file")
     link = config.link
@@ -177,6 +190,7 @@ def open_robot(config: Settings) -> SerialRobot:
         read_timeout_s=link.read_timeout_s,
         stale_periods=link.stale_periods,
         down_after_s=link.down_after_s,
+        version=version,
     )
 
 
@@ -203,8 +217,166 @@ def event_record(event: RobotEvent) -> dict[str, Any]:
     return {"event": type(event).__name__}
 
 
-class Daemon:
-    """The agent driving one serial robot, with telemetry and checkpoints.
+class Bridge:
+    """The loop the daemon runs for one serial robot, whatever decides: frames in, records out, housekeeping.
+
+    :meth:`cycle` waits for the robot's next frame, hands it to :meth:`act` (the subclass's: the host's
+    agent, :class:`Daemon`; the onboard robot's monitor, :class:`bridge.monitor.Monitor`) and does the
+    housekeeping: link records, counters once a second, periodic checkpoints (:meth:`checkpoint`), the
+    status line. :meth:`close` stops the robot and writes the last checkpoint and counters.
+
+    Args:
+        robot: an open :class:`~bridge.serial_robot.SerialRobot`.
+        log: where the telemetry goes.
+        status: the stderr status line (``None``: none).
+        writer: the checkpoint writer (``None``: no checkpoints).
+        checkpoint_every: seconds (host clock) between periodic checkpoints.
+        clock: host clock, monotonic seconds.
+    """
+
+    #: the command named in the messages on stderr
+    command = "neotaxis run"
+
+    def __init__(
+        self,
+        robot: SerialRobot,
+        log: TelemetryLog,
+        *,
+        status: StatusLine | None = None,
+        writer: CheckpointWriter | None = None,
+        checkpoint_every: float = 10.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.robot = robot
+        self.log = log
+        self.status = status
+        self.writer = writer
+        self.checkpoint_every = checkpoint_every
+        self._clock = clock
+        self.frames_handled = 0
+        self.decisions = 0
+        self.last_robot_ms: int | None = None
+        self._log_error_reported = False
+        now = clock()
+        self._next_counters = now
+        self._next_checkpoint = now + checkpoint_every
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.robot!r}, frames_handled={self.frames_handled}, decisions={self.decisions})"
+
+    def run(self, steps: int | None = None, until_robot_ms: int | None = None) -> None:
+        """Cycle until ``steps`` frames were handled, a frame at or after ``until_robot_ms``, or :class:`Shutdown`."""
+        while steps is None or self.frames_handled < steps:
+            sample = self.cycle()
+            if sample is not None and until_robot_ms is not None and sample.robot_ms >= until_robot_ms:
+                return
+
+    def cycle(self) -> Sample | None:
+        """Wait for the next frame (up to :data:`WAIT_S`), act on it, write it down; the frame's sample."""
+        try:
+            frame = self.robot.read(timeout_s=WAIT_S)
+        except TimeoutError:
+            self._housekeeping()
+            return None
+        self.act(frame)
+        self.frames_handled += 1
+        self.last_robot_ms = frame.sample.robot_ms
+        self._housekeeping()
+        return frame.sample
+
+    def act(self, frame: SerialFrame) -> None:
+        """Act on one frame and write its records (the subclass's)."""
+        raise NotImplementedError
+
+    def checkpoint(self) -> None:
+        """A checkpoint is due (every ``checkpoint_every`` seconds, with a writer): the subclass's."""
+        raise NotImplementedError
+
+    def final_checkpoint(self) -> None:
+        """The checkpoint handed to the writer at :meth:`close`, the robot's port closed: the subclass's."""
+        raise NotImplementedError
+
+    def on_event(self, event: RobotEvent) -> bool:
+        """See one link event before it is logged; ``False`` keeps it out of the log (default: log it)."""
+        return True
+
+    def close(self) -> None:
+        """Stop the robot, write the final checkpoint and counters (the caller closes the log's file)."""
+        try:
+            self.robot.close()
+        finally:
+            if self.writer is not None:
+                self.final_checkpoint()
+                self.writer.close()
+                self._report_checkpoint_error()
+            self._write_links()
+            self._write_counters()
+            self._report_log_error()
+            if self.status is not None:
+                self.status.show(self.status_text(), force=True)
+                self.status.end()
+
+    def counters(self) -> dict[str, int]:
+        """The serial robot's counters and the daemon's own."""
+        writer = self.writer
+        return {
+            **self.robot.counters(),
+            "frames_handled": self.frames_handled,
+            "decisions": self.decisions,
+            "checkpoints_written": writer.written if writer is not None else 0,
+            "checkpoint_errors": writer.errors if writer is not None else 0,
+            "log_errors": self.log.errors,
+        }
+
+    def _write_links(self) -> None:
+        for event in self.robot.pop_events():
+            if self.on_event(event):
+                self.log.write("link", **event_record(event))
+
+    def _write_counters(self) -> None:
+        self.log.write("counters", **self.counters())
+
+    def _housekeeping(self) -> None:
+        self._write_links()
+        now = self._clock()
+        if now >= self._next_counters:
+            self._next_counters = now + 1.0
+            self._write_counters()
+        if self.writer is not None and now >= self._next_checkpoint:
+            self._next_checkpoint = now + self.checkpoint_every
+            self.checkpoint()
+            self._report_checkpoint_error()
+        self._report_log_error()
+        if self.status is not None and self.status.due():
+            self.status.show(self.status_text())
+
+    def _report_log_error(self) -> None:
+        if self.log.first_error is not None and not self._log_error_reported:
+            self._log_error_reported = True
+            print(
+                f"{self.command}: telemetry log: cannot write ({self.log.first_error}); records are dropped and "
+                "counted (log_errors)",
+                file=sys.stderr,
+            )
+
+    def _report_checkpoint_error(self) -> None:
+        if self.writer is not None and self.writer.last_error is not None:
+            print(f"{self.command}: checkpoint failed: {self.writer.last_error}", file=sys.stderr)
+            self.writer.last_error = None
+
+    def status_text(self) -> str:
+        """The status line: the link, robot time, frames, decisions and the line's counters."""
+        c = self.robot.counters()
+        robot_s = "-" if self.last_robot_ms is None else f"{self.last_robot_ms / 1000:.1f} s"
+        return (
+            f"{self.command}: link {self.robot.link.state.value}, robot {robot_s}, frames {self.frames_handled}, "
+            f"decisions {self.decisions}, crc {c['crc_errors']}, framing {c['framing_errors']}, "
+            f"gaps {c['seq_gaps']}, reconnects {c['reconnects']}, resets {c['robot_resets']}"
+        )
+
+
+class Daemon(Bridge):
+    """The host's agent driving one serial robot, with telemetry and checkpoints (:class:`Bridge`'s loop).
 
     Args:
         robot: an open :class:`~bridge.serial_robot.SerialRobot`.
@@ -229,77 +401,24 @@ class Daemon:
         on_step: Callable[[Sample, AgentStep], None] | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        self.robot = robot
+        super().__init__(robot, log, status=status, writer=writer, checkpoint_every=checkpoint_every, clock=clock)
         self.agent = agent
-        self.log = log
-        self.status = status
-        self.writer = writer
-        self.checkpoint_every = checkpoint_every
         self.on_step = on_step
-        self._clock = clock
-        self.frames_handled = 0
-        self.decisions = 0
-        self.last_robot_ms: int | None = None
-        self._log_error_reported = False
-        now = clock()
-        self._next_counters = now
-        self._next_checkpoint = now + checkpoint_every
 
-    def __repr__(self) -> str:
-        return f"Daemon({self.robot!r}, frames_handled={self.frames_handled}, decisions={self.decisions})"
-
-    def run(self, steps: int | None = None, until_robot_ms: int | None = None) -> None:
-        """Cycle until ``steps`` frames were handled, a frame at or after ``until_robot_ms``, or :class:`Shutdown`."""
-        while steps is None or self.frames_handled < steps:
-            sample = self.cycle()
-            if sample is not None and until_robot_ms is not None and sample.robot_ms >= until_robot_ms:
-                return
-
-    def cycle(self) -> Sample | None:
-        """Wait for the next frame (up to :data:`WAIT_S`), act on it, write it down; the frame's sample."""
-        try:
-            frame = self.robot.read(timeout_s=WAIT_S)
-        except TimeoutError:
-            self._housekeeping()
-            return None
+    def act(self, frame: SerialFrame) -> None:
+        """The agent's step for the frame; its wheel command goes straight back to the robot."""
         step = self.agent.step(frame)
         self.robot.drive(step.wheels)  # first: nothing may stand between a frame and its command
-        sample = frame.sample
-        self.frames_handled += 1
-        self.last_robot_ms = sample.robot_ms
-        self._write_frame(sample, step)
+        self._write_frame(frame.sample, step)
         if self.on_step is not None:
-            self.on_step(sample, step)
-        self._housekeeping()
-        return sample
+            self.on_step(frame.sample, step)
 
-    def close(self) -> None:
-        """Stop the robot, write the final checkpoint and counters (the caller closes the log's file)."""
-        try:
-            self.robot.close()
-        finally:
-            if self.writer is not None:
-                self.writer.submit(snapshot(self.agent.system))
-                self.writer.close()
-                self._report_checkpoint_error()
-            self._write_links()
-            self._write_counters()
-            self._report_log_error()
-            if self.status is not None:
-                self.status.show(self._status_text(), force=True)
-                self.status.end()
+    def checkpoint(self) -> None:
+        """Hand a copy of the agent's learned state to the writer (the writer's thread writes it)."""
+        if self.writer is not None:
+            self.writer.submit(snapshot(self.agent.system))
 
-    def counters(self) -> dict[str, int]:
-        """The serial robot's counters and the daemon's own."""
-        writer = self.writer
-        return {
-            **self.robot.counters(),
-            "frames_handled": self.frames_handled,
-            "decisions": self.decisions,
-            "checkpoints_written": writer.written if writer is not None else 0,
-            "checkpoint_errors": writer.errors if writer is not None else 0,
-            "log_errors": self.log.errors,
-        }
+    final_checkpoint = checkpoint
 
     def _write_frame(self, sample: Sample, step: AgentStep) -> None:
         self.log.write(
@@ -322,50 +441,6 @@ class Daemon:
                 turn_deg=round(math.degrees(float(step.turn[0])), 4),
             )
 
-    def _write_links(self) -> None:
-        for event in self.robot.pop_events():
-            self.log.write("link", **event_record(event))
-
-    def _write_counters(self) -> None:
-        self.log.write("counters", **self.counters())
-
-    def _housekeeping(self) -> None:
-        self._write_links()
-        now = self._clock()
-        if now >= self._next_counters:
-            self._next_counters = now + 1.0
-            self._write_counters()
-        if self.writer is not None and now >= self._next_checkpoint:
-            self._next_checkpoint = now + self.checkpoint_every
-            self.writer.submit(snapshot(self.agent.system))
-            self._report_checkpoint_error()
-        self._report_log_error()
-        if self.status is not None and self.status.due():
-            self.status.show(self._status_text())
-
-    def _report_log_error(self) -> None:
-        if self.log.first_error is not None and not self._log_error_reported:
-            self._log_error_reported = True
-            print(
-                f"neotaxis run: telemetry log: cannot write ({self.log.first_error}); records are dropped and "
-                "counted (log_errors)",
-                file=sys.stderr,
-            )
-
-    def _report_checkpoint_error(self) -> None:
-        if self.writer is not None and self.writer.last_error is not None:
-            print(f"neotaxis run: checkpoint failed: {self.writer.last_error}", file=sys.stderr)
-            self.writer.last_error = None
-
-    def _status_text(self) -> str:
-        c = self.robot.counters()
-        robot_s = "-" if self.last_robot_ms is None else f"{self.last_robot_ms / 1000:.1f} s"
-        return (
-            f"neotaxis run: link {self.robot.link.state.value}, robot {robot_s}, frames {self.frames_handled}, "
-            f"decisions {self.decisions}, crc {c['crc_errors']}, framing {c['framing_errors']}, "
-            f"gaps {c['seq_gaps']}, reconnects {c['reconnects']}, resets {c['robot_resets']}"
-        )
-
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the flags of ``neotaxis run``."""
@@ -378,6 +453,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--checkpoint-every", type=float, metavar="SECONDS", help="seconds between checkpoints (default 10)"
     )
     parser.add_argument("--steps", type=int, metavar="N", help="stop after N cycles (default: run until a signal)")
+    parser.add_argument(
+        "--onboard",
+        action="store_true",
+        help="the robot's own chip decides (the onboard firmware, protocol v2): log its telemetry, checkpoint and "
+        "restore its learned state",
+    )
 
 
 def add_agent_flags(parser: argparse.ArgumentParser) -> None:
@@ -400,10 +481,17 @@ def agent_flags(args: argparse.Namespace) -> dict[str, tuple[str, Any]]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the daemon until a signal or ``--steps``."""
+    """Run the daemon (with ``--onboard``, the onboard robot's monitor) until a signal or ``--steps``."""
+    command = "neotaxis run --onboard" if args.onboard else "neotaxis run"
     try:
         if args.steps is not None and args.steps < 1:
             raise SettingsError("--steps", f"expected a positive number of cycles, got {args.steps}")
+        if args.onboard and (args.network or args.forgetting):
+            raise SettingsError(
+                "--onboard",
+                "the robot's own parameter block sets its network and forgetting: --network and --forgetting are "
+                "for the host's agent",
+            )
         flags = {
             **agent_flags(args),
             "daemon.port": ("--port", args.port),
@@ -414,38 +502,68 @@ def run(args: argparse.Namespace) -> int:
         config = read_settings(args, Settings(), flags=flags).settings
         if not config.daemon.port:
             raise SettingsError("", "no port: give --port URL or daemon.port in the configuration file")
-        if network(config.system.network).onboard is not None:
+        if not args.onboard and network(config.system.network).onboard is not None:
             raise SettingsError(
                 "system.network",
                 f"expected a network the host runs ({', '.join(n for n, s in NETWORKS.items() if s.onboard is None)}), "
                 f"got {config.system.network!r}: the onboard networks run on the robot's chip (neotaxis emulate "
-                "--hc11 --onboard, neotaxis demo --hc11 --onboard)",
+                "--hc11 --onboard, neotaxis demo --hc11 --onboard, neotaxis run --onboard)",
             )
         check_distinct_files(configuration=args.config, log=config.daemon.log, checkpoint=config.daemon.checkpoint)
+        path = config.daemon.checkpoint
         checkpoint = None
-        if config.daemon.checkpoint is not None and Path(config.daemon.checkpoint).exists():
-            checkpoint = load_checkpoint(config.daemon.checkpoint)
-        check_in_a_folder("checkpoint", config.daemon.checkpoint)  # (or every checkpoint, the last too, is lost)
+        if path is not None and Path(path).exists():
+            checkpoint = load_onboard_checkpoint(path) if args.onboard else load_checkpoint(path)
+        check_in_a_folder("checkpoint", path)  # (or every checkpoint, the last too, is lost)
     except (SettingsError, CheckpointError) as error:
-        print(f"neotaxis run: {error}", file=sys.stderr)
+        print(f"{command}: {error}", file=sys.stderr)
         return 2
+    if args.onboard:
+        from bridge.monitor import VERSION, prepare_monitor
+
+        prepare, version = prepare_monitor(config, checkpoint), VERSION
+    else:
+        prepare, version = _prepare_daemon(config, checkpoint), 1
     with shutdown_on_signals():
         try:
-            return _serve(config, checkpoint, args.steps)
+            return serve(config, args.steps, prepare, version=version, command=command)
         except Shutdown:
             return 0  # a signal before the robot was open: nothing to stop or save
 
 
-def _serve(config: Settings, checkpoint: dict[str, Any] | None, steps: int | None) -> int:
+#: what :func:`serve` does with the robot once open: its checks and restores (raising :class:`SettingsError`,
+#: :class:`CheckpointError` or ``ValueError``), and then the maker of the loop from its log and checkpoint writer
+Prepare = Callable[[SerialRobot], Callable[[TelemetryLog, CheckpointWriter | None], Bridge]]
+
+
+def _prepare_daemon(config: Settings, checkpoint: dict[str, Any] | None) -> Prepare:
+    """The host's agent for the robot, its learned state from ``checkpoint``."""
+
+    def prepare(robot: SerialRobot) -> Callable[[TelemetryLog, CheckpointWriter | None], Bridge]:
+        agent = build_agent(config, robot.sensors, robot.sensor_bearings)
+        if checkpoint is not None:
+            restore(agent.system, checkpoint)
+        every = config.daemon.checkpoint_every
+        return lambda log, writer: Daemon(
+            robot, agent, log, status=StatusLine(), writer=writer, checkpoint_every=every
+        )
+
+    return prepare
+
+
+def serve(config: Settings, steps: int | None, prepare: Prepare, *, version: int = 1, command: str = "neotaxis run") -> int:
+    """Open the robot at ``daemon.port`` (protocol ``version``), ``prepare`` the loop, run it until a signal
+    or ``steps`` cycles, close it; the exit code (0 done, 1 the robot could not be reached, 2 bad settings,
+    configuration or checkpoint; ``command`` names the messages on stderr)."""
     from bridge.serial_port import Disconnected, NotASerialPort
 
     try:
-        robot = open_robot(config)
+        robot = open_robot(config, version=version)
     except NotASerialPort as error:
-        print(f"neotaxis run: port {error}", file=sys.stderr)
+        print(f"{command}: port {error}", file=sys.stderr)
         return 2
     except (Disconnected, ValueError) as error:
-        print(f"neotaxis run: {error}", file=sys.stderr)
+        print(f"{command}: {error}", file=sys.stderr)
         return 1
     file: TextIO | None = None
     try:
@@ -456,27 +574,22 @@ def _serve(config: Settings, checkpoint: dict[str, Any] | None, steps: int | Non
                 f"expected more than the robot's sample period ({hello.sample_period_ms} ms), got "
                 f"{config.link.down_after_s:g} s: the link would go down and be reopened between any two frames",
             )
-        agent = build_agent(config, robot.sensors, robot.sensor_bearings)
-        if checkpoint is not None:
-            restore(agent.system, checkpoint)
+        make = prepare(robot)
         if config.daemon.log is not None:
             file = open_log(config.daemon.log)  # (closed in finally)
     except (CheckpointError, OSError, ValueError) as error:
         robot.close()
-        print(f"neotaxis run: {error}", file=sys.stderr)
+        print(f"{command}: {error}", file=sys.stderr)
         return 2
-    log = TelemetryLog(file)
     writer = CheckpointWriter(config.daemon.checkpoint) if config.daemon.checkpoint is not None else None
-    daemon = Daemon(
-        robot, agent, log, status=StatusLine(), writer=writer, checkpoint_every=config.daemon.checkpoint_every
-    )
+    bridge = make(TelemetryLog(file), writer)
     try:
-        daemon.run(steps)
+        bridge.run(steps)
     except Shutdown:
         pass
     finally:
         try:
-            daemon.close()
+            bridge.close()
         finally:
             if file is not None:
                 try:

@@ -1,11 +1,12 @@
 """A robot on a serial line, as the neotaxis agent sees it: :class:`neotorch.neotaxis.Robot` with ``B = 1``.
 
-:class:`SerialRobot` speaks protocol v1 (``docs/protocol.md``) through :class:`~bridge.serial_port.SerialPort`
+:class:`SerialRobot` speaks protocol v1 (or version 2, ``docs/protocol.md``) through :class:`~bridge.serial_port.SerialPort`
 and :class:`~bridge.protocol.host_link.HostLink`. Opening it opens the port and waits for the
 handshake. :meth:`SerialRobot.read` returns the robot's next ``SENSORS`` frame as a :class:`SerialFrame`
 (readings as counts / 255, the timestamp on the robot's unwrapped clock, in seconds, and the frame's
 own ``seq``, robot time, flags and raw counts); :meth:`SerialRobot.drive` sends ``WHEELS``
-(``round(fraction * 127)``, clamped), :meth:`SerialRobot.stop` sends ``STOP``.
+(``round(fraction * 127)``, clamped), :meth:`SerialRobot.stop` sends ``STOP``, :meth:`SerialRobot.request`
+queues a request (its answer comes back as an event).
 
 When the port goes away (a USB adapter unplugged, an emulator that closed its end) or the link goes
 *down*, it closes the port and reopens it with a backoff, and sends ``STOP`` before anything else
@@ -44,6 +45,7 @@ from bridge.protocol.host_link import (
     LinkChange,
     LinkEvent,
     LinkState,
+    Request,
     RequestFailed,
     RobotReset,
     Sample,
@@ -96,7 +98,7 @@ RobotEvent = LinkEvent | Reconnect
 
 
 class SerialRobot:
-    """One robot (``B = 1``) on a serial line, speaking protocol v1.
+    """One robot (``B = 1``) on a serial line, speaking protocol v1 (or ``version`` 2).
 
     Args:
         url: the port: a device path (``/dev/ttyUSB0``, a pty or its ``--link``), ``socket://``,
@@ -115,6 +117,8 @@ class SerialRobot:
         backoff: delays between tries to open the port.
         clock: the host clock (monotonic seconds).
         dtype: floating dtype of the readings.
+        version: the protocol version to offer, 1 or 2 (a version 2 link speaks v1 to a robot that speaks
+            nothing else: :attr:`link` ``.version``, and the ``HELLO``'s).
 
     Raises:
         NotASerialPort: ``url`` can never be a serial port (refused at once).
@@ -136,6 +140,7 @@ class SerialRobot:
         backoff: Backoff | None = None,
         clock: Callable[[], float] = time.monotonic,
         dtype: torch.dtype | None = None,
+        version: int = 1,
     ) -> None:
         self.url = url
         self.baudrate = baudrate
@@ -144,7 +149,9 @@ class SerialRobot:
         self.dtype = dtype or torch.get_default_dtype()
         self._clock = clock
         self._backoff = backoff or Backoff()
-        self.link = HostLink(baudrate=baudrate, stale_periods=stale_periods, down_after_s=down_after_s)
+        self.link = HostLink(
+            baudrate=baudrate, stale_periods=stale_periods, down_after_s=down_after_s, version=version
+        )
         self._samples: deque[Sample] = deque()
         self._events: deque[RobotEvent] = deque()
         self._counts = {
@@ -174,7 +181,7 @@ class SerialRobot:
                 self._port.close()
                 raise Disconnected(
                     f"{url}: no HELLO from the robot within {handshake_timeout_s} s "
-                    f"(is it a protocol-v1 robot at {baudrate} baud? receiver counters: {self.link.counters})"
+                    f"(is it a protocol-v{version} robot at {baudrate} baud? receiver counters: {self.link.counters})"
                 )
             self._pump(deadline)
         if sensor_bearings is None:
@@ -247,6 +254,16 @@ class SerialRobot:
         """Send ``STOP`` (dropped and counted if the port is gone)."""
         self._command(Stop())
 
+    def request(self, message: Request) -> None:
+        """Queue a request (stop and wait, :class:`~bridge.protocol.host_link.HostLink`); its answer, or its
+        :class:`~bridge.protocol.host_link.RequestFailed`, comes in :meth:`pop_events`. While the port is
+        gone it is given up at once (``RequestFailed`` with 0 attempts): there is no line to ask on."""
+        if self._down_since is not None:
+            self._events.append(RequestFailed(message, 0))
+            return
+        self.link.request(message, self._clock())
+        self._flush()
+
     def close(self) -> None:
         """Send ``STOP`` (if the port is still there) and close the port."""
         try:
@@ -283,6 +300,10 @@ class SerialRobot:
             self._counts["commands_dropped"] += 1  # no port to say it on; the next read reopens it
             return
         self.link.send(message)
+        self._flush()
+
+    def _flush(self) -> None:
+        """Write what the link has queued (a port that went away is reopened by the next read)."""
         try:
             self._write(self.link.data_to_send())
         except Disconnected as error:
@@ -334,7 +355,7 @@ class SerialRobot:
         elif isinstance(event, RobotReset):
             self._counts["robot_resets"] += 1
         elif isinstance(event, RequestFailed) and isinstance(event.request, HelloRequest):
-            self.link.request(HelloRequest(), self._clock())  # keep asking until the robot answers
+            self.link.ask_hello(self._clock())  # keep asking until the robot answers
         elif isinstance(event, LinkChange) and event.state is LinkState.DOWN and self._down_since is None:
             self._lose_port(f"link down: no valid frame for {self.link.down_after_s} s")
             self._reopen(deadline)

@@ -6,11 +6,15 @@ monotonic clock since the daemon started):
 =============  ====================================================================================
 ``frame``      every sensor frame: ``seq``, ``robot_ms`` (the robot's timestamp, unwrapped), ``readings``
                (8-bit counts), ``novelty`` (per sensor), ``mode`` (``ready``, ``turn`` or ``hold``
-               after the frame), ``turn_done`` (a comparator-driven turn ended at this frame)
+               after the frame), ``turn_done`` (a comparator-driven turn ended at this frame); from an
+               onboard robot (``run --onboard``, :mod:`bridge.monitor`) also ``winner`` and ``new`` per
+               sensor, ``mode`` ``host`` for a robot in host mode (``novelty``, ``winner``, ``new`` null)
 ``decision``   a sensor the agent acted on: ``seq``, ``robot_ms``, ``sensor``, ``turn_deg``
 ``link``       a link event, logged once: ``event`` is ``state`` (with ``state`` and ``previous``),
                ``handshake`` (the robot's ``version``, ``firmware``, ``sensors``, ``period_ms``),
-               ``robot_reset``, ``reconnect`` (with ``reason``) or ``request_failed``
+               ``robot_reset``, ``reconnect`` (with ``reason``) or ``request_failed``; with ``--onboard``
+               also ``state_read`` (with ``robot_ms``, the span it was read over), ``state_restored``
+               (with ``mode``) and ``state_failed`` (with ``transfer`` and ``reason``)
 ``counters``   at least once a second: the serial robot's integer counters (``crc_errors``,
                ``framing_errors``, ``oversize``, ``unknown_type``, ``seq_gaps``, ``reconnects``, the
                robot's flags...) and the daemon's own (``frames_handled``, ``decisions``,

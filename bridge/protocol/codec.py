@@ -102,10 +102,11 @@ def encode_frame(message: Message, seq: int, *, version: int = PROTOCOL_VERSION)
 
 @dataclass(frozen=True)
 class Frame:
-    """An intact frame: its sequence number and its message."""
+    """An intact frame: its sequence number and its message (and the protocol version its CRC was made with)."""
 
     seq: int
     message: Message
+    version: int = dataclasses.field(default=PROTOCOL_VERSION, repr=False, compare=False)
 
 
 @dataclass
@@ -148,25 +149,33 @@ class FrameDecoder:
         baudrate: the line's baud rate, for the frame timeout.
         version: the protocol version folded into the CRC; it also decides the message types known
             (:func:`~bridge.protocol.messages.message_types`).
+        also_v1: a version 2 receiver that also takes v1 frames (with v1's message types only), as a v2
+            host must: a robot speaks v1 after a reset until the host's v2 ``HELLO_REQ`` (``docs/protocol.md``).
 
     Attributes:
         counters: what was dropped and accepted so far.
     """
 
     def __init__(
-        self, direction: Direction, baudrate: int = 9600, *, version: int = PROTOCOL_VERSION
+        self, direction: Direction, baudrate: int = 9600, *, version: int = PROTOCOL_VERSION, also_v1: bool = False
     ) -> None:
         if not isinstance(direction, Direction):
             options = ", ".join(d.name for d in Direction)
             raise TypeError(f"FrameDecoder: expected a Direction ({options}), got {direction!r}")
         if not isinstance(baudrate, int) or baudrate <= 0:
             raise ValueError(f"FrameDecoder: expected a positive integer baud rate, got {baudrate!r}")
+        if also_v1 and version == PROTOCOL_VERSION:
+            raise ValueError(f"FrameDecoder: also_v1 goes with a version above {PROTOCOL_VERSION}, got version {version}")
         self.direction = direction
         self.baudrate = baudrate
         self.version = version
         self.timeout = frame_timeout(baudrate)
         self.counters = DecoderCounters()
-        self._types = {t: cls for t, cls in message_types(version).items() if cls.DIRECTION is direction}
+        #: version -> type byte -> message class, the versions taken, this decoder's own first
+        self._types = {
+            v: {t: cls for t, cls in message_types(v).items() if cls.DIRECTION is direction}
+            for v in ((version, PROTOCOL_VERSION) if also_v1 else (version,))
+        }
         self._buffer = bytearray()
         self._synced = False
         self._last_byte_at = 0.0
@@ -221,12 +230,13 @@ class FrameDecoder:
             self.counters.framing_errors += 1
             return None
         content, crc = body[:-2], body[-2] | body[-1] << 8
-        if frame_check(content, self.version) != crc:
+        version = next((v for v in self._types if frame_check(content, v) == crc), None)
+        if version is None:
             self.counters.crc_errors += 1
             return None
         kind, seq = content[0], content[1]
         self._count_gap(kind, seq)
-        cls = self._types.get(kind)
+        cls = self._types[version].get(kind)
         if cls is None:
             self.counters.unknown_type += 1
             return None
@@ -236,7 +246,7 @@ class FrameDecoder:
             self.counters.framing_errors += 1
             return None
         self.counters.frames += 1
-        return Frame(seq, message)
+        return Frame(seq, message, version)
 
     def _count_gap(self, kind: int, seq: int) -> None:
         behind, self._behind = self._behind, None

@@ -1,4 +1,5 @@
-"""The host's side of protocol v1, sans-I/O: handshake, sequence numbers, robot time, liveness, requests.
+"""The host's side of protocol v1 (and version 2), sans-I/O: handshake, sequence numbers, robot time,
+liveness, requests.
 
 :class:`HostLink` holds no port and reads no clock. The caller passes the bytes read from the
 robot with the host time they were read (any monotonic clock, in seconds), calls :meth:`HostLink.tick`
@@ -21,9 +22,18 @@ detected resets, link state changes, request results.
   power-on ``HELLO`` of the first robot seen is not a reset.) On a reopened port the host sends
   ``STOP`` and asks for the ``HELLO`` only once the robot's first frame has come, so that a robot that
   reset while the port was gone still shows its ``RESET`` flag (the ``HELLO_REQ`` clears it).
-* **Requests** (``HELLO_REQ``, ``CONFIG``, ``STATUS_REQ``) are stop-and-wait: one at a time, sent again
-  after ``request_timeout_s`` without an answer, given up after ``request_retries`` more tries
-  (:class:`RequestFailed`). ``WHEELS`` and ``STOP`` are never retried: the latest wins.
+* **Requests** (``HELLO_REQ``, ``CONFIG``, ``STATUS_REQ``; with version 2 ``STATE_REQ`` and
+  ``STATE_WRITE``) are stop-and-wait: one at a time, sent again after ``request_timeout_s`` without an
+  answer, given up after ``request_retries`` more tries (:class:`RequestFailed`). A robot that reset has
+  forgotten what it was asked: the request in flight and those queued are given up at once (one
+  :class:`RequestFailed` each, after the :class:`RobotReset`), and the handshake comes first.
+  ``WHEELS`` and ``STOP`` are never retried: the latest wins.
+* **Versions**: ``HostLink(version=2)`` speaks version 2 (``docs/protocol.md``): its frames carry ``02`` in
+  their CRC, it takes the robot's v1 frames too (a robot speaks v1 after a reset, until the host's v2
+  ``HELLO_REQ``), and ``TELEMETRY`` frames are samples as ``SENSORS`` frames are (:attr:`Sample.telemetry`).
+  A robot that hears the v2 ``HELLO_REQ`` out but goes on in v1 (a v1 robot: its frames keep coming, its
+  CRC check refuses ours) is spoken to in v1 once that request is given up: the :class:`Handshake` then
+  carries ``version = 1``, and :attr:`HostLink.version` is 1 until the next :meth:`HostLink.connect`.
 
 >>> from bridge.protocol.robot_link import RobotLink
 >>> host = HostLink()
@@ -48,11 +58,13 @@ import dataclasses
 import enum
 import logging
 from collections import deque
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 from bridge.protocol.codec import DecoderCounters, FrameDecoder, encode_frame
 from bridge.protocol.messages import (
     DEFAULT_SAMPLE_PERIOD_MS,
+    PROTOCOL_VERSION,
     Config,
     ConfigAck,
     Direction,
@@ -63,9 +75,14 @@ from bridge.protocol.messages import (
     HostMessage,
     Message,
     Sensors,
+    State,
+    StateAck,
+    StateRequest,
+    StateWrite,
     Status,
     StatusRequest,
     Stop,
+    Telemetry,
     Wheels,
 )
 from bridge.protocol.robot_clock import Drop, RobotClock, unwrap_ms
@@ -77,17 +94,22 @@ __all__ = [
     "LinkChange",
     "LinkEvent",
     "LinkState",
+    "Request",
     "RequestFailed",
     "RobotReset",
     "Sample",
     "SampleDrops",
+    "StateReply",
     "StatusReport",
     "unwrap_ms",
 ]
 
 logger = logging.getLogger(__name__)
 
-Request = HelloRequest | Config | StatusRequest
+#: the messages that wait for an answer
+Request = HelloRequest | Config | StatusRequest | StateRequest | StateWrite
+#: the protocol versions a host speaks
+VERSIONS = (1, 2)
 
 
 class LinkState(enum.Enum):
@@ -100,13 +122,19 @@ class LinkState(enum.Enum):
 
 @dataclass(frozen=True)
 class Sample:
-    """One ``SENSORS`` frame, its stamp unwrapped to robot milliseconds."""
+    """One ``SENSORS`` frame (or version 2's ``TELEMETRY``), its stamp unwrapped to robot milliseconds.
+
+    ``telemetry`` is the ``TELEMETRY`` frame of an onboard robot (what it made of the sample: novelty,
+    winners, its decision and mode), ``None`` for ``SENSORS``; such a frame echoes no command
+    (``cmd_seq`` 0).
+    """
 
     seq: int
     robot_ms: int
     cmd_seq: int
     flags: Flags
     readings: tuple[int, ...]
+    telemetry: Telemetry | None = None
 
     @property
     def robot_s(self) -> float:
@@ -146,6 +174,14 @@ class ConfigDone:
 
 
 @dataclass(frozen=True)
+class StateReply:
+    """Version 2: the robot answered a ``STATE_REQ`` (a ``STATE``: 12 bytes of its learned state) or a
+    ``STATE_WRITE`` (a ``STATE_ACK``; also the answer to a ``STATE_REQ`` out of range)."""
+
+    answer: State | StateAck
+
+
+@dataclass(frozen=True)
 class StatusReport:
     """The robot's own counters, the answer to a ``STATUS_REQ``."""
 
@@ -172,7 +208,7 @@ class SampleDrops:
         return dataclasses.asdict(self)
 
 
-LinkEvent = Sample | Handshake | RobotReset | LinkChange | ConfigDone | StatusReport | RequestFailed
+LinkEvent = Sample | Handshake | RobotReset | LinkChange | ConfigDone | StatusReport | StateReply | RequestFailed
 
 
 @dataclass
@@ -187,6 +223,10 @@ def _answers(request: Request, message: Message) -> bool:
         return isinstance(message, Hello) and message.reason == HelloReason.REQUESTED
     if isinstance(request, Config):
         return isinstance(message, ConfigAck) and message.key == request.key
+    if isinstance(request, StateRequest):
+        return isinstance(message, State | StateAck) and message.offset == request.offset
+    if isinstance(request, StateWrite):
+        return isinstance(message, StateAck) and message.offset == request.offset
     return isinstance(message, Status)
 
 
@@ -201,8 +241,10 @@ class HostLink:
         request_timeout_s: how long to wait for the answer to a request before sending it again
             (default 0.25 s: a few frame times and a sample period, the robot answers at once).
         request_retries: sends after the first before a request is given up (default 3).
+        version: the protocol version to speak, 1 or 2 (see "Versions" above).
 
     Attributes:
+        version: the version spoken now (a version 2 link falls back to 1 for a v1 robot).
         state: the :class:`LinkState`.
         hello: the last ``HELLO`` received (``None`` before any).
         handshaken: a ``HELLO`` answered our ``HELLO_REQ`` since the last connect or reset.
@@ -220,7 +262,10 @@ class HostLink:
         down_after_s: float = 1.0,
         request_timeout_s: float = 0.25,
         request_retries: int = 3,
+        version: int = PROTOCOL_VERSION,
     ) -> None:
+        if version not in VERSIONS:
+            raise ValueError(f"HostLink: expected version 1 or 2, got {version!r}")
         for name, value in (
             ("stale_periods", stale_periods),
             ("down_after_s", down_after_s),
@@ -232,7 +277,10 @@ class HostLink:
             raise ValueError(
                 f"HostLink: expected request_retries as an integer >= 0, got {request_retries!r}"
             )
-        self.decoder = FrameDecoder(Direction.ROBOT_TO_HOST, baudrate)
+        self.decoder = FrameDecoder(Direction.ROBOT_TO_HOST, baudrate, version=version, also_v1=version > 1)
+        self.preferred_version = version
+        self.version = version
+        self._heard_version = version  # the version of the robot's last intact frame
         self.stale_periods = stale_periods
         self.down_after_s = down_after_s
         self.request_timeout_s = request_timeout_s
@@ -251,7 +299,10 @@ class HostLink:
         self.samples_dropped = SampleDrops()
 
     def __repr__(self) -> str:
-        return f"HostLink(state={self.state.value}, handshaken={self.handshaken}, counters={self.counters})"
+        return (
+            f"HostLink(version={self.version}, state={self.state.value}, handshaken={self.handshaken}, "
+            f"counters={self.counters})"
+        )
 
     @property
     def counters(self) -> DecoderCounters:
@@ -274,6 +325,7 @@ class HostLink:
             self._last_frame_at = now
         self.decoder.reset()
         self.clock.rejoin()
+        self.version = self._heard_version = self.preferred_version
         self._seq = 0
         self._outbox.clear()
         self._requests.clear()
@@ -293,6 +345,11 @@ class HostLink:
         self._requests.append(message)
         self._next_request(now)
 
+    def cancel(self, requests: Iterable[Request]) -> None:
+        """Drop ``requests`` (these objects) from the queue if not sent yet; one in flight is waited for as usual."""
+        dropped = [id(request) for request in requests]
+        self._requests = deque(r for r in self._requests if id(r) not in dropped)
+
     def data_to_send(self) -> bytes:
         """The bytes to write to the robot, in order; each call returns what was queued since the last."""
         data = bytes(self._outbox)
@@ -307,6 +364,7 @@ class HostLink:
             self._last_frame_at = now
             self._change(LinkState.UP, now, events)
         for frame in frames:
+            self._heard_version = frame.version
             self._handle(frame.seq, frame.message, now, events)
         events += self.tick(now)
         return events
@@ -328,12 +386,16 @@ class HostLink:
                 events.append(RequestFailed(pending.request, pending.attempts))
                 logger.warning("no answer to %s after %d tries", pending.request, pending.attempts)
                 self._next_request(now)
+                if isinstance(pending.request, HelloRequest) and self._heard_version < self.version:
+                    logger.warning("the robot speaks protocol v%d only: speaking v%d", self._heard_version, self._heard_version)
+                    self.version = self._heard_version
+                    self.ask_hello(now)
             else:
                 self._send_request(pending, now)
         return events
 
     def _send(self, message: HostMessage) -> None:
-        self._outbox += encode_frame(message, self._seq)
+        self._outbox += encode_frame(message, self._seq, version=self.version)
         self._seq = (self._seq + 1) % 256
 
     def _next_request(self, now: float) -> None:
@@ -359,21 +421,21 @@ class HostLink:
         if pending is not None and _answers(pending.request, message):
             self._pending = None
             self._next_request(now)
-        listening = self._listening and isinstance(message, Sensors | Hello)
+        listening = self._listening and isinstance(message, Sensors | Telemetry | Hello)
         if listening:
             self._listening = False
-        if isinstance(message, Sensors):
+        if isinstance(message, Sensors | Telemetry):
             if message.flags & Flags.RESET and (self.handshaken or listening):
                 self._reset(None, now, events)
             elif listening:
-                self._ask_hello(now)  # no reset while the port was gone: rejoin, and handshake again
+                self.ask_hello(now)  # no reset while the port was gone: rejoin, and handshake again
             self._sample(seq, message, now, events)
         elif isinstance(message, Hello):
             known, self.hello = self.hello is not None, message
             if message.reason == HelloReason.RESET and known:
                 self._reset(message, now, events)
             elif message.reason == HelloReason.RESET:
-                self._ask_hello(now)  # the first robot seen, just powered on: not a reset under us
+                self.ask_hello(now)  # the first robot seen, just powered on: not a reset under us
             else:
                 self.handshaken = True
                 events.append(Handshake(message))
@@ -381,8 +443,10 @@ class HostLink:
             events.append(ConfigDone(message))
         elif isinstance(message, Status):
             events.append(StatusReport(message))
+        elif isinstance(message, State | StateAck):
+            events.append(StateReply(message))
 
-    def _sample(self, seq: int, message: Sensors, now: float, events: list[LinkEvent]) -> None:
+    def _sample(self, seq: int, message: Sensors | Telemetry, now: float, events: list[LinkEvent]) -> None:
         robot_ms = self.clock.take(seq, message.time_ms)
         if robot_ms is Drop.WENT_BACK:
             self._reset(None, now, events)
@@ -393,16 +457,26 @@ class HostLink:
             self.samples_dropped.out_of_order += 1
         elif isinstance(robot_ms, int):
             self.flags = Flags(message.flags)
-            events.append(Sample(seq, robot_ms, message.cmd_seq, self.flags, message.readings))
+            if isinstance(message, Telemetry):
+                events.append(Sample(seq, robot_ms, 0, self.flags, message.readings, message))
+            else:
+                events.append(Sample(seq, robot_ms, message.cmd_seq, self.flags, message.readings))
 
     def _reset(self, hello: Hello | None, now: float, events: list[LinkEvent]) -> None:
         events.append(RobotReset(hello))
         logger.warning("the robot reset")
+        forgotten = [*([self._pending] if self._pending else []), *(_Pending(r, 0, now) for r in self._requests)]
+        self._pending = None
+        self._requests.clear()
+        events += [RequestFailed(p.request, p.attempts) for p in forgotten if not isinstance(p.request, HelloRequest)]
         self.handshaken = False
+        self.version = self.preferred_version  # a robot that reset may be another one: offer the version again
         self.clock.restart()  # its counter restarted from 0: robot time goes on from the last sample
         self.send(Stop())
-        self._ask_hello(now)
+        self.ask_hello(now)
 
-    def _ask_hello(self, now: float) -> None:
-        if not (self._pending and isinstance(self._pending.request, HelloRequest)):
+    def ask_hello(self, now: float) -> None:
+        """Queue a ``HELLO_REQ`` unless one is already on its way or waiting."""
+        asked = [self._pending.request] if self._pending else []
+        if not any(isinstance(request, HelloRequest) for request in [*asked, *self._requests]):
             self.request(HelloRequest(), now)

@@ -12,7 +12,9 @@ from bridge.hc11.srecord import load_srecords
 from bridge.protocol import (
     FIRMWARE_HC11,
     STATE_BYTES,
+    Config,
     ConfigAck,
+    ConfigKey,
     Direction,
     Frame,
     FrameDecoder,
@@ -26,6 +28,8 @@ from bridge.protocol import (
     encode_frame,
     message_types,
 )
+from bridge.protocol.host_link import ConfigDone, RequestFailed, StateReply
+from bridge.protocol.state_transfer import MODE_HOST, MODE_ONBOARD, StateTransfer
 from neotorch.neotaxis.onboard import OnboardParams
 
 
@@ -106,3 +110,77 @@ def test_the_onboard_firmware_answers_the_host_vectors_as_the_codec_reads_them()
     telemetry = [f.message for f in decoder.feed(robot.take_output(), now=robot.seconds)]
     assert telemetry and all(isinstance(m, Telemetry) for m in telemetry)
     assert decoder.counters.drops() == 0
+
+
+def test_a_v2_host_decoder_also_takes_v1_frames_of_v1_types_only() -> None:
+    decoder = FrameDecoder(Direction.ROBOT_TO_HOST, version=2, also_v1=True)
+    hello = Hello(version=1, firmware_id=FIRMWARE_HC11 + 1, sensors=4, sample_period_ms=50, watchdog_ms=500, reason=1)
+    state = State(offset=0, data=bytes(12))
+    wire = encode_frame(hello, 0) + encode_frame(state, 1, version=1) + encode_frame(state, 2, version=2)
+    frames = decoder.feed(wire, now=0.0)
+    assert [(f.message, f.version) for f in frames] == [(hello, 1), (state, 2)]
+    assert decoder.counters.unknown_type == 1  # a v2 message in a v1 frame
+    assert FrameDecoder(Direction.ROBOT_TO_HOST, version=2).feed(encode_frame(hello, 0), now=0.0) == []
+    with pytest.raises(ValueError, match="also_v1 goes with a version above 1"):
+        FrameDecoder(Direction.ROBOT_TO_HOST, also_v1=True)
+
+
+def restore_answers(transfer: StateTransfer, mode: int) -> list[object]:
+    """What a robot in ``mode`` answers to a restore's requests, all taken."""
+    requests = transfer.start()
+    for event in [ConfigDone(ConfigAck(key=3, value=mode, result=2))]:
+        requests = transfer.take(event)
+    assert [type(r).__name__ for r in requests[:2]] == ["Config", "StateWrite"] and len(requests) == 49
+    return requests
+
+
+def test_a_restore_writes_in_host_mode_and_goes_back_to_the_mode_it_found() -> None:
+    data = bytes(range(256)) + bytes(128)
+    transfer = StateTransfer.restore(data)
+    requests = restore_answers(transfer, MODE_ONBOARD)
+    assert requests[0] == Config(ConfigKey.MODE, MODE_HOST)
+    assert b"".join(r.data for r in requests[1:] if isinstance(r, StateWrite)) == data
+    assert transfer.take(ConfigDone(ConfigAck(key=3, value=0, result=0))) == []
+    for request in requests[1:]:
+        assert isinstance(request, StateWrite)
+        transfer.take(StateReply(StateAck(offset=request.offset + 8 if request.offset < 376 else 0, result=0)))
+        last = transfer.take(StateReply(StateAck(offset=request.offset, result=0)))  # (the first is not its answer)
+    assert last == [Config(ConfigKey.MODE, MODE_ONBOARD)] and not transfer.finished
+    transfer.take(ConfigDone(ConfigAck(key=3, value=1, result=0)))
+    assert transfer.done and transfer.mode == MODE_ONBOARD and transfer.outstanding() == []
+
+
+@pytest.mark.parametrize(
+    ("answer", "why"),
+    [
+        (StateReply(StateAck(offset=0, result=3)), "refused the write at 0: result 3"),
+        (ConfigDone(ConfigAck(key=3, value=1, result=2)), "refused mode 0: value 1, result 2"),
+        (RequestFailed(Config(ConfigKey.MODE, MODE_HOST), 4), "no answer to Config"),
+    ],
+)
+def test_a_refusal_ends_a_restore_and_says_why(answer: object, why: str) -> None:
+    transfer = StateTransfer.restore(bytes(STATE_BYTES))
+    requests = restore_answers(transfer, MODE_HOST)
+    if isinstance(answer, StateReply):
+        transfer.take(ConfigDone(ConfigAck(key=3, value=0, result=0)))
+    if isinstance(answer, RequestFailed):
+        answer = RequestFailed(requests[0], 4)  # (the request object itself)
+    transfer.take(answer)
+    assert transfer.finished and not transfer.done and why in str(transfer.failure)
+    assert len(transfer.outstanding()) in (48, 49)  # what to cancel on the link
+
+
+def test_a_read_out_of_range_or_a_bad_mode_answer_fails_and_others_answers_are_passed_over() -> None:
+    read = StateTransfer.read()
+    read.start()
+    read.take(StateReply(State(offset=24, data=bytes(12))))  # not the one asked first: passed over
+    read.take(ConfigDone(ConfigAck(key=1, value=50, result=0)))
+    assert not read.finished
+    read.take(StateReply(StateAck(offset=0, result=1)))
+    assert read.failure == "the robot refused to read 12 bytes at 0: result 1"
+    query = StateTransfer.restore(bytes(STATE_BYTES))
+    query.start()
+    query.take(ConfigDone(ConfigAck(key=3, value=7, result=2)))
+    assert query.failure is not None and "mode query: value 7" in query.failure
+    with pytest.raises(ValueError, match="expected the learned state as 384 bytes, got 12 bytes"):
+        StateTransfer.restore(bytes(12))
