@@ -9,8 +9,16 @@ import pytest
 from bridge.firmware import ONBOARD_IMAGE, ONBOARD_RAM_SYMBOLS
 from bridge.hc11.robot import Hc11Robot
 from bridge.hc11.srecord import load_srecords
-from bridge.protocol import FIRMWARE_HC11, STATE_BYTES
-from bridge.protocol.host_link import Handshake, HostLink, LinkEvent, RequestFailed, RobotReset, Sample
+from bridge.protocol import FIRMWARE_HC11, STATE_BYTES, Config, ConfigKey
+from bridge.protocol.host_link import (
+    ConfigDone,
+    Handshake,
+    HostLink,
+    LinkEvent,
+    RequestFailed,
+    RobotReset,
+    Sample,
+)
 from bridge.protocol.state_transfer import MODE_HOST, MODE_ONBOARD, StateTransfer
 from neotorch.neotaxis.onboard import HOLD, OnboardParams
 
@@ -100,21 +108,27 @@ def test_the_state_read_in_host_mode_is_the_robots_and_a_restore_writes_it_exact
     assert source.transfer(StateTransfer.read()).data == source.state() != wanted
 
 
-def test_a_reset_robot_gets_back_what_it_learned_and_decides_from_it() -> None:
+def test_a_reset_robot_gets_back_exactly_what_it_learned_and_decides_from_it() -> None:
     wire = Wire(onboard("som"))
     wire.run(3.0)  # warm-up, then the dark becomes familiar
-    read = wire.transfer(StateTransfer.read())
-    assert read.done
+    wire.link.request(Config(ConfigKey.MODE, MODE_HOST), wire.robot.seconds)
+    wire.run(0.2)
+    read = wire.transfer(StateTransfer.read())  # host mode: the filters stand still, one state
+    assert read.data == wire.state()
+    wire.link.request(Config(ConfigKey.MODE, MODE_ONBOARD), wire.robot.seconds)
+    learned = [s.telemetry for s in wire.samples(wire.run(0.3)) if s.telemetry is not None]
     wire.robot.board.reset()
-    fresh = wire.run(0.6)
+    fresh = wire.run(0.4)
     assert any(isinstance(e, RobotReset) for e in fresh)
     forgot = [s.telemetry for s in wire.samples(fresh) if s.telemetry is not None]
     assert forgot and forgot[0].novelty == (255,) * 4  # every winner new: it forgot
+    wire.link.request(Config(ConfigKey.MODE, MODE_HOST), wire.robot.seconds)
+    wire.run(0.2)
     restore = wire.transfer(StateTransfer.restore(read.data))
-    assert restore.done and restore.mode == MODE_ONBOARD
-    after = [s.telemetry for s in wire.samples(wire.run(0.5)) if s.telemetry is not None]
-    assert len(after) >= 5 and all(not w & 0x80 for t in after for w in t.winner)  # no winner new
-    assert max(n for t in after for n in t.novelty) < 200  # the dark is familiar again
+    assert restore.done and restore.mode == MODE_HOST and wire.state() == read.data  # every byte back
+    wire.link.request(Config(ConfigKey.MODE, MODE_ONBOARD), wire.robot.seconds)
+    after = [s.telemetry for s in wire.samples(wire.run(0.3)) if s.telemetry is not None]
+    assert [t.novelty for t in after] == [t.novelty for t in learned][: len(after)]  # it goes on as it went
 
 
 def test_a_reset_during_a_read_ends_it_and_the_handshake_comes_first() -> None:
@@ -137,9 +151,6 @@ def test_a_reset_during_a_read_ends_it_and_the_handshake_comes_first() -> None:
 
 @pytest.mark.parametrize("value", [2, 0xFFFF])
 def test_the_mode_query_changes_nothing(value: int) -> None:
-    from bridge.protocol import Config, ConfigKey
-    from bridge.protocol.host_link import ConfigDone
-
     wire = Wire(onboard())
     wire.run(0.3)
     wire.link.request(Config(ConfigKey.MODE, value), wire.robot.seconds)

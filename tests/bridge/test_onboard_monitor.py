@@ -38,11 +38,8 @@ def test_the_monitor_logs_checkpoints_and_restores_the_robots_learned_state_acro
         assert events.index("state_read") < events.index("robot_reset") < events.index("state_restored")
         frames = lines(log, "frame")
         assert {"winner", "new", "novelty", "mode", "readings"} <= set(frames[-1])
-        reset_at = next(r["host_s"] for r in lines(log, "link") if r["event"] == "robot_reset")
-        forgot = next(f for f in frames if f["host_s"] > reset_at and f["new"] is not None)
-        assert forgot["new"] == [True] * 4  # the reset robot's first winners: all new
-        after = frames[len(frames_before(log)) :][:10]
-        assert all(f["new"] == [False] * 4 and max(f["novelty"]) < 0.6 for f in after)  # it remembers the dark
+        after = frames[len(frames_before(log)) :][:10]  # (that it is exactly what it learned: test_onboard_link)
+        assert all(f["new"] == [False] * 4 and max(f["novelty"]) < 0.6 for f in after)  # the dark is familiar
         saved = load_onboard_checkpoint(checkpoint)
         assert saved["firmware"] == FIRMWARE_HC11 + 1 and saved["state"].numel() == STATE_BYTES
         assert lines(log, "counters")[-1]["state_reads"] >= 2
