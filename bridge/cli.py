@@ -28,6 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "experiment": ("sims.experiments.cli", "the paper's experiments on the simulator: table1, patterns, scan, exposure"),
     "run": ("bridge.daemon", "the bridge daemon: the neotaxis agent driving a robot on a serial port"),
     "replay": ("bridge.replay", "a recorded sensor stream (the daemon's frame records) through any filter, offline"),
+    "program": ("bridge.program", "the onboard robot's parameter block, programmed over its serial line"),
     "demo": ("bridge.demo", "Experiment 1 through the serial path: the emulated robot driven by the daemon, scored"),
     "detect": ("bridge.detect", "novelty scores and alarms for every reading of a CSV file"),
     "detect-benchmark": ("bridge.detect_benchmark", "score detectors on a labelled collection (the public benchmarks' layout)"),

@@ -1,4 +1,4 @@
-"""Version 2: reading and restoring an onboard robot's learned state, sans-I/O.
+"""Version 2: reading and restoring an onboard robot's learned state, and programming its parameter block, sans-I/O.
 
 The onboard firmware's learned state is :data:`~bridge.protocol.messages.STATE_BYTES` (384) bytes
 (``docs/protocol.md``, "Version 2"). A :class:`StateTransfer` is the exchange that moves it, as requests
@@ -12,6 +12,10 @@ for a :class:`~bridge.protocol.host_link.HostLink` and the link events that answ
   :data:`MODE_QUERY`: the robot changes nothing and its ``CONFIG_ACK`` carries the mode), then host mode
   (writes are taken there only), 48 ``STATE_WRITE`` of 8 bytes, and onboard mode again if the robot was in
   it: its filters go on from the state written, after their warm-up.
+* :meth:`StateTransfer.program`: host mode (the robot stands still while its block changes), the 34 bytes
+  of the parameter block, one ``CONFIG`` each (the robot programs the byte and the block's checksum into its
+  EEPROM and answers with the byte read back), relearning (the filters start again from the block's seed),
+  and then the mode asked for.
 
 :meth:`StateTransfer.start` gives the first requests to queue, :meth:`StateTransfer.take` takes every link
 event and gives the requests to queue next. Each answer is checked against the request it belongs to
@@ -49,13 +53,15 @@ from bridge.protocol.messages import (
     StateWrite,
 )
 
-__all__ = ["MODE_HOST", "MODE_ONBOARD", "MODE_QUERY", "StateTransfer", "TransferKind"]
+__all__ = ["MODE_HOST", "MODE_ONBOARD", "MODE_QUERY", "PARAMETER_BYTES", "StateTransfer", "TransferKind"]
 
 MODE_HOST = 0  #: the ``CONFIG`` mode value: the host drives
 MODE_ONBOARD = 1  #: the ``CONFIG`` mode value: the robot decides
 MODE_QUERY = 0xFFFF  #: a mode out of range: nothing changes, the ``CONFIG_ACK`` carries the mode in force
 READ_BYTES = State.DATA_BYTES  #: 12 bytes of the state per ``STATE``
 WRITE_BYTES = StateWrite.DATA_BYTES  #: 8 bytes of the state per ``STATE_WRITE``
+PARAMETER_BYTES = 34  #: the bytes of the parameter block a host programs (``CONFIG`` keys ``40`` + n); then its checksum
+RELEARN = 0x5A  #: the value of the relearn ``CONFIG``
 
 
 class TransferKind(enum.Enum):
@@ -63,6 +69,7 @@ class TransferKind(enum.Enum):
 
     READ = "read"
     RESTORE = "restore"
+    PROGRAM = "program"
 
 
 class StateTransfer:
@@ -76,13 +83,16 @@ class StateTransfer:
         failure: why the transfer ended early (``None``: it did not).
     """
 
-    def __init__(self, kind: TransferKind, data: bytes = bytes(STATE_BYTES)) -> None:
-        if not isinstance(data, bytes) or len(data) != STATE_BYTES:
+    def __init__(self, kind: TransferKind, data: bytes = bytes(STATE_BYTES), mode: int | None = None) -> None:
+        size, what = (PARAMETER_BYTES, "parameter block") if kind is TransferKind.PROGRAM else (STATE_BYTES, "learned state")
+        if not isinstance(data, bytes) or len(data) != size:
             got = f"{len(data)} bytes" if isinstance(data, bytes) else type(data).__name__
-            raise ValueError(f"StateTransfer: expected the learned state as {STATE_BYTES} bytes, got {got}")
+            raise ValueError(f"StateTransfer: expected the {what} as {size} bytes, got {got}")
+        if kind is TransferKind.PROGRAM and mode not in (MODE_HOST, MODE_ONBOARD):
+            raise ValueError(f"StateTransfer: expected the mode to leave the robot in, 0 or 1, got {mode!r}")
         self.kind = kind
         self._data = bytearray(data)
-        self.mode: int | None = None
+        self.mode: int | None = mode
         self.failure: str | None = None
         self._waiting: list[Request] = []  # sent or queued, not answered yet, in the order asked
         self._finished = False
@@ -96,6 +106,13 @@ class StateTransfer:
     def restore(cls, data: bytes) -> StateTransfer:
         """A restore of ``data`` (:data:`~bridge.protocol.messages.STATE_BYTES` bytes, from a read)."""
         return cls(TransferKind.RESTORE, bytes(data))
+
+    @classmethod
+    def program(cls, block: bytes, mode: int) -> StateTransfer:
+        """Programming the first :data:`PARAMETER_BYTES` bytes of the parameter ``block``
+        (:meth:`neotorch.neotaxis.onboard.OnboardParams.to_eeprom`), then relearning, then ``mode`` (0 host, 1
+        onboard)."""
+        return cls(TransferKind.PROGRAM, bytes(block[:PARAMETER_BYTES]), mode)
 
     def __repr__(self) -> str:
         state = "failed" if self.failure else "done" if self.done else f"{len(self._waiting)} answers to come"
@@ -120,6 +137,11 @@ class StateTransfer:
         """The first requests to queue."""
         if self.kind is TransferKind.READ:
             return self._ask([StateRequest(offset) for offset in range(0, STATE_BYTES, READ_BYTES)])
+        if self.kind is TransferKind.PROGRAM:
+            assert self.mode is not None
+            block = [Config(ConfigKey.EEPROM + n, byte) for n, byte in enumerate(self._data)]
+            relearn, mode = Config(ConfigKey.RELEARN, RELEARN), Config(ConfigKey.MODE, self.mode)
+            return self._ask([Config(ConfigKey.MODE, MODE_HOST), *block, relearn, mode])
         return self._ask([Config(ConfigKey.MODE, MODE_QUERY)])
 
     def outstanding(self) -> list[Request]:
@@ -138,7 +160,7 @@ class StateTransfer:
         if isinstance(event, StateReply) and isinstance(head, StateRequest | StateWrite):
             return self._state_answer(head, event.answer)
         if isinstance(event, ConfigDone) and isinstance(head, Config) and event.ack.key == head.key:
-            return self._mode_answer(head, event.ack.value, event.ack.result)
+            return self._config_answer(head, event.ack.value, event.ack.result)
         return []  # an answer to something else
 
     def _state_answer(self, head: StateRequest | StateWrite, answer: State | StateAck) -> list[Request]:
@@ -161,9 +183,9 @@ class StateTransfer:
         self._finished = True
         return []
 
-    def _mode_answer(self, head: Config, value: int, result: int) -> list[Request]:
+    def _config_answer(self, head: Config, value: int, result: int) -> list[Request]:
         self._waiting.pop(0)
-        if head.value == MODE_QUERY:
+        if head.key == ConfigKey.MODE and head.value == MODE_QUERY:
             if result != ConfigResult.OUT_OF_RANGE or value not in (MODE_HOST, MODE_ONBOARD):
                 return self._fail(f"the robot's answer to the mode query: value {value}, result {result}")
             self.mode = value
@@ -173,7 +195,8 @@ class StateTransfer:
             ]
             return self._ask([Config(ConfigKey.MODE, MODE_HOST), *writes])
         if result != ConfigResult.APPLIED or value != head.value:
-            return self._fail(f"the robot refused mode {head.value}: value {value}, result {result}")
+            what = f"mode {head.value}" if head.key == ConfigKey.MODE else f"CONFIG {head.key:#04x} = {head.value}"
+            return self._fail(f"the robot refused {what}: value {value}, result {result}")
         if not self._waiting:
             self._finished = True
         return []

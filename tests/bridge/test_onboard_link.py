@@ -157,3 +157,19 @@ def test_the_mode_query_changes_nothing(value: int) -> None:
     (done,) = [e for e in wire.run(0.2) if isinstance(e, ConfigDone)]
     assert (done.ack.value, done.ack.result) == (MODE_ONBOARD, 2)
     assert all(s.telemetry is not None for s in wire.samples(wire.run(0.2)))
+
+
+def test_the_parameter_block_is_programmed_and_the_robot_relearns_under_it() -> None:
+    wire = Wire(onboard("som"))
+    wire.run(0.3)
+    params = OnboardParams.for_network("kmeans", forgetting=False, seed=7, turn_ms=(0, 500, 1000, -500))
+    program = wire.transfer(StateTransfer.program(params.to_eeprom(), MODE_ONBOARD), timeout=8.0)
+    assert program.done, program.failure
+    eeprom = bytes(wire.robot.board.cpu.mem[0xB600:0xB800])
+    assert eeprom[:35] == params.to_eeprom()[:35] and OnboardParams.from_eeprom(eeprom) == params
+    assert wire.robot.board.eeprom.short_pulses == 0
+    later = [s.telemetry for s in wire.samples(wire.run(0.3)) if s.telemetry is not None]
+    assert later and all(t.mode == HOLD for t in later)  # onboard again: the warm-up of a fresh start
+    assert later[0].novelty == (255,) * 4  # relearnt: every winner new
+    with pytest.raises(ValueError, match="expected the parameter block as 34 bytes, got 3 bytes"):
+        StateTransfer.program(bytes(3), MODE_ONBOARD)
