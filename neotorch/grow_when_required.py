@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import NamedTuple, Self
 
 import torch
 from torch import Tensor
@@ -28,6 +29,42 @@ def firing_step(tau: float, alpha: float) -> tuple[float, float]:
     counter = Habituation(1, tau=tau, alpha=alpha, forgetting=False, dtype=torch.float64)
     decay, offset = counter.coefficients(torch.ones(1, dtype=torch.float64))
     return float(decay), float(offset)
+
+
+#: the entries of the winner's edge row that its step reads through the per-age tables: "no edge" and the winner
+#: itself (the diagonal, marked so during the step); every other entry is an edge's age, 0 to the int16 maximum
+NO_EDGE, ITSELF = -1, -2
+
+
+class _Search(NamedTuple):
+    """The part of a step's plan every training step needs, found without side effects."""
+
+    diff: Tensor  # (filters, units, dim): x - w
+    distance2: Tensor  # (filters, units): ||x - w||^2, +inf on inactive slots
+    best: Tensor  # (filters,): s, the nearest active node (meaningless where young)
+    slot: Tensor  # (filters,): s as a flat index into a (filters, units) table
+    firing: Tensor  # (filters,): h_s
+    due: Tensor  # (filters,) bool: s matches badly and has fired enough (whether or not the filter is young)
+    nodes: Tensor  # (filters,): active nodes
+
+
+class _Constants(NamedTuple):
+    """A step's constants as tensors (an op with a tensor costs less than one with a Python number), derived from
+    the settings: a plain attribute, not buffers (each read of a buffer costs about a microsecond), rebuilt with the
+    module's device and dtype."""
+
+    edge_slots: Tensor  # (2, filters, units): the row and column of s as flat indices, edge_slots + s * edge_strides:
+    edge_strides: Tensor  # row entries (f, s, j) = f N^2 + s N + j, column entries (f, j, s) = f N^2 + j N + s
+    renewal: Tensor  # (filters, 2) int16: what an adapting step writes into the row of s at (t, s): s-t renewed, s itself
+    two: Tensor  # 2 (long): fewer nodes make a filter young
+    capacity: Tensor  # units (long)
+    far: Tensor  # (filters, 1): +inf
+    match_distance2: Tensor  # (ln a_T)^2
+    trained: Tensor  # h_T
+    next_age: Tensor  # the per-age tables (see GrowWhenRequired._age_tables)
+    rate_of: Tensor
+    decay_of: Tensor
+    offset_of: Tensor
 
 
 class _Plan(NamedTuple):
@@ -157,7 +194,6 @@ class GrowWhenRequired(Clusterer):
     firing: Tensor
     edge_age: Tensor
     refused_insertions: Tensor
-    _column_slots: Tensor
     #: settings, fixed at construction (derived state depends on them)
     activity_threshold = Fixed[float]()
     firing_threshold = Fixed[float]()
@@ -189,7 +225,6 @@ class GrowWhenRequired(Clusterer):
         check_count("units", units, minimum=2)
         super().__init__(units, dim, filters=filters, generator=generator, device=device, dtype=dtype)
         self.activity_threshold = check_fraction("activity_threshold", activity_threshold)
-        self._match_distance2 = math.log(self.activity_threshold) ** 2
         self.firing_threshold = check_fraction("firing_threshold", firing_threshold)
         self.lr_winner = check_fraction("lr_winner", lr_winner)
         self.lr_neighbour = check_fraction("lr_neighbour", lr_neighbour)
@@ -210,9 +245,7 @@ class GrowWhenRequired(Clusterer):
             "edge_age", torch.full((filters, units, units), -1, dtype=torch.int16, device=device)
         )
         self.register_buffer("refused_insertions", torch.zeros(filters, dtype=torch.long, device=device))
-        # entry (f, j, 0) of the edge table as a flat index: plus s, the column of s
-        columns = torch.arange(filters * units, device=device).mul_(units).view(filters, units)
-        self.register_buffer("_column_slots", columns, persistent=False)
+        self._constants = self._build_constants()
         self.reset_parameters()
 
     # ----------------------------------------------------------------------------------------- public API
@@ -234,6 +267,68 @@ class GrowWhenRequired(Clusterer):
             self.edge_age.fill_(-1)
             self.refused_insertions.zero_()
 
+    def _build_constants(self) -> _Constants:
+        """The step's constants on ``weight``'s device, in its dtype where they are real numbers."""
+        device, dtype = self.weight.device, self.weight.dtype
+        filters, units = self.filters, self.units
+        index = torch.arange(units, device=device)
+        first = torch.arange(filters, device=device).mul_(units * units).view(1, filters, 1)
+
+        def number(value: float) -> Tensor:
+            return torch.tensor(value, dtype=dtype, device=device)
+
+        return _Constants(
+            torch.stack((index, index * units)).unsqueeze(1) + first,
+            torch.tensor([[[units]], [[1]]], device=device),
+            torch.tensor([0, ITSELF], dtype=torch.int16, device=device).expand(filters, 2).contiguous(),
+            torch.tensor(2, device=device),
+            torch.tensor(units, device=device),
+            torch.full((filters, 1), math.inf, dtype=dtype, device=device),
+            number(math.log(self.activity_threshold) ** 2),
+            number(self.firing_threshold),
+            *self._age_tables(),
+        )
+
+    def _age_tables(self) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """Tables indexed by an entry ``a`` of the winner's edge row during a mature step (an age from 0 to the int16
+        maximum, ``NO_EDGE`` or ``ITSELF``, as negative indices counted from the end), the step's arithmetic as look-ups:
+
+        * ``next_age`` (int16): the entry after the step, ``a + 1`` for an edge of age ``a < max_age``, ``-1`` for an
+          older one (cut), for no edge and for the winner itself;
+        * ``rate_of``: the learning rate, ``epsilon_n`` for an edge (a neighbour), ``epsilon_b`` for the winner itself,
+          0 for no edge (so that ``w += rate_of[a] * h * (x - w)``);
+        * ``decay_of``, ``offset_of``: the firing counter's step ``h <- h * M + Q``, the neighbours' for an edge that
+          stays (``a < max_age``), the winner's for itself, ``M = 1, Q = 0`` (no change) for no edge or an edge cut.
+
+        In ``weight``'s dtype, so that each look-up holds the same number as the Python scalar it replaces.
+        """
+        device, dtype = self.weight.device, self.weight.dtype
+        ages = torch.iinfo(torch.int16).max + 1
+        stays = torch.arange(ages, device=device) < self.max_age
+
+        def table(kept: float, cut: float, itself: float, none: float) -> Tensor:
+            values = torch.full((ages + 2,), kept, dtype=dtype, device=device)
+            values[:ages].masked_fill_(stays.logical_not(), cut)
+            values[ITSELF], values[NO_EDGE] = itself, none
+            return values
+
+        (neighbour_decay, neighbour_offset), (winner_decay, winner_offset) = self._neighbour_step, self._winner_step
+        next_age = torch.arange(1, ages + 3, device=device)  # a + 1
+        next_age[:ages].masked_fill_(stays.logical_not(), -1)
+        next_age[ITSELF:] = -1
+        return (
+            next_age.to(torch.int16),
+            table(self.lr_neighbour, self.lr_neighbour, self.lr_winner, 0.0),
+            table(neighbour_decay, 1.0, winner_decay, 1.0),
+            table(neighbour_offset, 0.0, winner_offset, 0.0),
+        )
+
+    def _apply(self, fn: Callable[[Tensor], Tensor], recurse: bool = True) -> Self:
+        # the constants are derived: rebuilt on the new device and in the new dtype rather than rounded from the old
+        super()._apply(fn, recurse)  # type: ignore[no-untyped-call]  # torch leaves _apply unannotated
+        self._constants = self._build_constants()
+        return self
+
     def extra_repr(self) -> str:
         return (
             f"{super().extra_repr()}, activity_threshold={self.activity_threshold}, "
@@ -244,20 +339,22 @@ class GrowWhenRequired(Clusterer):
 
     # ------------------------------------------------------------------------------------------ the step
 
-    def _plan(self, x: Tensor) -> _Plan:
-        active = self.active
+    def _search(self, x: Tensor) -> _Search:
+        active, constants = self.active, self._constants
         diff, distance2 = squared_distances(x, self.weight)
-        distance2 = torch.where(active, distance2, math.inf)
-        best = distance2.argmin(1)
+        distance2 = torch.where(active, distance2, constants.far)
+        nearest, best = distance2.min(1)  # (ties to the lower index, as argmin)
         slot = best + self._first_slot
-        nodes = active.sum(1)
-        young = nodes < 2
-        free = active.to(torch.uint8).argmin(1)
         firing = self.firing.take(slot)
         # a < a_T, as ||x - w_s||^2 > (ln a_T)^2
-        due = (distance2.take(slot) > self._match_distance2).logical_and_(firing < self.firing_threshold)
-        due.logical_and_(young.logical_not())
-        full = nodes == self.units
+        due = torch.gt(nearest, constants.match_distance2).logical_and_(torch.lt(firing, constants.trained))
+        return _Search(diff, distance2, best, slot, firing, due, active.sum(1))
+
+    def _plan(self, x: Tensor, search: _Search | None = None) -> _Plan:
+        diff, distance2, best, slot, firing, due, nodes = self._search(x) if search is None else search
+        young = nodes < 2
+        due = due.logical_and(young.logical_not())
+        full, free = self.active.min(1)  # every slot in use; the lowest free slot (0 where none is free)
         insert = due > full  # due and not full
         refused = due.logical_and_(full)
         new_node = insert | young
@@ -281,83 +378,96 @@ class GrowWhenRequired(Clusterer):
 
     def _learn(self, x: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor]:
         # one pass over the row of s in the edge table, written back with its column (the table is symmetric);
-        # flat indices (take, index_select, put_) cost fewer ops than gathers along a dimension. A quiet step
-        # (every filter learns, none is young or inserts: every filter adapts) skips the masks that select nothing.
-        plan = self._plan(x)
+        # flat indices (take, index_select, put_) cost fewer ops than gathers along a dimension. The row's entries
+        # index the per-age tables (see _age_tables), which give every entry's new age, learning rate and counter
+        # step at once. A quiet step (every filter learns, none is young or has a node due where a slot is free:
+        # every filter adapts, and any insertion due is refused) skips the plan's masks.
+        # (buffers and constants read once into locals: each read of a buffer costs about a microsecond)
+        search = self._search(x)
         if not self.training:
-            return plan.winner, self._no_units
-        s, r, slot = plan.best, plan.free, plan.slot
-        young, insert, refused, new_node = plan.young, plan.insert, plan.refused, plan.new_node
-        quiet = active is None and not bool(new_node.any())
-        mature = young.logical_not()
-        joins_s = insert | (plan.nodes == 1)
-        if active is not None:  # a filter not active makes no node and no edge, moves and counts nothing
-            young, insert, refused, mature, joins_s, new_node = (
-                t & active for t in (young, insert, refused, mature, joins_s, new_node)
-            )
-        adapt = mature > insert  # mature and not inserting
-        units = self.units
-        second = plan.distance2.view(-1).index_fill(0, slot, math.inf).view(self.filters, units).argmin(1)
+            return self._plan(x, search).winner, self._no_units
+        constants, firing, edge_age = self._constants, self.firing, self.edge_age
+        s, slot = search.best, search.slot
+        # young, or due with a slot free
+        event = search.nodes.lt(torch.where(search.due, constants.capacity, constants.two))
+        quiet = active is None and not bool(event.any())
+        second = search.distance2.put_(slot, constants.far).argmin(1)
 
-        # the row of s: s-t is made (adapting) or cut (inserting), s-r made (inserting, or for the second input);
-        # entries not to change point at the diagonal, which always holds -1
-        edges = self.edge_age.view(-1, units).index_select(0, slot)
+        # the row of s: s-t is made (adapting) or cut (inserting), s-r made (inserting, or for the second input),
+        # s marked as itself
+        at_s = torch.addcmul(constants.edge_slots, s.view(1, -1, 1), constants.edge_strides)  # (row, column)
+        edges = edge_age.take(at_s[0])
+        reinitialised = self._no_units
         if quiet:
-            edges.scatter_(1, second.unsqueeze(1), 0)
+            winner, refused = s, search.due  # (a due insertion is refused: every slot is in use)
+            edges.scatter_(1, torch.stack((second, s), 1), constants.renewal)
         else:
+            plan = self._plan(x, search)
+            winner, r, young, insert, refused, new_node = (
+                plan.winner, plan.free, plan.young, plan.insert, plan.refused, plan.new_node
+            )
+            mature = young.logical_not()
+            joins_s = insert | (plan.nodes == 1)
+            if active is not None:  # a filter not active makes no node and no edge, moves and counts nothing
+                young, insert, refused, mature, joins_s, new_node = (
+                    t & active for t in (young, insert, refused, mature, joins_s, new_node)
+                )
+            adapt = mature > insert  # mature and not inserting
+            # entries not to change point at the diagonal, which always holds -1
             at = torch.stack((second.where(mature, s), r.where(joins_s, s)), 1)
             edges.scatter_(1, at, torch.stack((adapt, joins_s), 1).to(torch.int16).sub_(1))
+            edges.scatter_(1, s.unsqueeze(1), ITSELF)
+            # the new node: the first two inputs, or r halfway between s and x (joined to t)
+            if bool(new_node.any()):
+                reinitialised = self._insert(plan, x, second, new_node, insert)
 
-        # the new node: the first two inputs, or r halfway between s and x (joined to t)
-        reinitialised = self._no_units
-        if not quiet and bool(new_node.any()):
-            reinitialised = torch.zeros_like(self.active).scatter_(1, r.unsqueeze(1), new_node.unsqueeze(1))
-            r_slot = r + self._first_slot
-            _, position = self._placement(plan, x)
-            flat = self.weight.view(-1, self.dim)
-            flat.index_copy_(0, r_slot, torch.where(new_node.unsqueeze(1), position, flat.index_select(0, r_slot)))
-            self.active.logical_or_(reinitialised)
-            self.firing.masked_fill_(reinitialised, 1.0)
-            first_edge = self._first_slot * units
-            r_t = torch.stack((r * units + second.where(insert, r), second.where(insert, r) * units + r), 1)
-            self.edge_age.view(-1).put_(r_t.add_(first_edge.unsqueeze(1)),
-                                        insert.to(torch.int16).sub_(1).unsqueeze(1).expand(-1, 2).contiguous())
-
-        # adaptation of s and its neighbours, each by its own counter
-        h = self.firing
-        linked = edges.ge(0)
-        rate = h.mul(linked).mul_(self.lr_neighbour)
-        rate.view(-1).index_copy_(0, slot, plan.firing.mul(self.lr_winner))
+        # adaptation of s and its neighbours, each by its own counter (before this step)
+        entries = edges.long()
+        rate = constants.rate_of.take(entries).mul_(firing)
         if not quiet:
             rate.mul_(adapt.unsqueeze(1))
-        self.weight.addcmul_(rate.unsqueeze(2), plan.diff)
+        self.weight.addcmul_(rate.unsqueeze(2), search.diff)
 
-        # the edges of s age; old ones go, and so do the nodes they leave isolated
-        aged = edges.add_(linked if quiet else linked.logical_and_(mature.unsqueeze(1)))
-        cut = aged > self.max_age
-        aged.masked_fill_(cut, -1)
-        self.edge_age.view(-1, units).index_copy_(0, slot, aged)
-        self.edge_age.view(-1).put_(self._column_slots + s.unsqueeze(1), aged)
-        if bool(cut.any()):
-            self._deactivate_isolated(cut)
+        # the edges of s age (in a mature filter); old ones go, and so do the nodes they leave isolated
+        aged = constants.next_age.take(entries)
+        if not quiet:
+            aged = torch.where(mature.unsqueeze(1), aged, edges.clamp_min_(NO_EDGE))
+        cut = int(entries.amax()) >= self.max_age
+        edge_age.put_(at_s, aged.expand(2, -1, -1))
+        if cut:
+            old = entries >= self.max_age
+            self._deactivate_isolated(old if quiet else old.logical_and_(mature.unsqueeze(1)))
 
         # the firing counters habituate: s as the winner (not its own neighbour), its remaining neighbours as
         # neighbours
-        neighbour = aged.ge(0)
-        h_s = plan.firing if quiet else h.take(slot)  # (a quiet step reset no counter)
-        winner_decay, winner_offset = self._winner_step
-        stepped = h_s * winner_decay + winner_offset
+        decay, offset = constants.decay_of.take(entries), constants.offset_of.take(entries)
         if not quiet:
-            neighbour.logical_and_(mature.unsqueeze(1))
-            stepped = torch.where(mature, stepped, h_s)
-        neighbour_decay, neighbour_offset = self._neighbour_step
-        torch.where(neighbour, h * neighbour_decay + neighbour_offset, h, out=h)
-        h.view(-1).index_copy_(0, slot, stepped)
+            still = mature.logical_not().unsqueeze(1)
+            decay.masked_fill_(still, 1.0)
+            offset.masked_fill_(still, 0.0)
+        firing.mul_(decay).add_(offset)
         if self._clamp:
-            h.clamp_(0.0, 1.0)
+            firing.clamp_(0.0, 1.0)
 
         self.refused_insertions.add_(refused)
-        return plan.winner, reinitialised
+        return winner, reinitialised
+
+    def _insert(self, plan: _Plan, x: Tensor, second: Tensor, new_node: Tensor, insert: Tensor) -> Tensor:
+        """Put the new nodes in (the first two inputs, or ``r`` halfway between ``s`` and ``x``, joined to ``t``);
+        return the ``(filters, units)`` mask of the slots (re)initialised."""
+        units, r = self.units, plan.free
+        reinitialised = torch.zeros_like(self.active).scatter_(1, r.unsqueeze(1), new_node.unsqueeze(1))
+        r_slot = r + self._first_slot
+        _, position = self._placement(plan, x)
+        flat = self.weight.view(-1, self.dim)
+        flat.index_copy_(0, r_slot, torch.where(new_node.unsqueeze(1), position, flat.index_select(0, r_slot)))
+        self.active.logical_or_(reinitialised)
+        self.firing.masked_fill_(reinitialised, 1.0)
+        first_edge = self._first_slot * units
+        r_t = torch.stack((r * units + second.where(insert, r), second.where(insert, r) * units + r), 1)
+        self.edge_age.view(-1).put_(r_t.add_(first_edge.unsqueeze(1)),
+                                    insert.to(torch.int16).sub_(1).unsqueeze(1).expand(-1, 2).contiguous())
+        return reinitialised
 
     # ------------------------------------------------------------------------------------- edge helpers
 
