@@ -214,6 +214,10 @@ class Clusterer(nn.Module):
         """
         winner, reinitialised = self._learn(x, active)
         slot = winner + self._first_slot
+        return winner, slot, self._record_wins(slot, reinitialised, active), reinitialised
+
+    def _record_wins(self, slot: Tensor, reinitialised: Tensor, active: Tensor | None) -> Tensor:
+        """The ``fired`` bookkeeping of a step whose winners are at ``slot`` (see :meth:`_advance`); returns ``new``."""
         fired = self.fired
         new = fired.take(slot).logical_not_()
         if self.training:
@@ -221,25 +225,20 @@ class Clusterer(nn.Module):
                 fired.logical_and_(reinitialised.logical_not())
             # a filter not active keeps its winner's flag as it was (not new: it had fired)
             fired.put_(slot, self._all_true if active is None else new.logical_not().logical_or_(active))
-        return winner, slot, new, reinitialised
+        return new
 
     def _learn_sequence(self, xs: Tensor) -> tuple[Tensor, Tensor, Tensor | None]:
         """Training steps over ``xs`` ``(T, filters, dim)``: ``(winner, new, reinitialised)``, ``(T, filters)`` and
         ``(T, filters, units)`` (``None`` where no step (re)initialised a slot). Requires ``self.training``.
 
         The same results and final state as ``T`` calls of :meth:`_advance`. A growing network steps through
-        them; a network of fixed size with fewer ops: the weights learn step by step (:meth:`_learn`), while the
+        them (and may override this with a cheaper loop, stacked by :meth:`_stack_steps`); a network of fixed size
+        with fewer ops: the weights learn step by step (:meth:`_learn`), while the
         ``fired`` bookkeeping, which depends only on the winners, is done once for the stream. A winner is new at
         step ``t`` when it had not fired before the stream and ``t`` is its first win in the stream.
         """
         if self.grows:
-            advanced = [self._advance(x) for x in xs]
-            winner = torch.stack([step[0] for step in advanced])
-            new = torch.stack([step[2] for step in advanced])
-            fresh = [step[3] for step in advanced]
-            if all(slots is self._no_units for slots in fresh):
-                return winner, new, None
-            return winner, new, torch.stack(fresh)
+            return self._stack_steps([(winner, new, fresh) for winner, _, new, fresh in map(self._advance, xs)])
         winner = torch.stack([self._learn(x, None)[0] for x in xs])
         steps = len(xs)
         by_filter = winner.t()
@@ -248,6 +247,15 @@ class Clusterer(nn.Module):
         new = first.gather(1, by_filter).eq_(when).logical_and_(self.fired.gather(1, by_filter).logical_not_())
         self.fired.logical_or_(first < steps)
         return winner, new.t().contiguous(), None
+
+    def _stack_steps(self, steps: list[tuple[Tensor, Tensor, Tensor]]) -> tuple[Tensor, Tensor, Tensor | None]:
+        """``(winner, new, reinitialised)`` of each step stacked over time, as :meth:`_learn_sequence` returns them."""
+        winner = torch.stack([step[0] for step in steps])
+        new = torch.stack([step[1] for step in steps])
+        fresh = [step[2] for step in steps]
+        if all(slots is self._no_units for slots in fresh):
+            return winner, new, None
+        return winner, new, torch.stack(fresh)
 
     @without_grad
     def winner(self, x: Tensor, *, validate: bool = True) -> Tensor:

@@ -45,7 +45,16 @@ class _Search(NamedTuple):
     slot: Tensor  # (filters,): s as a flat index into a (filters, units) table
     firing: Tensor  # (filters,): h_s
     due: Tensor  # (filters,) bool: s matches badly and has fired enough (whether or not the filter is young)
-    nodes: Tensor  # (filters,): active nodes
+
+
+class _Trained(NamedTuple):
+    """What a training step did."""
+
+    winner: Tensor  # (filters,)
+    slot: Tensor  # (filters,): the winner as a flat index into a (filters, units) table
+    reinitialised: Tensor  # (filters, units) bool, or Clusterer._no_units where no slot was
+    refused: Tensor  # (filters,) bool: the filters that refused an insertion
+    changed: bool  # whether a node went in or out (so that a filter may have changed from full to not full)
 
 
 class _Constants(NamedTuple):
@@ -348,10 +357,11 @@ class GrowWhenRequired(Clusterer):
         firing = self.firing.take(slot)
         # a < a_T, as ||x - w_s||^2 > (ln a_T)^2
         due = torch.gt(nearest, constants.match_distance2).logical_and_(torch.lt(firing, constants.trained))
-        return _Search(diff, distance2, best, slot, firing, due, active.sum(1))
+        return _Search(diff, distance2, best, slot, firing, due)
 
     def _plan(self, x: Tensor, search: _Search | None = None) -> _Plan:
-        diff, distance2, best, slot, firing, due, nodes = self._search(x) if search is None else search
+        diff, distance2, best, slot, firing, due = self._search(x) if search is None else search
+        nodes = self.active.sum(1)
         young = nodes < 2
         due = due.logical_and(young.logical_not())
         full, free = self.active.min(1)  # every slot in use; the lowest free slot (0 where none is free)
@@ -377,6 +387,29 @@ class GrowWhenRequired(Clusterer):
         return nearest, torch.where(plan.insert.unsqueeze(1), (nearest + x) / 2, x)
 
     def _learn(self, x: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor]:
+        if not self.training:
+            return self._winner(x), self._no_units
+        step = self._train(x, active, full=False)
+        self.refused_insertions.add_(step.refused)
+        return step.winner, step.reinitialised
+
+    def _learn_sequence(self, xs: Tensor) -> tuple[Tensor, Tensor, Tensor | None]:
+        # _train step by step, with what a sequence lets it know or defer: whether every slot is in use (which changes
+        # only where a node goes in or out), and the count of refused insertions (added once)
+        full = bool(self.active.all())
+        steps, refused = [], []
+        for x in xs:
+            step = self._train(x, None, full=full)
+            if step.changed:
+                full = bool(self.active.all())
+            steps.append((step.winner, self._record_wins(step.slot, step.reinitialised, None), step.reinitialised))
+            refused.append(step.refused)
+        self.refused_insertions.add_(torch.stack(refused).sum(0))
+        return self._stack_steps(steps)
+
+    def _train(self, x: Tensor, active: Tensor | None, *, full: bool) -> _Trained:
+        """One training step where ``active``; ``full``: every filter is known to have every slot in use (no node
+        can go in, and none is young), so that the step need not test for it."""
         # one pass over the row of s in the edge table, written back with its column (the table is symmetric);
         # flat indices (take, index_select, put_) cost fewer ops than gathers along a dimension. The row's entries
         # index the per-age tables (see _age_tables), which give every entry's new age, learning rate and counter
@@ -384,13 +417,12 @@ class GrowWhenRequired(Clusterer):
         # every filter adapts, and any insertion due is refused) skips the plan's masks.
         # (buffers and constants read once into locals: each read of a buffer costs about a microsecond)
         search = self._search(x)
-        if not self.training:
-            return self._plan(x, search).winner, self._no_units
         constants, firing, edge_age = self._constants, self.firing, self.edge_age
         s, slot = search.best, search.slot
         # young, or due with a slot free
-        event = search.nodes.lt(torch.where(search.due, constants.capacity, constants.two))
-        quiet = active is None and not bool(event.any())
+        quiet = active is None and (
+            full or not bool(self.active.sum(1).lt(torch.where(search.due, constants.capacity, constants.two)).any())
+        )
         second = search.distance2.put_(slot, constants.far).argmin(1)
 
         # the row of s: s-t is made (adapting) or cut (inserting), s-r made (inserting, or for the second input),
@@ -400,6 +432,7 @@ class GrowWhenRequired(Clusterer):
         reinitialised = self._no_units
         if quiet:
             winner, refused = s, search.due  # (a due insertion is refused: every slot is in use)
+            winner_slot = slot
             edges.scatter_(1, torch.stack((second, s), 1), constants.renewal)
         else:
             plan = self._plan(x, search)
@@ -417,6 +450,7 @@ class GrowWhenRequired(Clusterer):
             at = torch.stack((second.where(mature, s), r.where(joins_s, s)), 1)
             edges.scatter_(1, at, torch.stack((adapt, joins_s), 1).to(torch.int16).sub_(1))
             edges.scatter_(1, s.unsqueeze(1), ITSELF)
+            winner_slot = winner + self._first_slot
             # the new node: the first two inputs, or r halfway between s and x (joined to t)
             if bool(new_node.any()):
                 reinitialised = self._insert(plan, x, second, new_node, insert)
@@ -449,8 +483,7 @@ class GrowWhenRequired(Clusterer):
         if self._clamp:
             firing.clamp_(0.0, 1.0)
 
-        self.refused_insertions.add_(refused)
-        return winner, reinitialised
+        return _Trained(winner, winner_slot, reinitialised, refused, cut or reinitialised is not self._no_units)
 
     def _insert(self, plan: _Plan, x: Tensor, second: Tensor, new_node: Tensor, insert: Tensor) -> Tensor:
         """Put the new nodes in (the first two inputs, or ``r`` halfway between ``s`` and ``x``, joined to ``t``);
