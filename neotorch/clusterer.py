@@ -240,13 +240,20 @@ class Clusterer(nn.Module):
         if self.grows:
             return self._stack_steps([(winner, new, fresh) for winner, _, new, fresh in map(self._advance, xs)])
         winner = torch.stack([self._learn(x, None)[0] for x in xs])
-        steps = len(xs)
+        new, won = self._first_wins(winner, self.fired)
+        self.fired.logical_or_(won)
+        return winner, new, None
+
+    def _first_wins(self, winner: Tensor, fired: Tensor) -> tuple[Tensor, Tensor]:
+        """``(new, won)`` of training steps won by ``winner`` ``(T, filters)`` that (re)initialise no slot, against
+        ``fired`` before them: ``new`` ``(T, filters)``, a step's winner that had not fired and first wins there;
+        ``won`` ``(filters, units)`` bool, the units that won a step."""
+        steps = len(winner)
         by_filter = winner.t()
         when = torch.arange(steps, device=winner.device).expand_as(by_filter)
-        first = torch.full_like(self.fired, steps, dtype=torch.long).scatter_reduce_(1, by_filter, when, "amin")
-        new = first.gather(1, by_filter).eq_(when).logical_and_(self.fired.gather(1, by_filter).logical_not_())
-        self.fired.logical_or_(first < steps)
-        return winner, new.t().contiguous(), None
+        first = torch.full_like(fired, steps, dtype=torch.long).scatter_reduce_(1, by_filter, when, "amin")
+        new = first.gather(1, by_filter).eq(when).logical_and_(fired.gather(1, by_filter).logical_not_())
+        return new.t().contiguous(), first < steps
 
     def _stack_steps(self, steps: list[tuple[Tensor, Tensor, Tensor]]) -> tuple[Tensor, Tensor, Tensor | None]:
         """``(winner, new, reinitialised)`` of each step stacked over time, as :meth:`_learn_sequence` returns them."""

@@ -43,8 +43,8 @@ class _Search(NamedTuple):
     distance2: Tensor  # (filters, units): ||x - w||^2, +inf on inactive slots
     best: Tensor  # (filters,): s, the nearest active node (meaningless where young)
     slot: Tensor  # (filters,): s as a flat index into a (filters, units) table
+    nearest: Tensor  # (filters,): ||x - w_s||^2
     firing: Tensor  # (filters,): h_s
-    due: Tensor  # (filters,) bool: s matches badly and has fired enough (whether or not the filter is young)
 
 
 class _Trained(NamedTuple):
@@ -53,8 +53,9 @@ class _Trained(NamedTuple):
     winner: Tensor  # (filters,)
     slot: Tensor  # (filters,): the winner as a flat index into a (filters, units) table
     reinitialised: Tensor  # (filters, units) bool, or Clusterer._no_units where no slot was
-    refused: Tensor  # (filters,) bool: the filters that refused an insertion
-    changed: bool  # whether a node went in or out (so that a filter may have changed from full to not full)
+    refused: Tensor | None  # (filters,) bool: the filters that refused an insertion; None: those due (see _due)
+    search: _Search
+    changed: bool  # whether a node went in or out, or an edge was cut (then a node may have gone)
 
 
 class _Constants(NamedTuple):
@@ -64,7 +65,8 @@ class _Constants(NamedTuple):
 
     edge_slots: Tensor  # (2, filters, units): the row and column of s as flat indices, edge_slots + s * edge_strides:
     edge_strides: Tensor  # row entries (f, s, j) = f N^2 + s N + j, column entries (f, j, s) = f N^2 + j N + s
-    renewal: Tensor  # (filters, 2) int16: what an adapting step writes into the row of s at (t, s): s-t renewed, s itself
+    renewed: Tensor  # (filters,) int16: 0, the age of a renewed edge
+    itself: Tensor  # (filters,) int16: ITSELF, the mark of s in its own row
     two: Tensor  # 2 (long): fewer nodes make a filter young
     capacity: Tensor  # units (long)
     far: Tensor  # (filters, 1): +inf
@@ -289,7 +291,8 @@ class GrowWhenRequired(Clusterer):
         return _Constants(
             torch.stack((index, index * units)).unsqueeze(1) + first,
             torch.tensor([[[units]], [[1]]], device=device),
-            torch.tensor([0, ITSELF], dtype=torch.int16, device=device).expand(filters, 2).contiguous(),
+            torch.zeros(filters, dtype=torch.int16, device=device),
+            torch.full((filters,), ITSELF, dtype=torch.int16, device=device),
             torch.tensor(2, device=device),
             torch.tensor(units, device=device),
             torch.full((filters, 1), math.inf, dtype=dtype, device=device),
@@ -354,16 +357,20 @@ class GrowWhenRequired(Clusterer):
         distance2 = torch.where(active, distance2, constants.far)
         nearest, best = distance2.min(1)  # (ties to the lower index, as argmin)
         slot = best + self._first_slot
-        firing = self.firing.take(slot)
-        # a < a_T, as ||x - w_s||^2 > (ln a_T)^2
-        due = torch.gt(nearest, constants.match_distance2).logical_and_(torch.lt(firing, constants.trained))
-        return _Search(diff, distance2, best, slot, firing, due)
+        return _Search(diff, distance2, best, slot, nearest, self.firing.take(slot))
+
+    def _due(self, nearest: Tensor, firing: Tensor) -> Tensor:
+        """Whether ``s`` matches badly (``a < a_T``, as ``||x - w_s||^2 > (ln a_T)^2``) and has fired enough
+        (``h_s < h_T``), whether or not the filter is young; any shape."""
+        constants = self._constants
+        return torch.gt(nearest, constants.match_distance2).logical_and_(torch.lt(firing, constants.trained))
 
     def _plan(self, x: Tensor, search: _Search | None = None) -> _Plan:
-        diff, distance2, best, slot, firing, due = self._search(x) if search is None else search
+        diff, distance2, best, slot, nearest, firing = self._search(x) if search is None else search
+        due = self._due(nearest, firing)
         nodes = self.active.sum(1)
         young = nodes < 2
-        due = due.logical_and(young.logical_not())
+        due.logical_and_(young.logical_not())
         full, free = self.active.min(1)  # every slot in use; the lowest free slot (0 where none is free)
         insert = due > full  # due and not full
         refused = due.logical_and_(full)
@@ -390,22 +397,53 @@ class GrowWhenRequired(Clusterer):
         if not self.training:
             return self._winner(x), self._no_units
         step = self._train(x, active, full=False)
-        self.refused_insertions.add_(step.refused)
+        refused = step.refused
+        self.refused_insertions.add_(self._due(step.search.nearest, step.search.firing) if refused is None else refused)
         return step.winner, step.reinitialised
 
     def _learn_sequence(self, xs: Tensor) -> tuple[Tensor, Tensor, Tensor | None]:
         # _train step by step, with what a sequence lets it know or defer: whether every slot is in use (which changes
-        # only where a node goes in or out), and the count of refused insertions (added once)
-        full = bool(self.active.all())
-        steps, refused = [], []
+        # only where a node goes in or out), the refused insertions (counted once), and the fired flags over each run
+        # of steps that change no node and cut no edge (Clusterer._first_wins, against the flags before the run; a
+        # node the step after the run frees has its flag cleared then, and is not marked)
+        fired, full = self.fired, bool(self.active.all())
+        winners: list[Tensor] = []
+        news: list[Tensor] = []
+        fresh: list[Tensor] = []
+        refused: list[Tensor] = []
+        due: list[tuple[Tensor, Tensor]] = []
+        run, before = 0, fired  # the steps at the end not yet recorded, and the flags before them
+
+        def record_run(end: int) -> None:  # the run of steps before step `end`
+            new, won = self._first_wins(torch.stack(winners[end - run : end]), before)
+            fired.logical_or_(won.logical_and_(self.active))
+            news.extend(new)
+
         for x in xs:
             step = self._train(x, None, full=full)
-            if step.changed:
-                full = bool(self.active.all())
-            steps.append((step.winner, self._record_wins(step.slot, step.reinitialised, None), step.reinitialised))
-            refused.append(step.refused)
+            winners.append(step.winner)
+            fresh.append(step.reinitialised)
+            if step.refused is None:
+                due.append((step.search.nearest, step.search.firing))
+            else:
+                refused.append(step.refused)
+            if not step.changed:
+                if run == 0:
+                    before = fired.clone()
+                run += 1
+                continue
+            if run:
+                record_run(len(winners) - 1)
+                run = 0
+            news.append(self._record_wins(step.slot, step.reinitialised, None))
+            full = bool(self.active.all())
+        if run:
+            record_run(len(winners))
+        if due:
+            nearest, firing = (torch.stack(column) for column in zip(*due, strict=True))
+            refused.append(self._due(nearest, firing).sum(0))
         self.refused_insertions.add_(torch.stack(refused).sum(0))
-        return self._stack_steps(steps)
+        return self._stack_steps(list(zip(winners, news, fresh, strict=True)))
 
     def _train(self, x: Tensor, active: Tensor | None, *, full: bool) -> _Trained:
         """One training step where ``active``; ``full``: every filter is known to have every slot in use (no node
@@ -420,8 +458,9 @@ class GrowWhenRequired(Clusterer):
         constants, firing, edge_age = self._constants, self.firing, self.edge_age
         s, slot = search.best, search.slot
         # young, or due with a slot free
+        due = None if full else self._due(search.nearest, search.firing)
         quiet = active is None and (
-            full or not bool(self.active.sum(1).lt(torch.where(search.due, constants.capacity, constants.two)).any())
+            due is None or not bool(self.active.sum(1).lt(torch.where(due, constants.capacity, constants.two)).any())
         )
         second = search.distance2.put_(slot, constants.far).argmin(1)
 
@@ -431,9 +470,9 @@ class GrowWhenRequired(Clusterer):
         edges = edge_age.take(at_s[0])
         reinitialised = self._no_units
         if quiet:
-            winner, refused = s, search.due  # (a due insertion is refused: every slot is in use)
+            winner, refused = s, due  # (a due insertion is refused: every slot is in use)
             winner_slot = slot
-            edges.scatter_(1, torch.stack((second, s), 1), constants.renewal)
+            edges.put_(second.add_(self._first_slot), constants.renewed).put_(slot, constants.itself)
         else:
             plan = self._plan(x, search)
             winner, r, young, insert, refused, new_node = (
@@ -483,7 +522,7 @@ class GrowWhenRequired(Clusterer):
         if self._clamp:
             firing.clamp_(0.0, 1.0)
 
-        return _Trained(winner, winner_slot, reinitialised, refused, cut or reinitialised is not self._no_units)
+        return _Trained(winner, winner_slot, reinitialised, refused, search, cut or reinitialised is not self._no_units)
 
     def _insert(self, plan: _Plan, x: Tensor, second: Tensor, new_node: Tensor, insert: Tensor) -> Tensor:
         """Put the new nodes in (the first two inputs, or ``r`` halfway between ``s`` and ``x``, joined to ``t``);
