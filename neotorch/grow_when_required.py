@@ -351,10 +351,11 @@ class GrowWhenRequired(Clusterer):
 
     # ------------------------------------------------------------------------------------------ the step
 
-    def _search(self, x: Tensor) -> _Search:
-        active, constants = self.active, self._constants
+    def _search(self, x: Tensor, *, full: bool = False) -> _Search:
+        """The nearest node; ``full``: every slot is known to be in use (then no distance is masked)."""
         diff, distance2 = squared_distances(x, self.weight)
-        distance2 = torch.where(active, distance2, constants.far)
+        if not full:
+            distance2 = torch.where(self.active, distance2, self._constants.far)
         nearest, best = distance2.min(1)  # (ties to the lower index, as argmin)
         slot = best + self._first_slot
         return _Search(diff, distance2, best, slot, nearest, self.firing.take(slot))
@@ -454,7 +455,7 @@ class GrowWhenRequired(Clusterer):
         # step at once. A quiet step (every filter learns, none is young or has a node due where a slot is free:
         # every filter adapts, and any insertion due is refused) skips the plan's masks.
         # (buffers and constants read once into locals: each read of a buffer costs about a microsecond)
-        search = self._search(x)
+        search = self._search(x, full=full)
         constants, firing, edge_age = self._constants, self.firing, self.edge_age
         s, slot = search.best, search.slot
         # young, or due with a slot free
