@@ -356,9 +356,9 @@ class GrowWhenRequired(Clusterer):
         diff, distance2 = squared_distances(x, self.weight)
         if not full:
             distance2 = torch.where(self.active, distance2, self._constants.far)
-        nearest, best = distance2.min(1)  # (ties to the lower index, as argmin)
+        best = distance2.argmin(1)
         slot = best + self._first_slot
-        return _Search(diff, distance2, best, slot, nearest, self.firing.take(slot))
+        return _Search(diff, distance2, best, slot, distance2.take(slot), self.firing.take(slot))
 
     def _due(self, nearest: Tensor, firing: Tensor) -> Tensor:
         """Whether ``s`` matches badly (``a < a_T``, as ``||x - w_s||^2 > (ln a_T)^2``) and has fired enough
@@ -372,7 +372,8 @@ class GrowWhenRequired(Clusterer):
         nodes = self.active.sum(1)
         young = nodes < 2
         due.logical_and_(young.logical_not())
-        full, free = self.active.min(1)  # every slot in use; the lowest free slot (0 where none is free)
+        free = self.active.to(torch.uint8).argmin(1)  # the lowest free slot (0 where none is free)
+        full = nodes == self.units
         insert = due > full  # due and not full
         refused = due.logical_and_(full)
         new_node = insert | young

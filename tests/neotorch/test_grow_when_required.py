@@ -358,3 +358,14 @@ def test_the_graph_stays_consistent(
         assert bool(((gwr.firing >= 0) & (gwr.firing <= 1)).all())
         assert torch.equal(step.neighbours, edges[torch.arange(3), step.winner])
     assert bool((gwr.active.sum(1) >= 2).all())  # an edge always joins the best two: never fewer nodes
+
+
+def test_moved_to_float64_it_steps_as_one_built_in_float64() -> None:
+    # the step's constants (thresholds, the per-age tables) are rebuilt in the new dtype, not rounded from float32
+    settings: dict[str, Any] = {"units": 5, "dim": 2, "max_age": 2, "firing_threshold": 0.6, "activity_threshold": 0.75}
+    moved, built = GrowWhenRequired(**settings).to(F64), GrowWhenRequired(**settings, dtype=F64)
+    xs = torch.rand(200, 1, 2, generator=torch.Generator().manual_seed(3), dtype=F64)
+    assert [int(moved(x)) for x in xs] == [int(built(x)) for x in xs]
+    for (name, a), (_, b) in zip(moved.named_buffers(), built.named_buffers(), strict=True):
+        assert torch.equal(a, b), name
+    assert int(built.refused_insertions) > 0

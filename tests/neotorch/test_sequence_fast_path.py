@@ -49,7 +49,8 @@ def test_chunked_sequence_equals_steps(
     one_by_one = [stepped(x) for x in xs]
     sequence = chunked.forward_sequence(xs)
     for field in range(3):
-        assert torch.equal(sequence[field], torch.stack([r[field] for r in one_by_one]))
+        expected = torch.stack([r[field] for r in one_by_one])
+        assert sequence[field].dtype == expected.dtype and torch.equal(sequence[field], expected)
     assert bool(sequence.new.any()) and not bool(sequence.new.all())
     if kind == "gwr":  # nodes went in during the stream: their synapses started afresh in the chunked path too
         assert int(stepped.clusterer.active.sum()) > nodes_before
@@ -62,3 +63,39 @@ def test_eval_sequence_changes_nothing() -> None:
     before = {name: b.clone() for name, b in nf.named_buffers()}
     nf.forward_sequence(torch.rand(20, 5, 3, dtype=torch.float64))
     assert all(torch.equal(before[name], b) for name, b in nf.named_buffers())
+
+
+@pytest.mark.parametrize("filters", [1, 3])
+def test_gwr_sequence_equals_steps_over_a_long_stream_that_grows_fills_refuses_and_prunes(
+    filters: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # networks that start empty, grow, fill up (the sequence path then skips the test for a free slot), refuse
+    # insertions, lose nodes to old edges and reuse the freed slots, over chunks of 250 steps; repeated inputs
+    # (ties) in the middle
+    monkeypatch.setattr(module, "SEQUENCE_CHUNK", filters * 6 * 250)
+
+    def gwr_filter() -> NoveltyFilter:
+        clusterer = GrowWhenRequired(6, 2, filters=filters, activity_threshold=0.8, firing_threshold=0.7, max_age=3)
+        return NoveltyFilter(clusterer, Habituation(6, tau=2.0, alpha=1.05, recovery_tau=30.0, filters=filters))
+
+    xs = torch.rand(1200, filters, 2, generator=torch.Generator().manual_seed(5))
+    xs[300:500] = (xs[300:500] * 3).floor() / 3
+    stepped, chunked = gwr_filter(), gwr_filter()
+    network = stepped.clusterer
+    full = freed = reused = 0
+    used = torch.zeros_like(network.active)
+    one_by_one = []
+    for x in xs:
+        before = network.active.clone()
+        one_by_one.append(stepped(x))
+        full += bool(network.active.all())
+        freed += int((before & ~network.active).sum())
+        reused += int((~before & network.active & used).sum())
+        used |= network.active
+    sequence = chunked.forward_sequence(xs)
+    for field in range(3):
+        expected = torch.stack([r[field] for r in one_by_one])
+        assert sequence[field].dtype == expected.dtype and torch.equal(sequence[field], expected)
+    for (name, a), (_, b) in zip(stepped.named_buffers(), chunked.named_buffers(), strict=True):
+        assert torch.equal(a, b), name
+    assert full > 500 and freed > 5 and reused > 5 and bool((network.refused_insertions > 100).all())
