@@ -14,7 +14,7 @@ from neotorch._validation import check_count, check_fraction, check_positive
 from neotorch.clusterer import Clusterer, squared_distances
 from neotorch.habituation import Habituation
 
-#: the largest ``max_age``: an edge may reach ``max_age + 1`` (for one moment) in the int16 ``edge_age``
+#: the largest ``max_age``: ages are int16 (``edge_age``), and ``max_age + 1`` must be one
 MAX_EDGE_AGE = torch.iinfo(torch.int16).max - 1
 
 
