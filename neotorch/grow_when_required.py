@@ -63,8 +63,7 @@ class _Constants(NamedTuple):
     the settings: a plain attribute, not buffers (each read of a buffer costs about a microsecond), rebuilt with the
     module's device and dtype."""
 
-    edge_slots: Tensor  # (2, filters, units): the row and column of s as flat indices, edge_slots + s * edge_strides:
-    edge_strides: Tensor  # row entries (f, s, j) = f N^2 + s N + j, column entries (f, j, s) = f N^2 + j N + s
+    column_slots: Tensor  # (filters, units): entries (f, j, 0) of the edge table as flat indices; plus s, the column of s
     renewed: Tensor  # (filters,) int16: 0, the age of a renewed edge
     itself: Tensor  # (filters,) int16: ITSELF, the mark of s in its own row
     two: Tensor  # 2 (long): fewer nodes make a filter young
@@ -282,15 +281,12 @@ class GrowWhenRequired(Clusterer):
         """The step's constants on ``weight``'s device, in its dtype where they are real numbers."""
         device, dtype = self.weight.device, self.weight.dtype
         filters, units = self.filters, self.units
-        index = torch.arange(units, device=device)
-        first = torch.arange(filters, device=device).mul_(units * units).view(1, filters, 1)
 
         def number(value: float) -> Tensor:
             return torch.tensor(value, dtype=dtype, device=device)
 
         return _Constants(
-            torch.stack((index, index * units)).unsqueeze(1) + first,
-            torch.tensor([[[units]], [[1]]], device=device),
+            torch.arange(filters * units, device=device).mul_(units).view(filters, units),
             torch.zeros(filters, dtype=torch.int16, device=device),
             torch.full((filters,), ITSELF, dtype=torch.int16, device=device),
             torch.tensor(2, device=device),
@@ -468,8 +464,8 @@ class GrowWhenRequired(Clusterer):
 
         # the row of s: s-t is made (adapting) or cut (inserting), s-r made (inserting, or for the second input),
         # s marked as itself
-        at_s = torch.addcmul(constants.edge_slots, s.view(1, -1, 1), constants.edge_strides)  # (row, column)
-        edges = edge_age.take(at_s[0])
+        rows = edge_age.view(-1, self.units)
+        edges = rows.index_select(0, slot)
         reinitialised = self._no_units
         if quiet:
             winner, refused = s, due  # (a due insertion is refused: every slot is in use)
@@ -508,7 +504,8 @@ class GrowWhenRequired(Clusterer):
         if not quiet:
             aged = torch.where(mature.unsqueeze(1), aged, edges.clamp_min_(NO_EDGE))
         cut = int(entries.amax()) >= self.max_age
-        edge_age.put_(at_s, aged.expand(2, -1, -1))
+        rows.index_copy_(0, slot, aged)
+        edge_age.put_(constants.column_slots + s.unsqueeze(1), aged)
         if cut:
             old = entries >= self.max_age
             self._deactivate_isolated(old if quiet else old.logical_and_(mature.unsqueeze(1)))
