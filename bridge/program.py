@@ -51,8 +51,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Program the block (or print it, ``--dry-run``)."""
     from neotorch.neotaxis.onboard import OnboardParams
+    from sims.settings import check_baudrate, check_seed
 
     try:
+        check_baudrate(args.baud)
+        check_seed(args.seed)
         turns = _turn_ms(args.turn_ms)
         start = 1 if args.start == "onboard" else 0
         changes = {} if turns is None else {"turn_ms": turns}

@@ -44,6 +44,8 @@ Case = tuple[str, Argv, str]
 RUN: list[Case] = [
     ("a network that runs on the chip", lambda t: ["--network", "onboard-som"],
      "system.network: expected a network the host runs (som, tkm, kmeans, gas, gwr), got 'onboard-som'"),
+    ("the host's network for the onboard robot", lambda t: ["--onboard", "--forgetting", "off"],
+     "--onboard: the robot's own parameter block sets its network and forgetting"),
     ("turn rate near 0", lambda t: ["--config", config(t, "[agent]\nturn_rate_dps = 1e-300\n")],
      ("configuration file '{tmp}/settings.toml': agent.turn_rate_dps: expected a number (float) from 1 to 36000, "
       "got 1e-300 (the robot's turning rate times a turn")),
@@ -167,6 +169,14 @@ DETECT: list[Case] = [
      "--set: detector.tau: expected a number (float), got 'abc' (str)"),
 ]
 
+PROGRAM: list[Case] = [
+    ("no port", lambda t: [], "no port: give --port URL (or --dry-run)"),
+    ("turn times that are not four", lambda t: ["--turn-ms", "0,471,x,-471"], "--turn-ms: expected four integers"),
+    ("a turn time too long", lambda t: ["--turn-ms", "0,40000,0,0"], "turn_ms: expected 4 integers in -30000..30000"),
+    ("a seed no generator takes", lambda t: ["--seed", str(2**64)], "--seed: expected an integer from -2**63"),
+    ("a baud rate no port goes at", lambda t: ["--baud", "0"], "--baud: expected an integer from 1200 to 4000000"),
+]
+
 DETECT_BENCHMARK: list[Case] = [
     ("a folder with no labels", lambda t: [str(t)], "combined_windows.json': cannot be read as JSON"),
     ("a setting of the wrong type", lambda t: [str(t), "--set", "detector.tau=abc"],
@@ -185,9 +195,11 @@ def nothing_starts(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
 
     import bridge.daemon
     import bridge.emulator.emulator
+    import bridge.serial_robot
     import sims.experiments.cli
 
     monkeypatch.setattr(bridge.daemon, "open_robot", reached)
+    monkeypatch.setattr(bridge.serial_robot, "SerialRobot", reached)  # neotaxis program's robot
     monkeypatch.setattr(subprocess, "Popen", reached)  # the demo's emulated robot
     monkeypatch.setattr(bridge.emulator.emulator.Emulator, "run", reached)
     monkeypatch.setattr(sims.experiments.cli, "_run", reached)
@@ -266,6 +278,13 @@ def test_detect_benchmark_refuses_bad_input_in_one_line(
     refused(capsys, ["detect-benchmark", *argv(tmp_path)], says)
 
 
+@cases("program", PROGRAM)
+def test_program_refuses_bad_input_in_one_line(
+    argv: Argv, says: str, tmp_path: Path, capsys: pytest.CaptureFixture[str], nothing_starts: None
+) -> None:
+    refused(capsys, ["program", *argv(tmp_path)], says)
+
+
 def test_every_command_has_a_table() -> None:
     from bridge.cli import COMMANDS
 
@@ -278,5 +297,6 @@ def test_every_command_has_a_table() -> None:
         "figure1": FIGURE1,
         "detect": DETECT,
         "detect-benchmark": DETECT_BENCHMARK,
+        "program": PROGRAM,
     }
     assert set(COMMANDS) <= set(tables), set(COMMANDS) - set(tables)
