@@ -60,7 +60,8 @@ class NeotaxisConfig:
         threshold: the boredom threshold; novelty at or below it is ignored.
         confirm: novel cycles among the last ``span`` a sensor needs to be a candidate (1: the
             paper's comparator as written; ``>= lag`` keeps a change's transitional lag vectors from
-            turning the robot on their own).
+            turning the robot on their own); ``None`` takes the network's (:attr:`Network.confirm`: 6, the
+            ring SOM 7).
         span: cycles over which the evidence is counted. Rule of thumb: about two periods of the
             slowest flashing stimulus that should count as one stimulus.
         bypass: favour candidates won by a never-fired unit within the span.
@@ -81,7 +82,7 @@ class NeotaxisConfig:
     vigilance: float | None = None
     recruit: float | None = None
     threshold: float = 0.4
-    confirm: int = 6
+    confirm: int | None = None
     span: int = 16
     bypass: bool = True
     shared_filter: bool = False
@@ -90,10 +91,10 @@ class NeotaxisConfig:
         network(self.network)
         if (self.units is not None and self.units < 1) or self.lag < 1:
             raise ValueError(f"units and lag must be >= 1, got units={self.units}, lag={self.lag}")
-        if not 1 <= self.confirm <= self.span:
-            raise ValueError(
-                f"need 1 <= confirm <= span cycles, got confirm={self.confirm}, span={self.span}"
-            )
+        confirm = network(self.network).confirm if self.confirm is None else self.confirm
+        if not 1 <= confirm <= self.span:
+            given = "" if self.confirm is not None else f" (the {self.network} network's)"
+            raise ValueError(f"need 1 <= confirm <= span cycles, got confirm={confirm}{given}, span={self.span}")
         if not 0.0 <= self.threshold < 1.0:
             raise ValueError(f"threshold must be in [0, 1), got {self.threshold}")
         for check, names in (

@@ -9,7 +9,7 @@ system and the agent alike.
 ['gas', 'gwr', 'kmeans', 'onboard-kmeans', 'onboard-som', 'onboard-tkm', 'som', 'tkm']
 >>> from neotorch.neotaxis import NeotaxisConfig
 >>> resolve(NeotaxisConfig(network="gwr"))
-Resolved(units=50, tau=2.0, recovery_tau=150.0, vigilance=0.0, recruit=0.0, options={'firing_threshold': 1.0, 'activity_threshold': 0.85}, settle=10.0, calm=16, dwell=2.0)
+Resolved(units=50, tau=2.0, recovery_tau=150.0, vigilance=0.0, recruit=0.0, options={'firing_threshold': 1.0, 'activity_threshold': 0.85}, confirm=6, settle=10.0, calm=16, dwell=2.0)
 """
 
 from __future__ import annotations
@@ -56,6 +56,8 @@ class Network:
             how long a sensor must have been calm before it may decide during the settle period.
         dwell: the project's dwell for this network, seconds (see :class:`~neotorch.neotaxis.AgentConfig`):
             how long a robot keeps watching what it decided on before it turns.
+        confirm: the project's evidence for this network: novel cycles among the last ``span`` a sensor needs
+            to be a candidate (see :class:`~neotorch.neotaxis.NeotaxisConfig`).
         onboard: for the chip's networks, the network the 68HC11's onboard firmware runs (``"som"``,
             ``"kmeans"``, ``"tkm"``): the robot's whole system is then the firmware's fixed-point one
             (:class:`~neotorch.neotaxis.onboard.Onboard`, its settings these quantised), not the float
@@ -74,6 +76,7 @@ class Network:
     settle: float = 4.0
     calm: int = 0
     dwell: float = 0.0
+    confirm: int = 6
     onboard: str | None = None
 
 
@@ -89,6 +92,10 @@ class Network:
 #   than pulling a habituated unit (the dark's, say) onto it. K-means learns slowly (lr 0.02); the ring SOM keeps the
 #   paper's 0.25 for the winner and moves its neighbours at a tenth of that (0.025), so that the units around a
 #   winner keep standing for what they stood for.
+# - the ring SOM needs 7 novel cycles of the last 16 to decide (the others 6): a step in a reading (a light going
+#   off) gives lag - 1 = 5 lag vectors that mix the two levels, each new to a sensor that never saw that step, and
+#   the SOM's fast learning makes the odd noisy cycle novel too; with 6, that sixth cycle decides whether the step
+#   alone turns the robot (Experiment 1's light off without forgetting: 0.68 of the seeds kept it still).
 # - the TKM's kernel width is in reading units: readings lie in [0, 1], where the paper's width of 1 makes every
 #   unit's kernel nearly the same (exp(-0.5) to 1) and the winner follows the leaky history, not the input. It sees
 #   one reading at a time, needs longer to find a known flash boring on a sensor new to it (settle 6 s, for the whole
@@ -99,7 +106,7 @@ class Network:
 NETWORKS: dict[str, Network] = {
     "som": Network(
         RingSOM, lagged=True, tuned={"neighbour_lr": 0.025}, vigilance=0.1, recruit=0.1, units=24, tau=2.0, settle=10.0,
-        calm=16, dwell=2.0,
+        calm=16, dwell=2.0, confirm=7,
     ),
     "tkm": Network(TemporalKohonenMap, lagged=False, tuned={"lr": 0.05, "width": 0.2}, vigilance=0.1, settle=6.0),
     "kmeans": Network(
@@ -161,6 +168,7 @@ class Resolved:
             the network's vigilance and recruitment apply with ``tuned_network`` only (0 without).
         options: the network's own settings for its constructor: :attr:`Network.tuned` with
             ``tuned_network``, none without (the class defaults, the paper's).
+        confirm: the system's (:class:`~neotorch.neotaxis.NeotaxisConfig`), cycles.
         settle, calm, dwell: the agent's (:class:`~neotorch.neotaxis.AgentConfig`): seconds, cycles, seconds.
     """
 
@@ -170,6 +178,7 @@ class Resolved:
     vigilance: float
     recruit: float
     options: Mapping[str, float]
+    confirm: int
     settle: float
     calm: int
     dwell: float
@@ -199,6 +208,7 @@ def resolve(system: NeotaxisConfig, agent: AgentConfig | None = None) -> Resolve
         vigilance=given(system.vigilance, spec.vigilance if tuned else 0.0),
         recruit=given(system.recruit, spec.recruit if tuned else 0.0),
         options=dict(spec.tuned) if tuned else {},
+        confirm=spec.confirm if system.confirm is None else system.confirm,
         settle=given(None if agent is None else agent.settle, spec.settle),
         calm=spec.calm if agent is None or agent.calm is None else agent.calm,
         dwell=given(None if agent is None else agent.dwell, spec.dwell),

@@ -330,7 +330,7 @@ class OnboardParams:
             vigilance=_counts(resolved.vigilance),
             resolution=_counts(system.resolution),
             threshold=_counts(system.threshold),
-            confirm=system.confirm,
+            confirm=resolved.confirm,
             span=system.span,
             forgetting=system.forgetting,
             bypass=system.bypass,

@@ -157,7 +157,9 @@ class Neotaxis(nn.Module):
             recovery_tau=recovery_tau,
             vigilance=settings.vigilance,
             recruit=settings.recruit,
+            confirm=settings.confirm,
         )
+        self.confirm = settings.confirm  #: novel cycles among the last ``span`` that make a sensor a candidate
         self.batch_size = batch_size
         self.sensors = sensors
         filters = batch_size if config.shared_filter else batch_size * sensors
@@ -280,7 +282,7 @@ class Neotaxis(nn.Module):
         self.recent_novel.copy_(recent_novel)
         self.recent_new.copy_(recent_new)
         evidence = recent_novel.sum(-1)
-        candidate = novel & (evidence >= self.config.confirm)
+        candidate = novel & (evidence >= self.confirm)
         if eligible is not None:
             candidate.logical_and_(eligible)
         if bool(candidate.any()):

@@ -40,8 +40,8 @@ PROFILES = ("default", "paper")
 def profile(name: str) -> Settings:
     """The settings of the profile ``name``: its system and agent (the other tables at their defaults).
 
-    >>> profile("paper").system.confirm, profile("default").system.confirm
-    (1, 6)
+    >>> profile("paper").system.confirm, profile("default").system.confirm  # (None: each network's own)
+    (1, None)
     """
     if name not in PROFILES:
         raise ValueError(f"unknown profile {name!r}; valid profiles: {', '.join(PROFILES)}")
