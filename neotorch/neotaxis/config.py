@@ -28,13 +28,13 @@ class NeotaxisConfig:
             growing one); ``None`` takes the network's (:attr:`Network.units`: 12, GWR 50).
         lag: lag vector length for the lagged networks (the paper: the reading and the previous five).
         tau: habituation time constant, in cycles (Stanley's ``tau``); ``None`` takes the network's
-            (:attr:`Network.tau`: 10, GWR 3). 10 keeps a unit that wins every cycle above the threshold
-            for nine cycles (exact step, alpha 1.05): long enough to collect ``confirm`` novel cycles
-            from a new constant stimulus with margin, short enough that a known stimulus landing on
-            another sensor is boring within the settle period.
+            (:attr:`Network.tau`: 10; ring SOM, K-means, GWR 2; TKM 11). 10 keeps a unit that wins every
+            cycle above the threshold for nine cycles (exact step, alpha 1.05): long enough to collect
+            ``confirm`` novel cycles from a new constant stimulus with margin, short enough that a known
+            stimulus landing on another sensor is boring within the settle period.
         alpha: Stanley's ``alpha``; the resting level under constant stimulus is ``1 - 1/alpha``.
         recovery_tau: time constant, in cycles, of recovery while a unit does not fire (with
-            forgetting); ``None`` takes the network's (:attr:`Network.recovery_tau`: 150, GWR 1000);
+            forgetting); ``None`` takes the network's (:attr:`Network.recovery_tau`: 150, TKM 300);
             equal to ``tau`` is Stanley's single equation. Much slower than ``tau``, so that a flashing
             light, whose lag vectors spread over several units that each fire only now and then, does
             become boring.

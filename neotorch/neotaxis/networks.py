@@ -81,10 +81,10 @@ class Network:
 
 
 # The tuned settings (docs/robustness.md, "Mechanisms", measures each by taking it away over the scenario family):
-# - every network watches what it decided on for 2 s before it turns (dwell), so that the detecting sensor has
-#   learned the stimulus: a second copy on that sensor is familiar without forgetting. It habituates fast (tau 2
-#   cycles) so that 2 s is enough, and forgets slowly (recovery 150 cycles): with forgetting a copy a stage later
-#   is novel again.
+# - every network but the TKM watches what it decided on for 2 s before it turns (dwell), so that the detecting
+#   sensor has learned the stimulus: a second copy on that sensor is familiar without forgetting. It habituates fast
+#   (tau 2 cycles) so that 2 s is enough, and forgets slowly (recovery 150 cycles): with forgetting a copy a stage
+#   later is novel again.
 # - the settle period after a turn is per sensor (calm 16 cycles, at most 10 s): a sensor that has learned what
 #   the turn brought onto it decides at once, one that has not stays out of the comparator until it has.
 # - the fixed networks (ring SOM, K-means) have 24 units, vigilance 0.1 and recruitment at 0.1: an input unlike
@@ -99,7 +99,12 @@ class Network:
 # - the TKM's kernel width is in reading units: readings lie in [0, 1], where the paper's width of 1 makes every
 #   unit's kernel nearly the same (exp(-0.5) to 1) and the winner follows the leaky history, not the input. It sees
 #   one reading at a time, needs longer to find a known flash boring on a sensor new to it (settle 6 s, for the whole
-#   robot: its activity trace keeps a sensor novel too long for the per-sensor settle) and has vigilance 0.1.
+#   robot: its activity trace keeps a sensor novel too long for the per-sensor settle) and has vigilance 0.1. A
+#   flash's bright readings win the unit that a constant light as bright won, so it habituates a little more slowly
+#   (tau 11 cycles: a sensor that saw A until the turn still finds B or C novel without forgetting; the others' tau 2
+#   leaves one reading too few novel cycles for the comparator's evidence, and Table 1 fails from stage 1) and
+#   recovers more slowly (300 cycles: experiment 1's "constant off" with forgetting holds on more of the family).
+#   No dwell: watching A for 2 s makes B's bright readings familiar, and B is then no longer novel.
 # - GWR ("Grow When Required") inserts a node whenever an input matches none (firing threshold 1, activity
 #   threshold 0.85), in up to 50 slots; recruitment is its own insertion.
 #: Network name -> :class:`Network`. Adding a clusterer to the system is one entry here.
@@ -108,7 +113,10 @@ NETWORKS: dict[str, Network] = {
         RingSOM, lagged=True, tuned={"neighbour_lr": 0.025}, vigilance=0.1, recruit=0.1, units=24, tau=2.0, settle=10.0,
         calm=16, dwell=2.0, confirm=7,
     ),
-    "tkm": Network(TemporalKohonenMap, lagged=False, tuned={"lr": 0.05, "width": 0.2}, vigilance=0.1, settle=6.0),
+    "tkm": Network(
+        TemporalKohonenMap, lagged=False, tuned={"lr": 0.05, "width": 0.2}, vigilance=0.1, tau=11.0, recovery_tau=300.0,
+        settle=6.0,
+    ),
     "kmeans": Network(
         OnlineKMeans, lagged=True, tuned={"lr": 0.02}, vigilance=0.1, recruit=0.1, units=24, tau=2.0, settle=10.0,
         calm=16, dwell=2.0,
