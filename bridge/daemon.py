@@ -77,7 +77,9 @@ __all__ = [
     "check_in_a_folder",
     "configure",
     "event_record",
+    "open_or_say",
     "open_robot",
+    "require_version",
     "run",
     "serve",
     "shutdown_on_signals",
@@ -192,6 +194,37 @@ def open_robot(config: Settings, *, version: int = 1) -> SerialRobot:
         down_after_s=link.down_after_s,
         version=version,
     )
+
+
+def open_or_say(command: str, opener: Callable[[], SerialRobot]) -> SerialRobot | int:
+    """The robot ``opener`` opens, or the exit code after one line on stderr that says why not: 2 for a port
+    that can never be a serial port, 1 for one that would not open or a robot that did not answer."""
+    from bridge.serial_port import Disconnected, NotASerialPort
+
+    try:
+        return opener()
+    except NotASerialPort as error:
+        print(f"{command}: port {error}", file=sys.stderr)
+        return 2
+    except (Disconnected, ValueError) as error:
+        print(f"{command}: {error}", file=sys.stderr)
+        return 1
+
+
+def require_version(robot: SerialRobot, version: int, needs: str) -> None:
+    """Refuse a robot whose link and ``HELLO`` are below protocol ``version``; ``needs`` says what needed it.
+
+    Raises:
+        SettingsError: the robot answers in an older version only (its version and firmware id named).
+    """
+    hello = robot.link.hello
+    assert hello is not None  # (an open robot has answered the handshake)
+    if robot.link.version < version or hello.version < version:
+        raise SettingsError(
+            "",
+            f"the robot at {robot.url} answers in protocol v{hello.version} only (firmware {hello.firmware_id:#06x}): "
+            f"{needs}",
+        )
 
 
 def event_record(event: RobotEvent) -> dict[str, Any]:
@@ -555,16 +588,9 @@ def serve(config: Settings, steps: int | None, prepare: Prepare, *, version: int
     """Open the robot at ``daemon.port`` (protocol ``version``), ``prepare`` the loop, run it until a signal
     or ``steps`` cycles, close it; the exit code (0 done, 1 the robot could not be reached, 2 bad settings,
     configuration or checkpoint; ``command`` names the messages on stderr)."""
-    from bridge.serial_port import Disconnected, NotASerialPort
-
-    try:
-        robot = open_robot(config, version=version)
-    except NotASerialPort as error:
-        print(f"{command}: port {error}", file=sys.stderr)
-        return 2
-    except (Disconnected, ValueError) as error:
-        print(f"{command}: {error}", file=sys.stderr)
-        return 1
+    robot = open_or_say(command, lambda: open_robot(config, version=version))
+    if isinstance(robot, int):
+        return robot
     file: TextIO | None = None
     try:
         hello = robot.link.hello

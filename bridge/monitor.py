@@ -40,14 +40,14 @@ from collections.abc import Callable
 from typing import Any
 
 from bridge.checkpoint import CheckpointWriter, onboard_snapshot, onboard_state
-from bridge.daemon import Bridge, Prepare
+from bridge.daemon import Bridge, Prepare, require_version
 from bridge.protocol.host_link import ConfigDone, RequestFailed, RobotReset, StateReply
 from bridge.protocol.messages import StateRequest, StateWrite, Telemetry
 from bridge.protocol.state_transfer import MODE_ONBOARD, StateTransfer, TransferKind
 from bridge.serial_robot import RobotEvent, SerialFrame, SerialRobot
 from bridge.telemetry import StatusLine, TelemetryLog
 from neotorch.angles import wrap_angle
-from sims.settings import Settings, SettingsError
+from sims.settings import Settings
 
 __all__ = ["ONBOARD_MODES", "VERSION", "Monitor", "prepare_monitor"]
 
@@ -246,19 +246,14 @@ def prepare_monitor(config: Settings, checkpoint: dict[str, Any] | None) -> Prep
     ``checkpoint`` to restore.
 
     Raises (from the function returned):
-        SettingsError: the robot answers in protocol v1 only.
+        sims.settings.SettingsError: the robot answers in protocol v1 only.
         CheckpointError: the checkpoint was read from a robot of another firmware.
     """
 
     def prepare(robot: SerialRobot) -> Callable[[TelemetryLog, CheckpointWriter | None], Bridge]:
+        require_version(robot, VERSION, "--onboard needs a robot with the onboard firmware (protocol v2)")
         hello = robot.link.hello
-        assert hello is not None  # (an open robot has answered the handshake)
-        if robot.link.version < VERSION or hello.version < VERSION:
-            raise SettingsError(
-                "",
-                f"the robot at {config.daemon.port} answers in protocol v{hello.version} only (firmware "
-                f"{hello.firmware_id:#06x}): --onboard needs a robot with the onboard firmware (protocol v2)",
-            )
+        assert hello is not None
         state = onboard_state(checkpoint, hello.firmware_id) if checkpoint is not None else None
         every = config.daemon.checkpoint_every
         return lambda log, writer: Monitor(

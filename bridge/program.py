@@ -95,24 +95,19 @@ def _turn_ms(text: str | None) -> tuple[int, ...] | None:
 
 def _program(port: str, baud: int, block: bytes, start: int) -> int:
     """Program ``block`` onto the robot at ``port``; the exit code."""
+    from bridge.daemon import open_or_say, require_version
     from bridge.protocol.state_transfer import StateTransfer
-    from bridge.serial_port import Disconnected, NotASerialPort
     from bridge.serial_robot import SerialRobot
+    from sims.settings import SettingsError
 
+    robot = open_or_say("neotaxis program", lambda: SerialRobot(port, baud, version=2))
+    if isinstance(robot, int):
+        return robot
     try:
-        robot = SerialRobot(port, baud, version=2)
-    except NotASerialPort as error:
-        print(f"neotaxis program: port {error}", file=sys.stderr)
-        return 2
-    except (Disconnected, ValueError) as error:
-        print(f"neotaxis program: {error}", file=sys.stderr)
-        return 1
-    try:
-        hello = robot.link.hello
-        assert hello is not None  # (an open robot has answered the handshake)
-        if robot.link.version < 2 or hello.version < 2:
-            print(f"neotaxis program: the robot at {port} answers in protocol v{hello.version} only (firmware "
-                  f"{hello.firmware_id:#06x}): it has no parameter block to program", file=sys.stderr)  # fmt: skip
+        try:
+            require_version(robot, 2, "it has no parameter block to program")
+        except SettingsError as error:
+            print(f"neotaxis program: {error}", file=sys.stderr)
             return 2
         transfer = StateTransfer.program(block, start)
         for request in transfer.start():
