@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from bridge.hc11.option import OptionRegister
-from bridge.hc11.registers import ADCTL, ADR1, ADR4, NEVER, Reader, Writer
+from bridge.hc11.registers import ADCTL, ADR1, ADR4, Reader, Untimed, Writer
 
 CCF, MULT = 0x80, 0x10
 SEQUENCE_CYCLES = 4 * 32
@@ -34,7 +34,7 @@ def convert(level: float) -> int:
     return max(0, min(255, round(255 * level)))
 
 
-class Adc:
+class Adc(Untimed):
     """The A/D converter, with its analog inputs set from outside (the simulated sensors).
 
     Args:
@@ -99,12 +99,3 @@ class Adc:
     def write(self, now: int, value: int) -> None:
         self.adctl = value & 0x3F
         self._started = now
-
-    def sync(self, now: int) -> None:
-        pass
-
-    def next_event(self) -> int:
-        return NEVER
-
-    def pending(self) -> int | None:
-        return None

@@ -23,7 +23,7 @@ ignored otherwise). A programming pulse shorter than 10 ms changes nothing and i
 
 from __future__ import annotations
 
-from bridge.hc11.registers import E_CLOCK_HZ, NEVER, PPROG, Reader, Writer
+from bridge.hc11.registers import E_CLOCK_HZ, PPROG, Reader, Untimed, Writer
 
 EEPROM_START, EEPROM_END = 0xB600, 0xB7FF
 #: PPROG's bits
@@ -32,7 +32,7 @@ BYTE, ROW, ERASE, EELAT, EEPGM = 0x10, 0x08, 0x04, 0x02, 0x01
 PULSE_CYCLES = E_CLOCK_HZ // 100
 
 
-class Eeprom:
+class Eeprom(Untimed):
     """PPROG and the latch of the EEPROM's array (``memory``, the CPU's).
 
     Attributes:
@@ -93,12 +93,3 @@ class Eeprom:
         elif address is not None:
             memory[address] &= self._data
             self.programmed += 1
-
-    def sync(self, now: int) -> None:
-        pass
-
-    def next_event(self) -> int:
-        return NEVER
-
-    def pending(self) -> int | None:
-        return None

@@ -16,14 +16,14 @@ reverse bit is set. Port B is an output-only latch in single-chip mode.
 
 from __future__ import annotations
 
-from bridge.hc11.registers import NEVER, PORTB, Reader, Writer
+from bridge.hc11.registers import PORTB, Reader, Untimed, Writer
 from bridge.hc11.timer import Timer
 
 LEFT_REVERSE, RIGHT_REVERSE = 0x01, 0x02
 LEFT_COMPARE, RIGHT_COMPARE = 2, 3
 
 
-class MotorOutputs:
+class MotorOutputs(Untimed):
     """Port B's latch and the two motor drivers it and the timer's PWM pins feed."""
 
     def __init__(self, timer: Timer) -> None:
@@ -44,12 +44,3 @@ class MotorOutputs:
         left = self.timer.duty(LEFT_COMPARE) * (-1.0 if self.portb & LEFT_REVERSE else 1.0)
         right = self.timer.duty(RIGHT_COMPARE) * (-1.0 if self.portb & RIGHT_REVERSE else 1.0)
         return left + 0.0, right + 0.0
-
-    def sync(self, now: int) -> None:
-        pass
-
-    def next_event(self) -> int:
-        return NEVER
-
-    def pending(self) -> int | None:
-        return None

@@ -12,13 +12,13 @@ time-protected bits, can be written only in the first 64 E cycles after reset.
 
 from __future__ import annotations
 
-from bridge.hc11.registers import NEVER, OPTION, Reader, Writer
+from bridge.hc11.registers import OPTION, Reader, Untimed, Writer
 
 ADPU = 0x80
 PROTECTED_CYCLES = 64
 
 
-class OptionRegister:
+class OptionRegister(Untimed):
     """OPTION, with its time-protected bits."""
 
     def __init__(self) -> None:
@@ -43,12 +43,3 @@ class OptionRegister:
 
     def registers(self) -> dict[int, tuple[Reader | None, Writer | None]]:
         return {OPTION: (lambda now: self.value, self.write)}
-
-    def sync(self, now: int) -> None:
-        pass
-
-    def next_event(self) -> int:
-        return NEVER
-
-    def pending(self) -> int | None:
-        return None

@@ -59,3 +59,19 @@ class Peripheral(Protocol):
     def reset(self, now: int) -> None:
         """The state after a reset at cycle ``now``."""
         ...
+
+
+class Untimed:
+    """The part of :class:`Peripheral` for one that keeps no time and raises no interrupt: its state changes only
+    when its registers are accessed, so :meth:`sync` has nothing to do, there is no event and nothing pending."""
+
+    def sync(self, now: int) -> None:
+        """Nothing to bring up to date."""
+
+    def next_event(self) -> int:
+        """:data:`NEVER`."""
+        return NEVER
+
+    def pending(self) -> int | None:
+        """No interrupt."""
+        return None
