@@ -70,6 +70,9 @@ class Monitor(Bridge):
         state: the learned state to restore at once (from a checkpoint), ``None``: none.
         status, writer, checkpoint_every, clock: as :class:`~bridge.daemon.Bridge`'s.
 
+    Raises:
+        sims.settings.SettingsError: the robot is not handshaken in protocol v2.
+
     Attributes:
         state: the last learned state read from the robot or restored onto it (``None`` before any).
         transfer: the read or restore in progress (``None``: none).
@@ -89,11 +92,10 @@ class Monitor(Bridge):
         checkpoint_every: float = 10.0,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        hello = robot.link.hello
-        if hello is None or robot.link.version < VERSION or hello.version < VERSION:
-            raise ValueError(f"Monitor: expected a robot handshaken in protocol v{VERSION}, got {hello}")
+        require_version(robot, VERSION, "the monitor needs a robot handshaken in protocol v2")
         super().__init__(robot, log, status=status, writer=writer, checkpoint_every=checkpoint_every, clock=clock)
-        self.firmware = hello.firmware_id
+        assert robot.link.hello is not None
+        self.firmware = robot.link.hello.firmware_id
         self.state = state
         self.transfer: StateTransfer | None = None
         self.reads = self.restores = self.failures = 0
@@ -134,9 +136,8 @@ class Monitor(Bridge):
 
     def _write_decision(self, seq: int, robot_ms: int, telemetry: Telemetry) -> None:
         self.decisions += 1
-        sensor = telemetry.decision
-        bearing = float(self.robot.sensor_bearings[sensor]) if sensor < self.robot.sensors else math.nan
-        turn_deg = round(math.degrees(wrap_angle(bearing)), 4) if math.isfinite(bearing) else None
+        sensor, bearings = telemetry.decision, self.robot.sensor_bearings
+        turn_deg = round(math.degrees(wrap_angle(float(bearings[sensor]))), 4) if sensor < len(bearings) else None
         self.log.write("decision", seq=seq, robot_ms=robot_ms, sensor=sensor, turn_deg=turn_deg)
 
     def on_event(self, event: RobotEvent) -> bool:

@@ -465,10 +465,11 @@ class HostLink:
     def _reset(self, hello: Hello | None, now: float, events: list[LinkEvent]) -> None:
         events.append(RobotReset(hello))
         logger.warning("the robot reset")
-        forgotten = [*([self._pending] if self._pending else []), *(_Pending(r, 0, now) for r in self._requests)]
+        forgotten = [RequestFailed(self._pending.request, self._pending.attempts)] if self._pending else []
+        forgotten += [RequestFailed(request, 0) for request in self._requests]
         self._pending = None
         self._requests.clear()
-        events += [RequestFailed(p.request, p.attempts) for p in forgotten if not isinstance(p.request, HelloRequest)]
+        events += [failed for failed in forgotten if not isinstance(failed.request, HelloRequest)]
         self.handshaken = False
         self.version = self.preferred_version  # a robot that reset may be another one: offer the version again
         self.clock.restart()  # its counter restarted from 0: robot time goes on from the last sample

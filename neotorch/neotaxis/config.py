@@ -10,7 +10,7 @@ from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 from neotorch._validation import check_non_negative, check_positive
-from neotorch.neotaxis.networks import network
+from neotorch.neotaxis.networks import network, resolve
 
 __all__ = ["NeotaxisConfig"]
 
@@ -91,7 +91,7 @@ class NeotaxisConfig:
         network(self.network)
         if (self.units is not None and self.units < 1) or self.lag < 1:
             raise ValueError(f"units and lag must be >= 1, got units={self.units}, lag={self.lag}")
-        confirm = network(self.network).confirm if self.confirm is None else self.confirm
+        confirm = resolve(self).confirm
         if not 1 <= confirm <= self.span:
             given = "" if self.confirm is not None else f" (the {self.network} network's)"
             raise ValueError(f"need 1 <= confirm <= span cycles, got confirm={confirm}{given}, span={self.span}")
