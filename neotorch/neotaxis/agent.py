@@ -13,7 +13,7 @@ Every robot is in one of four modes, and the rules of each are:
 mode      wheels                           filters                     decisions
 ========  ===============================  ==========================  ==========================
 READY     stopped                          learn from every frame      acted on
-DWELL     stopped                          learn from every frame      none (one is waiting)
+DWELL     stopped                          learn from every frame      one is waiting (redirect)
 TURN      turning (comparator or scan)     see nothing (blind)         none
 HOLD      stopped                          learn from every frame      none (settle / pause)
 ========  ===============================  ==========================  ==========================
@@ -26,6 +26,12 @@ HOLD      stopped                          learn from every frame      none (set
   (DWELL), its filters watching what was decided on, so that the detecting sensor learns the stimulus
   before it turns away; then the turn it decided on starts. The turn is reported (``AgentStep.turn``)
   on the frame it starts, the decision on the frame it was made.
+* With ``redirect`` the comparator keeps choosing while the robot dwells: a decision for another sensor
+  that is more novel than the waiting decision was when it was made replaces it, and the dwell starts again
+  on it. An event that comes while the robot watches something that was only just novel is then answered
+  rather than lost, while the odd noisy cycle of a sensor that knows its stimulus (only just above the
+  threshold) does not take the robot from a clear event; a decision for the sensor being watched changes
+  nothing.
 * After a turn the robot holds still for ``settle`` seconds: the filters learn the stimuli that now
   fall on other sensors (a known light landing on another sensor is new to that sensor's filter) and
   the lag vectors refill with readings taken standing still; then it is READY again.
@@ -98,9 +104,13 @@ class AgentConfig:
         scan_on_novelty: rotate through 360 degrees, pausing every 90, after each comparator turn.
         scan_pause: seconds to pause at each quarter of a scan.
         dwell: seconds to keep still between a decision and its turn (filters learning, decisions
-            suspended); ``None`` takes the network's tuned value (:attr:`~neotorch.neotaxis.Network.dwell`:
-            0, GWR 2 s). Rule of thumb: long enough for the detecting sensor to become bored of the
-            stimulus, short enough that the turn still comes while it is new.
+            suspended but for a redirect); ``None`` takes the network's tuned value
+            (:attr:`~neotorch.neotaxis.Network.dwell`: 2 s, the TKM none). Rule of thumb: long enough for
+            the detecting sensor to become bored of the stimulus, short enough that the turn still comes
+            while it is new.
+        redirect: while dwelling, a decision for another sensor that is more novel than the waiting one was
+            replaces it and restarts the dwell (``False``: the robot turns to what it decided on first,
+            whatever happens meanwhile).
         warmup: seconds to hold still from the first frame before the first decision (every unit is
             new at first, so every sensor is novel until its filter has learned the surroundings).
         calm: cycles a sensor must have been calm (not novel) in a row since the robot stopped before it
@@ -116,6 +126,7 @@ class AgentConfig:
     scan_pause: float = 1.6
     warmup: float = 1.5
     dwell: float | None = None
+    redirect: bool = True
     calm: int | None = None
     skip_ahead: bool = True
 
@@ -183,6 +194,8 @@ class Agent(nn.Module):
         mode: ``(B,)`` long, :data:`READY`, :data:`DWELL`, :data:`TURN` or :data:`HOLD`.
         until: ``(B,)`` float64, robot time at which the current dwell, turn or hold ends.
         pending: ``(B,)`` float64, radians of the turn decided on, while dwelling.
+        pending_novelty: ``(B,)`` float64, the novelty of the sensor decided on when the decision was made, while
+            dwelling (a redirect must exceed it).
         direction: ``(B,)`` float64, +1 counter-clockwise, -1 clockwise, for the current turn.
         scan_left: ``(B,)`` long, quarter turns of a scan still to come.
         comparator_turn: ``(B,)`` bool, the current turn is comparator-driven (not a scan rotation).
@@ -195,6 +208,7 @@ class Agent(nn.Module):
     mode: Tensor
     until: Tensor
     pending: Tensor
+    pending_novelty: Tensor
     direction: Tensor
     scan_left: Tensor
     comparator_turn: Tensor
@@ -217,6 +231,7 @@ class Agent(nn.Module):
         self.register_buffer("mode", torch.full((b,), READY, dtype=torch.long, device=device))
         self.register_buffer("until", torch.zeros(b, dtype=torch.float64, device=device))
         self.register_buffer("pending", torch.zeros(b, dtype=torch.float64, device=device))
+        self.register_buffer("pending_novelty", torch.zeros(b, dtype=torch.float64, device=device))
         self.register_buffer("direction", torch.zeros(b, dtype=torch.float64, device=device))
         self.register_buffer("scan_left", torch.zeros(b, dtype=torch.long, device=device))
         self.register_buffer("comparator_turn", torch.zeros(b, dtype=torch.bool, device=device))
@@ -244,6 +259,7 @@ class Agent(nn.Module):
         self.mode.fill_(READY)
         self.until.zero_()
         self.pending.zero_()
+        self.pending_novelty.zero_()
         self.direction.zero_()
         self.scan_left.zero_()
         self.comparator_turn.zero_()
@@ -293,15 +309,18 @@ class Agent(nn.Module):
         calm = self._calm
         # the sensors that may be candidates whatever the mode: all, or all but those facing forwards
         eligible = self.bearings.ne(0).expand(b, -1) if cfg.skip_ahead else None
+        # robots that may decide without settling: READY, and with a redirect those dwelling
+        dwelling = (mode == DWELL) & ~released
+        ready = (mode == READY) | dwelling if cfg.redirect else mode == READY
         if calm > 0:
             quiet = self.quiet
             quiet.masked_fill_((ended | first).unsqueeze(-1), 0)
             settling = (mode == HOLD) & (scan_left == 0)
-            deciding = (mode == READY) | settling
-            settled = (mode == READY).unsqueeze(-1) | (settling.unsqueeze(-1) & quiet.ge(calm))
+            deciding = ready | settling
+            settled = ready.unsqueeze(-1) | (settling.unsqueeze(-1) & quiet.ge(calm))
             eligible = settled if eligible is None else settled.logical_and_(eligible)
         else:
-            deciding = mode == READY
+            deciding = ready
         still = mode != TURN
         out = self.system(frame.readings, active=still, eligible=eligible)
         decision = out.decision.masked_fill(~deciding, -1)
@@ -310,12 +329,17 @@ class Agent(nn.Module):
             quiet.copy_(quiet.where(~counting, (quiet + 1).masked_fill_(out.novelty > self.system.config.threshold, 0)))
             mode.masked_fill_(settling & (decision >= 0), READY)  # a decision taken while settling ends the hold
         angle = self.bearings[decision.clamp(min=0)]
+        strength = out.novelty.gather(-1, decision.clamp(min=0).unsqueeze(-1)).squeeze(-1)
+        if cfg.redirect:  # a dwelling robot takes a decision for another sensor more novel than the waiting one
+            redirect = (angle != self.pending) & (strength > self.pending_novelty)
+            decision.masked_fill_(dwelling & ~redirect, -1)
         moves = (decision >= 0) & (angle != 0)
         if self.dwell > 0:  # a decision waits while the robot watches; the dwells that end now turn
             if bool(moves.any()):
                 mode.masked_fill_(moves, DWELL)
                 until.copy_(torch.where(moves, t + self.dwell, until))
                 self.pending.copy_(torch.where(moves, angle, self.pending))
+                self.pending_novelty.copy_(torch.where(moves, strength, self.pending_novelty))
             moves, angle = released, torch.where(released, self.pending, angle)
         if bool(moves.any()):
             self._start_turn(moves, angle, t)
@@ -341,6 +365,7 @@ class Agent(nn.Module):
         c = self.config
         return (
             f"turn_rate_dps={c.turn_rate_dps}, settle={self.settle}, calm={self._calm}, dwell={self.dwell}, "
+            f"redirect={c.redirect}, "
             f"skip_ahead={c.skip_ahead}, scan_on_novelty={c.scan_on_novelty}, scan_pause={c.scan_pause}"
         )
 

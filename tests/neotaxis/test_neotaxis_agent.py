@@ -102,6 +102,34 @@ def test_a_dwell_keeps_the_robot_watching_between_its_decision_and_the_turn() ->
     assert (tkm.config.settle, tkm.config.dwell, tkm.settle) == (6.0, 0.25, 6.0)
 
 
+def test_a_more_novel_decision_while_dwelling_replaces_the_waiting_one() -> None:
+    """A light on the left sensor decides at frame 45 (novelty 1: its lag vectors are new); a light on the back
+    sensor from frame 48 decides at 53. It replaces the waiting decision only if it is more novel than that one
+    was when it was made, and only with ``redirect``; the dwell then starts again on it."""
+
+    def dwell_run(redirect: bool, waiting_novelty: float | None) -> list[tuple[int, float]]:
+        agent = agent_for(turn_rate_dps=90.0, settle=1.0, dwell=1.0, redirect=redirect)
+        turns = []
+        for k in range(100):
+            readings = [0.1, 0.9 if k >= 40 else 0.1, 0.9 if k >= 48 else 0.1, 0.1]
+            step = agent.step(frame(readings, 0.05 * k))
+            if k == 45:
+                assert int(step.decision[0]) == 1 and int(step.mode[0]) == DWELL
+                assert float(agent.pending_novelty[0]) == float(step.novelty[0, 1]) == 1.0
+                if waiting_novelty is not None:  # as a stimulus whose habituation was half forgotten would be
+                    agent.pending_novelty.fill_(waiting_novelty)
+            if step.turn[0] != 0:
+                turns.append((k, round(float(step.turn[0]), 3)))
+        return turns
+
+    # as novel as the waiting decision: the robot turns left 1 s after frame 45, as without the back light
+    assert dwell_run(True, None) == dwell_run(False, None) == [(65, 1.571)]
+    # more novel (1 against 0.5): the back light's decision at 53 waits its own second, then the half turn
+    assert dwell_run(True, 0.5) == [(73, 3.142)]
+    assert dwell_run(False, 0.5) == [(65, 1.571)]  # no redirect: what was decided first
+    assert AgentConfig().redirect and "redirect" in AgentConfig().to_dict()
+
+
 def test_against_a_simulated_robot_the_turn_ends_facing_the_light() -> None:
     lamp = LightSpec(bearing_deg=-90.0, distance=1.0, schedule=((2.5, math.inf),))
     world = LightWorld([[lamp]] * 2, seeds=[0, 1])
