@@ -280,6 +280,11 @@ class Clusterer(nn.Module):
         winner = self._winner(x)
         return winner, self.weight.gather(1, winner.view(-1, 1, 1).expand(-1, 1, self.dim)).squeeze(1)
 
+    def _recruited(self, rows: Tensor, unit: Tensor, x: Tensor) -> None:
+        """A novelty filter has just given unit ``unit[j]`` of filter ``rows[j]`` the input ``x[rows[j]]`` as its
+        weights (recruitment), to win this step. A clusterer whose winner depends on state of its own (the TKM's
+        leaky activity) makes it win; here the nearest unit wins, so nothing needs doing."""
+
     def neighbour_table(self) -> Tensor:
         """``(units, units)`` bool: ``[k, i]`` True where unit ``i`` is a neighbour of unit ``k`` (``k`` excluded).
 

@@ -372,6 +372,7 @@ class NoveltyFilter(nn.Module):
         unit = self.last_won.index_select(0, rows).argmin(1)
         clusterer.weight[rows, unit] = x.index_select(0, rows)
         clusterer.fired[rows, unit] = False
+        clusterer._recruited(rows, unit, x)
         self.habituation.efficacy[rows, unit] = self.habituation.y0
 
     def _score(self, x: Tensor, idle: float | Tensor | None = None) -> NoveltyResult:

@@ -28,8 +28,20 @@ class TemporalKohonenMap(RingClusterer):
     its ring neighbours within ``radius`` (unit 0 and unit ``units - 1`` are neighbours). Activity and trace are
     updated only in training, like the weights: in eval mode the map is a frozen snapshot.
 
-    The TKM takes the newest reading only (``dim = 1`` on the robot): its activity is the memory of the past
-    that the other networks get from a lag vector.
+    ``trace_gamma`` sets the trace's leak apart from the activity's: 0 gives the plain Kohonen move
+    ``w_i += lr * (x - w_i)`` of Chappell and Taylor's TKM, whose prototypes converge to the inputs they win; with
+    the paper's sum (``trace_gamma = gamma``) a prototype converges to the leaky mean of the inputs at its wins,
+    ``sum_k gamma^k x(t-k) / sum_k gamma^k``, which for a changing input (a flash in a lag vector) lies off every
+    input it wins by up to ``gamma`` times the change.
+
+    **Recruitment** (a :class:`~neotorch.NoveltyFilter` with ``recruit > 0``) puts an input into a unit's weights
+    for that unit to win the step. The winner here is the unit of largest activity, not the nearest, so the
+    recruited unit is given the activity that makes it the step's winner (just above the best other unit's after
+    this input) and a zero trace; otherwise a unit whose activity carries the last few inputs keeps winning an
+    input that lies far from its prototype, and every such input is novel and recruits again.
+
+    The paper's TKM takes the newest reading only (``dim = 1`` on the robot): its activity is the memory of the
+    past that the other networks get from a lag vector.
 
     Args:
         units: units on the ring (12 on the robot).
@@ -40,6 +52,8 @@ class TemporalKohonenMap(RingClusterer):
         radius: how many ring neighbours on each side learn with the winner (0: the winner only).
         width: the kernel width (> 0). With ``width = 1`` (the paper's kernel) inputs in ``[0, 1]`` only span
             ``exp(-0.5)`` to 1; a smaller width (0.1 to 0.3) separates light levels more sharply.
+        trace_gamma: the leak of the update's trace (``0 <= trace_gamma < 1``); ``None``, the default: ``gamma``
+            (the paper's equation 5). 0: the plain Kohonen update.
         filters, generator, device, dtype: as for :class:`~neotorch.Clusterer`.
 
     Shape:
@@ -67,6 +81,7 @@ class TemporalKohonenMap(RingClusterer):
     #: settings, fixed at construction (derived state depends on them)
     gamma = Fixed[float]()
     width = Fixed[float]()
+    trace_gamma = Fixed[float]()
 
     def __init__(
         self,
@@ -76,6 +91,7 @@ class TemporalKohonenMap(RingClusterer):
         gamma: float = 0.4,
         radius: int = 1,
         width: float = 1.0,
+        trace_gamma: float | None = None,
         *,
         filters: int = 1,
         generator: torch.Generator | None = None,
@@ -89,6 +105,9 @@ class TemporalKohonenMap(RingClusterer):
         if not 0 <= self.gamma < 1:
             raise ValueError(f"gamma: expected a leak in [0, 1), got {gamma!r}")
         self.width = check_positive("width", width)
+        self.trace_gamma = self.gamma if trace_gamma is None else float(trace_gamma)
+        if not 0 <= self.trace_gamma < 1:
+            raise ValueError(f"trace_gamma: expected a leak in [0, 1), got {trace_gamma!r}")
         self._kernel_scale = -0.5 / self.width**2
         self.register_buffer("activity", torch.zeros_like(self.weight[..., 0]))
         self.register_buffer("trace", torch.zeros_like(self.weight))
@@ -100,6 +119,17 @@ class TemporalKohonenMap(RingClusterer):
         self.activity.zero_()
         self.trace.zero_()
 
+    def _recruited(self, rows: Tensor, unit: Tensor, x: Tensor) -> None:
+        """The recruited units win this step (see the class docstring): a zero trace, and the activity that puts
+        theirs after ``x`` just above the best unit's."""
+        self.trace[rows, unit] = 0.0
+        if self.gamma == 0:  # the activity is the kernel: the recruited unit's is 1, the largest there is
+            return
+        kernel = self._kernel(x)[1].index_select(0, rows)
+        best = self.activity.index_select(0, rows).mul(self.gamma).add_(kernel).amax(1)
+        own = kernel.gather(1, unit.unsqueeze(1)).squeeze(1)
+        self.activity[rows, unit] = best.sub_(own).div_(self.gamma).add_(1e-6)
+
     def _kernel(self, x: Tensor) -> tuple[Tensor, Tensor]:
         """``(diff, k)``: ``x - w`` and the Gaussian kernel ``exp(-||x - w||^2 / (2 width^2))``."""
         diff, d2 = squared_distances(x, self.weight)
@@ -110,14 +140,16 @@ class TemporalKohonenMap(RingClusterer):
             return self._winner(x), self._no_units
         diff, kernel = self._kernel(x)
         winner = self._best(self._leak(self.activity, kernel, active), largest=True)
-        self._move(winner, self._leak(self.trace, diff, active), active)
+        self._move(winner, self._leak(self.trace, diff, active, self.trace_gamma), active)
         return winner, self._no_units
 
-    def _leak(self, state: Tensor, drive: Tensor, active: Tensor | None) -> Tensor:
-        """``gamma * state + drive``, kept in ``state`` in the ``active`` filters (all for ``None``); every row."""
+    def _leak(self, state: Tensor, drive: Tensor, active: Tensor | None, leak: float | None = None) -> Tensor:
+        """``leak * state + drive`` (``leak`` default ``gamma``), kept in ``state`` in the ``active`` filters (all for
+        ``None``); every row."""
+        leak = self.gamma if leak is None else leak
         if active is None:
-            return state.mul_(self.gamma).add_(drive)
-        leaked = state.mul(self.gamma).add_(drive)
+            return state.mul_(leak).add_(drive)
+        leaked = state.mul(leak).add_(drive)
         update_rows(state, leaked, active)
         return leaked
 
@@ -125,4 +157,5 @@ class TemporalKohonenMap(RingClusterer):
         return self._best(self.activity.mul(self.gamma).add_(self._kernel(x)[1]), largest=True)
 
     def extra_repr(self) -> str:
-        return f"{super().extra_repr()}, gamma={self.gamma}, width={self.width}"
+        trace = "" if self.trace_gamma == self.gamma else f", trace_gamma={self.trace_gamma}"
+        return f"{super().extra_repr()}, gamma={self.gamma}, width={self.width}{trace}"

@@ -40,7 +40,9 @@ class Network:
         build: makes the clusterer: a :class:`~neotorch.Clusterer` class, or anything called like one
             (``build(units=, dim=, filters=, generator=, device=, dtype=, **options)``, ``units`` the
             capacity of a growing network).
-        lagged: whether it sees the lag vector (``True``) or the newest reading only (the TKM).
+        lagged: whether it sees the lag vector (``True``) or the newest reading only (``--profile default``).
+        paper_lagged: the same for the paper profile (``tuned_network`` off); ``None``: as ``lagged``. The paper's
+            TKM sees the newest reading only (section 4), the project's the lag vector.
         tuned: the project's settings of the network's own parameters (``--profile default``); the
             paper profile uses the class defaults, which are the paper's (learning rate 0.25, the
             TKM's kernel width 1).
@@ -68,6 +70,7 @@ class Network:
     build: Callable[..., Clusterer]
     lagged: bool
     tuned: Mapping[str, float] = field(default_factory=dict)
+    paper_lagged: bool | None = None
     vigilance: float = 0.0
     recruit: float = 0.0
     units: int = 12
@@ -79,18 +82,22 @@ class Network:
     confirm: int = 6
     onboard: str | None = None
 
+    def input_lagged(self, tuned: bool) -> bool:
+        """Whether the network sees the lag vector, with the project's settings (``tuned``) or the paper's."""
+        return self.lagged if tuned or self.paper_lagged is None else self.paper_lagged
+
 
 # The tuned settings (docs/robustness.md, "Mechanisms", measures each by taking it away over the scenario family):
-# - every network but the TKM watches what it decided on for 2 s before it turns (dwell), so that the detecting
-#   sensor has learned the stimulus: a second copy on that sensor is familiar without forgetting. It habituates fast
-#   (tau 2 cycles) so that 2 s is enough, and forgets slowly (recovery 150 cycles): with forgetting a copy a stage
-#   later is novel again. While it watches, a decision for another sensor more novel than the waiting one was
+# - every network but the Neural Gas (which has no tuned settings) watches what it decided on for 2 s before it
+#   turns (dwell), so that the detecting sensor has learned the stimulus: a second copy on that sensor is familiar without forgetting. It habituates fast (tau 2
+#   cycles) so that 2 s is enough, and forgets slowly (recovery 150 cycles): with forgetting a copy a stage later is
+#   novel again. While it watches, a decision for another sensor more novel than the waiting one was
 #   takes its place (the agent's redirect): with forgetting, a flash watched for a whole stage is now and then
 #   novel just above the threshold, and a decision on it just before a light went off used to take the robot
 #   away from the event.
 # - the settle period after a turn is per sensor (calm 16 cycles, at most 10 s): a sensor that has learned what
 #   the turn brought onto it decides at once, one that has not stays out of the comparator until it has.
-# - the fixed networks (ring SOM, K-means) have 24 units, vigilance 0.1 and recruitment at 0.1: an input unlike
+# - the fixed networks (ring SOM, K-means, TKM) have 24 units, vigilance 0.1 and recruitment at 0.1: an input unlike
 #   every prototype gets the least recently used unit of its own, which habituates to it while it is watched, rather
 #   than pulling a habituated unit (the dark's, say) onto it. K-means learns slowly (lr 0.02); the ring SOM keeps the
 #   paper's 0.25 for the winner and moves its neighbours at a tenth of that (0.025), so that the units around a
@@ -99,15 +106,20 @@ class Network:
 #   off) gives lag - 1 = 5 lag vectors that mix the two levels, each new to a sensor that never saw that step, and
 #   the SOM's fast learning makes the odd noisy cycle novel too; with 6, that sixth cycle decides whether the step
 #   alone turns the robot (Experiment 1's light off without forgetting: 0.68 of the seeds kept it still).
-# - the TKM's kernel width is in reading units: readings lie in [0, 1], where the paper's width of 1 makes every
-#   unit's kernel nearly the same (exp(-0.5) to 1) and the winner follows the leaky history, not the input. It sees
-#   one reading at a time, needs longer to find a known flash boring on a sensor new to it (settle 6 s, for the whole
-#   robot: its activity trace keeps a sensor novel too long for the per-sensor settle) and has vigilance 0.1. A
-#   flash's bright readings win the unit that a constant light as bright won, so it habituates a little more slowly
-#   (tau 11 cycles: a sensor that saw A until the turn still finds B or C novel without forgetting; the others' tau 2
-#   leaves one reading too few novel cycles for the comparator's evidence, and Table 1 fails from stage 1) and
-#   recovers more slowly (300 cycles: experiment 1's "constant off" with forgetting holds on more of the family).
-#   No dwell: watching A for 2 s makes B's bright readings familiar, and B is then no longer novel.
+# - the TKM (the paper's sees the newest reading only) sees the lag vector, as the others do, and has their settings
+#   (24 units, vigilance and recruitment 0.1, tau 2, recovery 150, settle 10 s, calm 16, dwell 2 s). One reading at a
+#   time, a slow flash's bright readings win the unit that a constant light as bright won, so a sensor that watched A
+#   for the dwell finds B familiar; the lag vector tells them apart. Three changes make its units stand for what they
+#   win, as the others' do: (1) the plain Kohonen move (trace_gamma 0, Chappell and Taylor's update): with the paper's
+#   discounted sum a prototype converges to the leaky mean of the inputs it wins, which for a flash in the lag vector
+#   lies about gamma x 0.4 = 0.16 off the input in the components that just changed, beyond the recruitment distance,
+#   so after a few seconds of watching a flash every phase of it recruits a fresh unit again and is novel; (2) a
+#   recruited unit wins the step it is recruited in (it is given the activity for that, see TemporalKohonenMap),
+#   otherwise the unit whose leaky activity carries the last inputs keeps winning, far from the input, and the input is
+#   novel and recruits again every cycle; (3) only the winner learns (radius 0): recruitment hands out the least
+#   recently used unit, so ring neighbours stand for unrelated stimuli (successive phases of a flash, say), and
+#   dragging them along (even at a tenth of the rate) moves them off what they stand for. Its kernel width is 0.4
+#   (6 components: 0.2 and 0.4 measure the same).
 # - GWR ("Grow When Required") inserts a node whenever an input matches none (firing threshold 1, activity
 #   threshold 0.85), in up to 50 slots; recruitment is its own insertion.
 #: Network name -> :class:`Network`. Adding a clusterer to the system is one entry here.
@@ -117,8 +129,9 @@ NETWORKS: dict[str, Network] = {
         calm=16, dwell=2.0, confirm=7,
     ),
     "tkm": Network(
-        TemporalKohonenMap, lagged=False, tuned={"lr": 0.05, "width": 0.2}, vigilance=0.1, tau=11.0, recovery_tau=300.0,
-        settle=6.0,
+        TemporalKohonenMap, lagged=True, paper_lagged=False,
+        tuned={"lr": 0.05, "width": 0.4, "radius": 0, "trace_gamma": 0.0}, vigilance=0.1, recruit=0.1, units=24,
+        tau=2.0, settle=10.0, calm=16, dwell=2.0,
     ),
     "kmeans": Network(
         OnlineKMeans, lagged=True, tuned={"lr": 0.02}, vigilance=0.1, recruit=0.1, units=24, tau=2.0, settle=10.0,

@@ -1,10 +1,10 @@
 """The neotaxis system of the paper's Figure 4: one novelty filter per sensor, a comparator and a bypass.
 
 Every cycle each sensor's reading is classified by its own novelty filter (a clustering network whose
-winning unit passes its output through a habituable synapse, :class:`neotorch.NoveltyFilter`). The SOM,
-K-means and Neural Gas see the sensor's lag vector (the current reading and the previous five,
-:class:`neotorch.LagVector`); the Temporal Kohonen Map keeps its own history and sees the newest
-reading only. The filters of all sensors of all ``B`` robots run as one batched bank of
+winning unit passes its output through a habituable synapse, :class:`neotorch.NoveltyFilter`). The
+networks see the sensor's lag vector (the current reading and the previous five,
+:class:`neotorch.LagVector`); the paper's Temporal Kohonen Map (``--profile paper``) keeps its own
+history and sees the newest reading only. The filters of all sensors of all ``B`` robots run as one batched bank of
 ``B * sensors`` filters (or ``B`` filters with ``shared_filter``).
 
 The novelty of a sensor (section 3 of the paper, with the rules this project adds):
@@ -163,7 +163,8 @@ class Neotaxis(nn.Module):
         self.batch_size = batch_size
         self.sensors = sensors
         filters = batch_size if config.shared_filter else batch_size * sensors
-        dim = config.lag if spec.lagged else 1
+        lagged = spec.input_lagged(config.tuned_network)
+        dim = config.lag if lagged else 1
         if seeds is not None and len(seeds) != batch_size:
             raise ValueError(f"seeds must hold one integer per robot ({batch_size}), got {len(seeds)}")
         clusterer = spec.build(
@@ -217,7 +218,7 @@ class Neotaxis(nn.Module):
         # every sensor keeps its own lag vector, also with a shared filter
         self.lag = (
             LagVector(config.lag, filters=batch_size * sensors, device=device, dtype=dtype)
-            if spec.lagged
+            if lagged
             else None
         )
         shape = (batch_size, sensors, config.span)

@@ -94,12 +94,12 @@ def test_a_dwell_keeps_the_robot_watching_between_its_decision_and_the_turn() ->
     assert novelty == sorted(novelty, reverse=True) and novelty[-1] < novelty[0]
     assert [k for k, s in enumerate(dwelling) if s.turn_done[0]] == [75]  # 90 degrees at 90 degrees/s
     assert agent.dwell == 0.5 and "dwell=0.5" in repr(agent)
-    assert Agent(Neotaxis(1, 4, NeotaxisConfig(network="tkm")), BEARINGS).dwell == 0.0  # the TKM's own
+    assert Agent(Neotaxis(1, 4, NeotaxisConfig(network="gas")), BEARINGS).dwell == 0.0  # the Neural Gas's own
     gwr = Neotaxis(1, 4, NeotaxisConfig(network="gwr"))
     assert Agent(gwr, BEARINGS).dwell == 2.0 and Agent(gwr, BEARINGS, AgentConfig.paper()).dwell == 0.0
     # the configuration is kept with the settings it leaves to the network filled in
     tkm = Agent(Neotaxis(1, 4, NeotaxisConfig(network="tkm")), BEARINGS, AgentConfig(dwell=0.25))
-    assert (tkm.config.settle, tkm.config.dwell, tkm.settle) == (6.0, 0.25, 6.0)
+    assert (tkm.config.settle, tkm.config.dwell, tkm.settle) == (10.0, 0.25, 10.0)
 
 
 def test_a_more_novel_decision_while_dwelling_replaces_the_waiting_one() -> None:

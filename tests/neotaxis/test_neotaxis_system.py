@@ -280,7 +280,11 @@ def test_settings_left_to_the_network_take_its_values_and_given_ones_win() -> No
     paper = Neotaxis(1, 4, NeotaxisConfig.paper(network="som"))
     assert (paper.config.vigilance, paper.filter.vigilance, paper.filter.resolution) == (0.0, 0.0, 0.0)
     # the tuned network's own settings reach its constructor, and only with tuned_network
-    assert Neotaxis(1, 4, NeotaxisConfig(network="tkm")).filter.clusterer.extra_repr().endswith("width=0.2")
+    tuned = Neotaxis(1, 4, NeotaxisConfig(network="tkm")).filter.clusterer.extra_repr()
+    assert tuned.startswith("units=24, dim=6,") and tuned.endswith("radius=0, gamma=0.4, width=0.4, trace_gamma=0.0")
+    # the paper's TKM sees the newest reading only, with its class defaults
+    paper_tkm = Neotaxis(1, 4, NeotaxisConfig.paper(network="tkm")).filter.clusterer.extra_repr()
+    assert paper_tkm == "units=12, dim=1, filters=4, lr=0.25, radius=1, gamma=0.4, width=1.0"
     assert Neotaxis(1, 4, NeotaxisConfig(network="tkm", tuned_network=False)).filter.clusterer.extra_repr().endswith(
         "width=1.0"
     )

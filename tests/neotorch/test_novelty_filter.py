@@ -397,6 +397,43 @@ def test_recruitment_gives_a_far_input_the_least_recently_won_unit() -> None:
     assert all(torch.equal(before[name], value) for name, value in idle.state_dict().items())
 
 
+def test_a_recruited_tkm_unit_wins_its_step_against_the_leaky_activity() -> None:
+    """Units at 0.1, 0.5 and 0.9 (narrow kernel, leak 0.8); 0.1 has won for a while, so unit 0's activity is high
+    (about 4.7). 0.3 lies 0.2 from every unit: recruitment puts it into the least recently won unit (1: never won, the lower index),
+    which must win the step, although unit 0's leaky activity (about 0.8 * 4.7) beats a fresh unit's kernel of 1."""
+    tkm = TemporalKohonenMap(units=3, dim=1, lr=0.05, gamma=0.8, radius=0, width=0.05, trace_gamma=0.0, dtype=F64)
+    with torch.no_grad():
+        tkm.weight.copy_(torch.tensor([[[0.1], [0.5], [0.9]]], dtype=F64))
+    nf = NoveltyFilter(tkm, Habituation(3, tau=2.0, alpha=1.05, dtype=F64), recruit=0.1)
+    for _ in range(6):
+        nf(x1(0.1))
+    assert int(tkm.winner(x1(0.3))) == 0  # the activity, not the kernel, decides
+    out = nf(x1(0.3))
+    assert (int(out.winner), float(out.novelty), bool(out.new)) == (1, 1.0, True)
+    assert tkm.weight[0, :, 0].tolist() == [0.1, 0.3, 0.9] and tkm.trace[0, 1, 0].item() == 0.0
+    again = nf(x1(0.3))  # and it stands for 0.3 from then on: it wins again and habituates
+    assert int(again.winner) == 1 and float(again.novelty) < 1.0 and not bool(again.new)
+    # without the activity it is given, unit 0 would have won 0.3 and 0.3 would have been novel again (recruited anew)
+
+
+def test_the_tkm_trace_gamma_0_moves_the_winner_by_the_plain_kohonen_rule() -> None:
+    """With ``trace_gamma = 0`` the winner moves by ``lr * (x - w)``; with the paper's sum (``trace_gamma = gamma``)
+    its move also carries the discounted differences of the earlier inputs."""
+    def after(trace_gamma: float | None) -> float:
+        tkm = TemporalKohonenMap(units=1, dim=1, lr=0.1, radius=0, width=0.2, trace_gamma=trace_gamma, dtype=F64)
+        with torch.no_grad():
+            tkm.weight.fill_(0.5)
+        for reading in (0.1, 0.9):
+            tkm(x1(reading))
+        return tkm.weight.item()
+    plain = 0.5 + 0.1 * (0.1 - 0.5)
+    assert after(0.0) == pytest.approx(plain + 0.1 * (0.9 - plain))
+    summed = after(None)  # the second move adds 0.4 * (0.1 - 0.5), the first step's difference, discounted
+    assert summed == pytest.approx(plain + 0.1 * ((0.9 - plain) + 0.4 * (0.1 - 0.5)))
+    with pytest.raises(ValueError, match="^trace_gamma: expected a leak in"):
+        TemporalKohonenMap(units=1, trace_gamma=1.0)
+
+
 def test_recruitment_is_refused_for_a_growing_clusterer() -> None:
     with pytest.raises(ValueError, match="^recruit: GrowWhenRequired grows units of its own"):
         gwr_filter(recruit=0.1)
