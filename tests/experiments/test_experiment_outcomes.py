@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from sims.experiments.runner import for_batch, profile, simulate
@@ -37,10 +38,13 @@ def test_runs_are_deterministic_and_a_seed_runs_as_it_does_alone() -> None:
         assert torch.equal(getattr(batch, name)[:, 1:2], getattr(alone, name))
 
 
-def test_gwr_answers_a_second_copy_on_the_same_sensor_only_with_forgetting_and_turns_to_one_on_another() -> None:
-    """GWR's own configuration (dwell, fast habituation, recovery): the placed rows, both ways. A copy on the
-    sensor that detected the first copy is familiar to it until it has forgotten (forgetting on: a turn)."""
-    rows = run_table1(load_scenario(), ["gwr"], ["on", "off"], 3)
+@pytest.mark.parametrize("network", ["som", "tkm", "kmeans", "gwr"])
+def test_a_second_copy_on_the_same_sensor_is_answered_only_with_forgetting_and_one_on_another_always(
+    network: str,
+) -> None:
+    """Every network's own configuration (dwell, fast habituation, recovery): the placed rows, both ways. A copy on
+    the sensor that detected the first copy is familiar to it until it has forgotten (forgetting on: a turn)."""
+    rows = run_table1(load_scenario(), [network], ["on", "off"], 3)
     placed = {(r.experiment, r.forgetting, r.placement): r.observed for r in rows if r.placement is not None}
     assert len(placed) == 8
     for (experiment, forgetting, placement), observed in placed.items():
