@@ -98,14 +98,14 @@ class AgentConfig:
             second (a calibration of the robot; the simulated robot's is ``2 * v * u / wheel_base``).
         turn_speed: wheel command for turning, a fraction of full speed in ``(0, 1]``.
         settle: seconds to hold still after every turn (decisions suspended, filters learning);
-            ``None`` takes the network's tuned value (:attr:`~neotorch.neotaxis.Network.settle`: 4 s,
-            6 s for the TKM). Rule of thumb: long enough for a known flashing light to become boring
-            on a sensor that has not seen it; 4 s is ten slow-flash periods.
+            ``None`` takes the network's tuned value (:attr:`~neotorch.neotaxis.Network.settle`: 10 s
+            for the tuned networks, with ``calm``; 4 s otherwise). Rule of thumb: long enough for a known
+            flashing light to become boring on a sensor that has not seen it; 4 s is ten slow-flash periods.
         scan_on_novelty: rotate through 360 degrees, pausing every 90, after each comparator turn.
         scan_pause: seconds to pause at each quarter of a scan.
         dwell: seconds to keep still between a decision and its turn (filters learning, decisions
             suspended but for a redirect); ``None`` takes the network's tuned value
-            (:attr:`~neotorch.neotaxis.Network.dwell`: 2 s, the TKM none). Rule of thumb: long enough for
+            (:attr:`~neotorch.neotaxis.Network.dwell`: 2 s, the Neural Gas none). Rule of thumb: long enough for
             the detecting sensor to become bored of the stimulus, short enough that the turn still comes
             while it is new.
         redirect: while dwelling, a decision for another sensor that is more novel than the waiting one was

@@ -89,12 +89,12 @@ class Network:
 
 # The tuned settings (docs/robustness.md, "Mechanisms", measures each by taking it away over the scenario family):
 # - every network but the Neural Gas (which has no tuned settings) watches what it decided on for 2 s before it
-#   turns (dwell), so that the detecting sensor has learned the stimulus: a second copy on that sensor is familiar without forgetting. It habituates fast (tau 2
-#   cycles) so that 2 s is enough, and forgets slowly (recovery 150 cycles): with forgetting a copy a stage later is
-#   novel again. While it watches, a decision for another sensor more novel than the waiting one was
-#   takes its place (the agent's redirect): with forgetting, a flash watched for a whole stage is now and then
-#   novel just above the threshold, and a decision on it just before a light went off used to take the robot
-#   away from the event.
+#   turns (dwell), so that the detecting sensor has learned the stimulus: a second copy on that sensor is familiar
+#   without forgetting. It habituates fast (tau 2 cycles) so that 2 s is enough, and forgets slowly (recovery 150
+#   cycles): with forgetting a copy a stage later is novel again. While it watches, a decision for another sensor
+#   more novel than the waiting one was takes its place (the agent's redirect): with forgetting, a flash watched for
+#   a whole stage is now and then novel just above the threshold, and a decision on it just before a light went off
+#   used to take the robot away from the event.
 # - the settle period after a turn is per sensor (calm 16 cycles, at most 10 s): a sensor that has learned what
 #   the turn brought onto it decides at once, one that has not stays out of the comparator until it has.
 # - the fixed networks (ring SOM, K-means, TKM) have 24 units, vigilance 0.1 and recruitment at 0.1: an input unlike
