@@ -125,14 +125,15 @@ class TemporalKohonenMap(RingClusterer):
         self.trace[rows, unit] = 0.0
         if self.gamma == 0:  # the activity is the kernel: the recruited unit's is 1, the largest there is
             return
-        kernel = self._kernel(x)[1].index_select(0, rows)
+        kernel = self._kernel(x.index_select(0, rows), self.weight.index_select(0, rows))[1]
         best = self.activity.index_select(0, rows).mul(self.gamma).add_(kernel).amax(1)
         own = kernel.gather(1, unit.unsqueeze(1)).squeeze(1)
         self.activity[rows, unit] = best.sub_(own).div_(self.gamma).add_(1e-6)
 
-    def _kernel(self, x: Tensor) -> tuple[Tensor, Tensor]:
-        """``(diff, k)``: ``x - w`` and the Gaussian kernel ``exp(-||x - w||^2 / (2 width^2))``."""
-        diff, d2 = squared_distances(x, self.weight)
+    def _kernel(self, x: Tensor, weight: Tensor | None = None) -> tuple[Tensor, Tensor]:
+        """``(diff, k)``: ``x - w`` and the Gaussian kernel ``exp(-||x - w||^2 / (2 width^2))``, against ``weight``
+        (``None``: all of the map's, for every filter)."""
+        diff, d2 = squared_distances(x, self.weight if weight is None else weight)
         return diff, d2.mul_(self._kernel_scale).exp_()
 
     def _learn(self, x: Tensor, active: Tensor | None) -> tuple[Tensor, Tensor]:

@@ -225,6 +225,7 @@ class Agent(nn.Module):
         settings = resolve(system.config, config or AgentConfig())
         self._settle, self._dwell, self._calm = settings.settle, settings.dwell, settings.calm
         self.config = replace(config or AgentConfig(), settle=self._settle, dwell=self._dwell, calm=self._calm)
+        self._redirect = self.config.redirect and self._dwell > 0  # (without a dwell no robot ever waits)
         device = system.recent_new.device
         b = system.batch_size
         self.register_buffer("bearings", wrap_angle(sensor_bearings.to(device, torch.float64)))
@@ -310,8 +311,10 @@ class Agent(nn.Module):
         # the sensors that may be candidates whatever the mode: all, or all but those facing forwards
         eligible = self.bearings.ne(0).expand(b, -1) if cfg.skip_ahead else None
         # robots that may decide without settling: READY, and with a redirect those dwelling
-        dwelling = (mode == DWELL) & ~released
-        ready = (mode == READY) | dwelling if cfg.redirect else mode == READY
+        ready = mode == READY
+        if self._redirect:
+            dwelling = (mode == DWELL) & ~released
+            ready = ready | dwelling
         if calm > 0:
             quiet = self.quiet
             quiet.masked_fill_((ended | first).unsqueeze(-1), 0)
@@ -328,9 +331,10 @@ class Agent(nn.Module):
             counting = still.unsqueeze(-1) & quiet.lt(calm)
             quiet.copy_(quiet.where(~counting, (quiet + 1).masked_fill_(out.novelty > self.system.config.threshold, 0)))
             mode.masked_fill_(settling & (decision >= 0), READY)  # a decision taken while settling ends the hold
-        angle = self.bearings[decision.clamp(min=0)]
-        strength = out.novelty.gather(-1, decision.clamp(min=0).unsqueeze(-1)).squeeze(-1)
-        if cfg.redirect:  # a dwelling robot takes a decision for another sensor more novel than the waiting one
+        chosen = decision.clamp(min=0)
+        angle = self.bearings[chosen]
+        strength = out.novelty.gather(-1, chosen.unsqueeze(-1)).squeeze(-1)
+        if self._redirect:  # a dwelling robot takes a decision for another sensor more novel than the waiting one
             redirect = (angle != self.pending) & (strength > self.pending_novelty)
             decision.masked_fill_(dwelling & ~redirect, -1)
         moves = (decision >= 0) & (angle != 0)

@@ -4,8 +4,8 @@ Every cycle each sensor's reading is classified by its own novelty filter (a clu
 winning unit passes its output through a habituable synapse, :class:`neotorch.NoveltyFilter`). The
 networks see the sensor's lag vector (the current reading and the previous five,
 :class:`neotorch.LagVector`); the paper's Temporal Kohonen Map (``--profile paper``) keeps its own
-history and sees the newest reading only. The filters of all sensors of all ``B`` robots run as one batched bank of
-``B * sensors`` filters (or ``B`` filters with ``shared_filter``).
+history and sees the newest reading only. The filters of all sensors of all ``B`` robots run as one
+batched bank of ``B * sensors`` filters (or ``B`` filters with ``shared_filter``).
 
 The novelty of a sensor (section 3 of the paper, with the rules this project adds):
 
