@@ -43,6 +43,15 @@ def first_line(process: subprocess.Popen[str], what: str) -> str:
     return line
 
 
+def unplug(process: subprocess.Popen[str], link: Path) -> None:
+    """Kill the emulator ``process`` serving its pseudo-terminal at ``link`` (SIGKILL: it has no last words) and
+    take the link away, as an unplugged adapter's device node goes: a link left to the freed pseudo-terminal would
+    lead to whichever process is given its number next (another test run on the same machine, say)."""
+    process.send_signal(signal.SIGKILL)
+    process.wait(10)
+    link.unlink(missing_ok=True)
+
+
 @contextmanager
 def emulator(tmp_path: Path, *args: str) -> Iterator[tuple[str, subprocess.Popen[str]]]:
     """Start ``neotaxis emulate ARGS``; yield the port or URL it printed and the process.

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from processes import emulator
+from processes import emulator, unplug
 from test_daemon import daemon, lines, wait_for
 
 from bridge.cli import main
@@ -118,8 +118,7 @@ def test_the_daemon_through_a_cut_between_its_read_and_its_write_and_a_reset_whi
 
         def read_then_cut(timeout_s: float | None = None) -> SerialFrame:
             frame = read(timeout_s)
-            process.send_signal(signal.SIGKILL)  # unplugged between the read and the write
-            process.wait(10)
+            unplug(process, link)  # between the read and the write
             return frame
 
         robot.read = read_then_cut  # type: ignore[method-assign]
@@ -220,8 +219,7 @@ def test_sigterm_while_the_robot_is_unplugged_stops_the_daemon_at_once_with_its_
         daemon(tmp_path, "--port", url, "--log", str(log), "--checkpoint", str(checkpoint)) as process,
     ):
         wait_for(lambda: len(lines(log, "frame")) >= 20, "20 frames")
-        robot_process.send_signal(signal.SIGKILL)  # unplugged, for good
-        robot_process.wait(10)
+        unplug(robot_process, link)  # for good
         wait_for(lambda: any(r["event"] == "reconnect" for r in lines(log, "link")), "the outage to be seen")
         time.sleep(1.5)  # well into the outage: the daemon is reopening the port
         process.send_signal(signal.SIGTERM)
